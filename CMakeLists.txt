@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(imrobust VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# One -march for every translation unit: aligned simd types change ABI with it.
+set(IMROBUST_MARCH "native" CACHE STRING "Value passed to -march for the whole project")
+option(IMROBUST_MPI "Build the MPI scale-out (Open MPI)" OFF)
+option(IMROBUST_TESTS "Build the GoogleTest suites" ON)
+option(IMROBUST_BENCH "Build the Google Benchmark suites" ON)
+
+# Bit-identity across lane widths needs: no implicit contraction, no fast-math.
+set(IMROBUST_FLAGS -march=${IMROBUST_MARCH} -ffp-contract=off -fno-fast-math)
+add_compile_options(${IMROBUST_FLAGS} -Wall -Wextra)
+string(JOIN " " IMROBUST_FLAGS_STRING ${IMROBUST_FLAGS} ${CMAKE_CXX_FLAGS_${CMAKE_BUILD_TYPE}})
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+add_subdirectory(kernels)
+add_subdirectory(plots)
+add_subdirectory(engine)
+if(IMROBUST_BENCH)
+  add_subdirectory(bench)
+endif()
+if(IMROBUST_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

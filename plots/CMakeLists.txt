@@ -1,0 +1,1 @@
+# plots: filled in by its issue
