@@ -14,6 +14,7 @@ set(IMROBUST_MARCH "native" CACHE STRING "Value passed to -march for the whole p
 option(IMROBUST_MPI "Build the MPI scale-out (Open MPI)" OFF)
 option(IMROBUST_TESTS "Build the GoogleTest suites" ON)
 option(IMROBUST_BENCH "Build the Google Benchmark suites" ON)
+option(IMROBUST_PLOTS "Build the off-screen renderer (OSMesa/EGL)" ON)
 
 # Bit-identity across lane widths needs: no implicit contraction, no fast-math.
 set(IMROBUST_FLAGS -march=${IMROBUST_MARCH} -ffp-contract=off -fno-fast-math)
@@ -25,7 +26,9 @@ find_package(TBB REQUIRED)
 find_package(PkgConfig REQUIRED)
 
 add_subdirectory(kernels)
-add_subdirectory(plots)
+if(IMROBUST_PLOTS)
+  add_subdirectory(plots)
+endif()
 add_subdirectory(engine)
 if(IMROBUST_BENCH)
   add_subdirectory(bench)

@@ -1,0 +1,170 @@
+// One instance described in double precision (host side, outside the step),
+// and its transfer into and out of a lane of a Block.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+#include "kernels/drive.h"
+
+namespace imr {
+
+struct InstanceSpec {
+  MachineParams<double> plant_machine = table1_pu();
+  MachineParams<double> model_machine = table1_pu();
+  DriveParams<double> p{};   // coefficients filled from the machines by prepare()
+  DriveState<double> x0{};
+  std::vector<ProfilePoint> speed{{0, 0}};
+  std::vector<ProfilePoint> torque{{0, 0}};
+  std::uint64_t noise_key = 0;
+};
+
+// Table II gains and MODEL.md defaults.
+inline ObserverGains<double> paper_gains() {
+  ObserverGains<double> g{};
+  g.gamma = 0.8;
+  g.gamma1 = 0;
+  g.c_alpha = 1.0;
+  g.c_psi = 0.2;
+  g.c_psi1 = 0;
+  g.k_c = 0;
+  g.k_f_const = 1.0;
+  g.filter_bw = 0.2;  // Remark 4: 1/T_i ~ 0.2 p.u. (Table II's 0.01 per sample)
+  g.hysteresis = 0;
+  return g;
+}
+
+inline ControllerParams<double> paper_control(const MachineParams<double>& model) {
+  ControllerParams<double> c{};
+  c.speed = {6.0, 0.01, 0.9 * model.Lr / model.Lm};  // x12* limit: torque limit 0.9 p.u.
+  c.x12 = {5.0, 0.028, 4.0};
+  c.flux = {6.0, 0.01, 2.0};
+  c.x22 = {5.0, 0.028, 4.0};
+  c.x21_ref = 1.0;
+  c.u_max = 1.2;
+  c.delay = 0;
+  return c;
+}
+
+inline InverterParams<double> ideal_inverter() { return {0, 0, 0, 0, 0.02, 0}; }
+inline SensorParams<double> ideal_sensors() { return {0, 0, 0, 0, 0, 0}; }
+
+inline InstanceSpec paper_instance() {
+  InstanceSpec s;
+  s.p.gains = paper_gains();
+  s.p.control = paper_control(s.model_machine);
+  s.p.inverter = ideal_inverter();
+  s.p.sensors = ideal_sensors();
+  s.p.sensored = 0;
+  return s;
+}
+
+// Coefficients and per-sample filter constants from the parameters.
+inline void prepare(InstanceSpec& s, double Ts) {
+  s.p.plant = coefficients(s.plant_machine);
+  s.p.model = coefficients(s.model_machine);
+  s.p.gains.filter_alpha = 1.0 - std::exp(-s.p.gains.filter_bw * Ts);
+}
+
+// Magnetised standstill: psi = (1, 0), i = (1/Lm, 0), observer equal to the
+// plant, omega_hat = 0, controller integrators at the flux equilibrium.
+inline void start_at_standstill(InstanceSpec& s) {
+  const double lm = s.plant_machine.Lm;
+  s.x0 = {};
+  s.x0.plant = {{1.0 / lm, 0}, {1, 0}, 0};
+  s.x0.obs.i = s.x0.plant.i;
+  s.x0.obs.psi = s.x0.plant.psi;
+  s.x0.obs.k_f = 1;
+  s.x0.ctrl.i_flux = 1.0 / s.model_machine.Lm;  // x22* holding x21 = 1
+  s.x0.ctrl.i_x22 = 1.0 / s.model_machine.Lm;
+}
+
+// At an operating point's steady state, with the observer off by the given
+// speed error (p.u.) and relative flux error, and the controller integrators
+// at their equilibrium for the drive's model.
+inline void start_at_operating_point(InstanceSpec& s, double omega, double torque_pu, double speed_error,
+                                     double flux_error) {
+  const SteadyState<double> ss = steady_state(s.plant_machine, omega, torque_pu, s.p.control.x21_ref);
+  s.x0 = {};
+  s.x0.plant = {ss.i, ss.psi, omega};
+  s.x0.obs.i = ss.i;
+  s.x0.obs.psi = (1.0 + flux_error) * ss.psi;
+  s.x0.obs.omega = omega + speed_error;
+  s.x0.obs.omega_filt = omega + speed_error;
+  s.x0.obs.k_f = omega >= 0 ? 1 : -1;
+  const double x12 = cross(ss.psi, ss.i), x22 = dot(ss.psi, ss.i);
+  s.x0.ctrl.i_speed = x12;
+  s.x0.ctrl.i_x12 = x12;
+  s.x0.ctrl.i_flux = x22;
+  s.x0.ctrl.i_x22 = x22;
+  s.x0.ctrl.u_prev = ss.u;
+  s.speed = {{0, omega}};
+  s.torque = {{0, torque_pu}};
+}
+
+// Element-wise transfer between a struct of doubles and the same struct of
+// lanes: every per-lane struct here is an aggregate of L and nothing else.
+template <class L, template <class> class S>
+void set_lane(S<L>& dst, int lane, const S<double>& src) {
+  constexpr std::size_t n = sizeof(S<double>) / sizeof(double);
+  static_assert(sizeof(S<L>) == n * sizeof(L), "per-lane struct must hold only lane values");
+  const double* from = reinterpret_cast<const double*>(&src);
+  L* to = reinterpret_cast<L*>(&dst);
+  for (std::size_t e = 0; e < n; ++e) lane_set(to[e], lane, L(scalar_t<L>(from[e])));
+}
+template <class L, template <class> class S>
+S<double> get_lane(const S<L>& src, int lane) {
+  constexpr std::size_t n = sizeof(S<double>) / sizeof(double);
+  static_assert(sizeof(S<L>) == n * sizeof(L), "per-lane struct must hold only lane values");
+  S<double> out{};
+  const L* from = reinterpret_cast<const L*>(&src);
+  double* to = reinterpret_cast<double*>(&out);
+  for (std::size_t e = 0; e < n; ++e) {
+    if constexpr (requires { lane_get(from[e], lane).v; })
+      to[e] = lane_get(from[e], lane).v;
+    else
+      to[e] = double(lane_get(from[e], lane));
+  }
+  return out;
+}
+
+template <class L>
+void load_lane(Block<L>& b, int lane, const InstanceSpec& s) {
+  set_lane(b.p, lane, s.p);
+  set_profile_lane(b.p.speed, lane, s.speed);
+  set_profile_lane(b.p.torque, lane, s.torque);
+  set_lane(b.x, lane, s.x0);
+  lane_set(b.noise_key, lane, s.noise_key);
+  if constexpr (width_v<L> == 1) {
+    b.active = true;
+  } else {
+    b.active[lane] = true;
+  }
+  MetricAccum<double> m0;
+  reset(m0);
+  set_lane(b.m, lane, m0);
+}
+
+// The whole block from one spec per lane (missing lanes repeat the last).
+template <class L>
+Block<L> make_block(const std::vector<InstanceSpec>& specs) {
+  Block<L> b{};
+  for (int k = 0; k < width_v<L>; ++k) load_lane(b, k, specs[std::size_t(k) < specs.size() ? k : specs.size() - 1]);
+  return b;
+}
+
+// Metrics window for a horizon of `steps` samples: the final `fraction`.
+inline void set_window(DriveConfig& cfg, long steps, double fraction) {
+  cfg.window_start = steps - long(double(steps) * fraction);
+  cfg.window_mid = (cfg.window_start + steps) / 2;
+}
+
+template <class L>
+LaneMetrics lane_metrics(const Block<L>& b, int lane, const DriveConfig& cfg, long steps,
+                         const OutcomeThresholds& th) {
+  const double half_span = 0.5 * double(steps - cfg.window_start) * cfg.Ts;
+  return finish_lane(b.m, lane, half_span, double(steps) * cfg.Ts, th);
+}
+
+}  // namespace imr

@@ -1,0 +1,123 @@
+// Full-order speed observers of the paper: the AFO (6)-(9) with stabilizing
+// functions (19)-(20) and an adaptive speed law (21), (23) or (28)-(30), and
+// the NAFO (48) whose speed is algebraic. The readings of the paper's signs
+// are options here and are argued in kernels/README.md.
+#pragma once
+
+#include "kernels/machine.h"
+
+namespace imr {
+
+enum class ObserverKind { afo, nafo };
+// Multiplier of k_c in front of s_omega.
+enum class KfMode { constant, omega_hat, sign_ref, sign_hat, eq49, eq50 };
+// Remark 4's low-pass filter: on s_omega, on the whole algebraic speed (NAFO), or none.
+enum class FilterPlace { none, s_omega, speed };
+enum class ObserverMethod { rk4, euler, exact_hold };
+// What the speed law sees inside one sample: inputs held at the sample's start
+// (as a DSP does), or re-evaluated at every RK stage.
+enum class SpeedLawInputs { held, per_stage };
+
+struct ObserverConfig {
+  ObserverKind kind = ObserverKind::afo;
+  KfMode kf = KfMode::constant;
+  FilterPlace filter = FilterPlace::none;
+  ObserverMethod method = ObserverMethod::rk4;
+  SpeedLawInputs inputs = SpeedLawInputs::held;
+  // (44)/(48): omega_hat = nafo_sign * gamma * (...)/|psi_hat|^2. Printed: +1.
+  // Working: -1 (the printed sign is positive feedback; see README).
+  int nafo_sign = -1;
+  // (49)/(50): printed k_f = +1 when the bracket is negative (sign -1 here);
+  // the working reading takes k_f = sgn(bracket) (sign +1).
+  int kf_rule_sign = 1;
+  double sgn_zero = 1.0;        // value of sgn(0) for every sign rule
+  bool controller_uses_estimated_current = false;
+};
+
+template <class L>
+struct ObserverGains {
+  L gamma, gamma1;          // (21)/(23)
+  L c_alpha, c_psi, c_psi1; // (19)-(20)
+  L k_c;                    // (28)/(48)
+  L k_f_const;              // k_f in KfMode::constant
+  L filter_bw;              // 1/T_i of Remark 4, rad per p.u. time
+  L filter_alpha;           // the same filter discretized per sample: 1 - exp(-bw*Ts)
+  L hysteresis;             // band around zero of the sign rules
+};
+
+template <class L>
+struct ObserverState {
+  Vec2<L> i, psi;
+  L omega;      // AFO: integrator state; NAFO: the speed used (after filtering)
+  L s_filt;     // filtered s_omega
+  L omega_filt; // NAFO: filtered algebraic speed
+  L k_f;        // held sign of the sign rules
+
+  friend ObserverState operator+(const ObserverState& x, const ObserverState& y) {
+    return {x.i + y.i, x.psi + y.psi, x.omega + y.omega, x.s_filt + y.s_filt,
+            x.omega_filt + y.omega_filt, x.k_f + y.k_f};
+  }
+  friend ObserverState operator*(const L& s, const ObserverState& x) {
+    return {s * x.i, s * x.psi, s * x.omega, s * x.s_filt, s * x.omega_filt, s * x.k_f};
+  }
+};
+
+// Adaptation signals for a current error i_err = i_hat - i (13).
+template <class L>
+[[gnu::always_inline]] inline L cross_error(const Vec2<L>& i_err, const Vec2<L>& psi_hat) {
+  return cross(i_err, psi_hat);  // i~a psi^b - i~b psi^a, the bracket of (21)
+}
+template <class L>
+[[gnu::always_inline]] inline L s_omega(const Vec2<L>& i_err, const Vec2<L>& psi_hat) {
+  return dot(i_err, psi_hat);  // (29)
+}
+
+template <class L>
+[[gnu::always_inline]] inline L sign_with_zero(const L& x, double sgn_zero) {
+  const L one = splat<L>(1.0);
+  return select(x > splat<L>(0.0), one, select(x < splat<L>(0.0), -one, splat<L>(sgn_zero)));
+}
+
+// Sign rules with hysteresis: the sign changes only when the bracket leaves
+// the band [-h, h]; inside it the held sign stays.
+template <class L>
+[[gnu::always_inline]] inline L sign_hysteresis(const L& x, const L& held, const L& h, double sgn_zero) {
+  const L fresh = sign_with_zero(x, sgn_zero);
+  const auto inside = lane_abs(x) <= h;
+  return select(inside & (h > splat<L>(0.0)), held, fresh);
+}
+
+// (21), (23), (28): dw^/dtau = -gamma*a3*(i~ x psi^ + gamma1*w^ + k_c*k_f*s_omega),
+// with `kc_term` = k_c*k_f*s_omega (zero for the classical law).
+template <class L>
+[[gnu::always_inline]] inline L afo_speed_law(const Coeffs<L>& c, const ObserverGains<L>& g, const L& ex,
+                                              const L& omega_hat, const L& kc_term) {
+  return -(g.gamma * c.a3) * (ex + g.gamma1 * omega_hat + kc_term);
+}
+
+// Stage right-hand side of (6)-(9) with (19)-(20); `omega` is the speed used
+// in the model terms. Returns d/dtau of i_hat, psi_hat.
+template <class L>
+[[gnu::always_inline]] inline void observer_electrical_rhs(const Coeffs<L>& c, const ObserverGains<L>& g,
+                                                          const Vec2<L>& i_hat, const Vec2<L>& psi_hat,
+                                                          const L& omega, const Vec2<L>& u,
+                                                          const Vec2<L>& i_meas, Vec2<L>& di,
+                                                          Vec2<L>& dpsi) {
+  const Vec2<L> e = i_hat - i_meas;
+  di = c.a1 * i_hat + c.a2 * psi_hat - (c.a3 * omega) * j(psi_hat) + c.a4 * u - g.c_alpha * e;  // (6)-(7), (19)
+  dpsi = c.a5 * psi_hat + omega * j(psi_hat) + c.a6 * i_hat - g.c_psi1 * e - (g.c_psi * omega) * j(e);  // (8)-(9), (20)
+}
+
+// The same electrical observer as a linear complex system with omega frozen,
+// for the exact-hold discretization.
+template <class L>
+[[gnu::always_inline]] inline Complex2x2<L> observer_matrix(const Coeffs<L>& c, const ObserverGains<L>& g,
+                                                            const L& omega) {
+  const L zero = splat<L>(0.0);
+  return {{c.a1 - g.c_alpha, zero},
+          {c.a2, -(c.a3 * omega)},
+          {c.a6 - g.c_psi1, -(g.c_psi * omega)},
+          {c.a5, omega}};
+}
+
+}  // namespace imr

@@ -1,0 +1,17 @@
+add_executable(kernels_test
+  lane_test.cpp
+  machine_test.cpp
+  drive_test.cpp
+  observer_test.cpp
+  identity_test.cpp
+)
+target_link_libraries(kernels_test PRIVATE imrobust_kernels GTest::gtest_main)
+gtest_discover_tests(kernels_test DISCOVERY_TIMEOUT 60)
+
+# The hot loop must contain no calls: disassemble an instantiation of the
+# W=16 time loop and fail on any call instruction inside it.
+add_library(hot_loop_probe OBJECT hot_loop_probe.cpp)
+target_link_libraries(hot_loop_probe PRIVATE imrobust_kernels)
+add_test(NAME kernels.hot_loop_has_no_calls
+  COMMAND ${CMAKE_COMMAND} -DOBJ=$<TARGET_OBJECTS:hot_loop_probe> -DSYMBOL=imr_hot_loop_probe
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_calls.cmake)

@@ -1,0 +1,16 @@
+# Disassembles SYMBOL from OBJ and fails if it contains a call instruction.
+find_program(OBJDUMP objdump REQUIRED)
+execute_process(COMMAND ${OBJDUMP} -d --no-show-raw-insn --disassemble=${SYMBOL} ${OBJ}
+                OUTPUT_VARIABLE dis RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "objdump failed on ${OBJ}")
+endif()
+string(REGEX MATCHALL "\n[^\n]*\tcall[^\n]*" calls "${dis}")
+string(LENGTH "${dis}" len)
+if(len LESS 2000)
+  message(FATAL_ERROR "symbol ${SYMBOL} not found or too small in ${OBJ}")
+endif()
+if(calls)
+  message(FATAL_ERROR "hot loop ${SYMBOL} contains calls:${calls}")
+endif()
+message(STATUS "${SYMBOL}: ${len} bytes of disassembly, no calls")
