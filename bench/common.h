@@ -1,0 +1,72 @@
+// What every bench tool shares: the three working observer configurations,
+// the plant discretizations, and the population of instances the kernel and
+// both peers run (so their results can be compared lane by lane).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "kernels/instance.h"
+
+namespace imr::bench {
+
+enum class Variant { afo, robust_afo, nafo };
+inline constexpr Variant kVariants[] = {Variant::afo, Variant::robust_afo, Variant::nafo};
+
+inline const char* variant_name(Variant v) {
+  switch (v) {
+    case Variant::afo: return "afo";
+    case Variant::robust_afo: return "robust_afo";
+    case Variant::nafo: return "nafo";
+  }
+  return "?";
+}
+
+// How the plant is advanced over one sample.
+struct PlantSetting {
+  PlantMethod method = PlantMethod::rk4;
+  int substeps = 4;   // rk4
+  int hold_terms = 12;  // exact_hold
+  std::string name() const {
+    return method == PlantMethod::rk4 ? "rk4x" + std::to_string(substeps) : "hold" + std::to_string(hold_terms);
+  }
+};
+
+inline DriveConfig variant_config(Variant v, const PlantSetting& ps = {}) {
+  DriveConfig cfg;  // AFO, dynamometer, RK4 observer, no noise, Ts = 150 us
+  if (v == Variant::nafo) {
+    cfg.observer.kind = ObserverKind::nafo;
+    cfg.observer.nafo_sign = -1;
+  }
+  cfg.observer.kf = KfMode::constant;
+  cfg.plant = ps.method;
+  cfg.plant_substeps = ps.substeps;
+  cfg.hold_terms = ps.hold_terms;
+  return cfg;
+}
+
+// Instance number n of the population: operating points spread over
+// motoring speeds and loads, a few percent of resistance mismatch between
+// the plant and the drive's model, a torque step and a speed ramp early on.
+inline InstanceSpec population_instance(Variant v, long n, double Ts) {
+  InstanceSpec s = paper_instance();
+  if (v != Variant::afo) s.p.gains.k_c = 6.0;
+  const int a = int(n % 16), b = int((n * 7 + 3) % 16);
+  const double omega = 0.2 + 0.5 * a / 15.0, torque = 0.2 + 0.5 * b / 15.0;
+  s.plant_machine.Rs *= 1.0 + 0.05 * double(n % 5 - 2);
+  s.plant_machine.Rr *= 1.0 + 0.05 * double(n % 3 - 1);
+  start_at_operating_point(s, omega, torque, 0.02, 0.02);
+  s.speed = {{0, omega}, {3, omega}, {8, omega + 0.1}};
+  s.torque = {{0, torque}, {5, torque}, {5, torque + 0.2}};
+  prepare(s, Ts);
+  return s;
+}
+
+template <class L>
+Block<L> population_block(Variant v, long first, double Ts) {
+  std::vector<InstanceSpec> specs;
+  for (int k = 0; k < width_v<L>; ++k) specs.push_back(population_instance(v, first + k, Ts));
+  return make_block<L>(specs);
+}
+
+}  // namespace imr::bench

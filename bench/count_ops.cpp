@@ -1,0 +1,28 @@
+// Prints the counted operations per instance-step for every configuration
+// and the plant error budget table (used by bench/compare and the README).
+#include <cstdio>
+
+#include "bench/counts.h"
+
+using namespace imr::bench;
+
+int main() {
+  std::printf("# counted operations per instance-step (counting lane, %s)\n", "64 steps");
+  for (Variant v : kVariants)
+    for (PlantSetting ps : {PlantSetting{}, PlantSetting{imr::PlantMethod::rk4, 1, 12}, PlantSetting{imr::PlantMethod::exact_hold, 4, 12}}) {
+      const StepCounts c = count_step(v, ps);
+      std::printf("count %s %s flops=%.1f add=%.1f sub=%.1f mul=%.1f div=%.1f sqrt=%.1f cmp=%.1f select=%.1f mask=%.1f neg=%.1f abs=%.1f\n",
+                  variant_name(v), ps.name().c_str(), c.flops, c.add, c.sub, c.mul, c.div, c.sqrt, c.cmp, c.select,
+                  c.mask, c.neg, c.abs);
+    }
+  std::printf("# plant discretization vs RK4x256 reference, %ld-step transient, budget %.0e p.u.\n", kBudgetSteps,
+              kPlantErrorBudget);
+  for (Variant v : kVariants) {
+    const auto all = plant_candidates(v, kBudgetSteps);
+    for (const PlantChoice& c : all)
+      std::printf("budget %s %s error=%.3e flops=%.1f\n", variant_name(v), c.setting.name().c_str(), c.error, c.flops);
+    const PlantChoice best = cheapest_plant(all, kPlantErrorBudget);
+    std::printf("cheapest %s %s error=%.3e flops=%.1f\n", variant_name(v), best.setting.name().c_str(), best.error,
+                best.flops);
+  }
+}

@@ -1,0 +1,36 @@
+// Operation counts of the drive step (from the counting lane) and the error
+// budget that picks the cheapest plant discretization.
+#pragma once
+
+#include <vector>
+
+#include "bench/counting.h"  // first: its overloads must precede the kernel templates
+#include "bench/common.h"
+
+namespace imr::bench {
+
+// Operations per instance-step of run_block on the counting lane, averaged
+// over `steps` steps of population instance 0.
+struct StepCounts {
+  double flops, add, sub, mul, div, sqrt, cmp, select, mask, neg, abs;
+};
+StepCounts count_step(Variant v, const PlantSetting& ps, long steps = 64);
+
+// Largest deviation (max over lanes and samples of |i|, |psi| and omega_hat
+// differences, p.u.) of the closed loop with `ps` from a fine-step reference
+// (RK4 with 256 sub-steps) over the population's transient.
+double plant_error(Variant v, const PlantSetting& ps, long steps);
+
+struct PlantChoice {
+  PlantSetting setting;
+  double error;
+  double flops;
+};
+// Every candidate with its error and cost; and the cheapest within budget.
+std::vector<PlantChoice> plant_candidates(Variant v, long steps);
+PlantChoice cheapest_plant(const std::vector<PlantChoice>& all, double budget);
+
+inline constexpr double kPlantErrorBudget = 1e-6;  // p.u.; see README
+inline constexpr long kBudgetSteps = 2000;         // 0.3 s of transient
+
+}  // namespace imr::bench
