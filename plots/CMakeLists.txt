@@ -27,7 +27,8 @@ add_library(imrobust_plots STATIC
   text.cpp
   ticks.cpp
 )
-target_include_directories(imrobust_plots PUBLIC ${PROJECT_SOURCE_DIR})
+# Users include "plots/figure.h" etc. from the project root.
+target_include_directories(imrobust_plots PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_features(imrobust_plots PUBLIC cxx_std_20)
 target_link_libraries(imrobust_plots
   PUBLIC PNG::PNG
@@ -45,3 +46,6 @@ target_compile_definitions(imrobust_plots PRIVATE
 
 add_executable(plots_example example.cpp)
 target_link_libraries(plots_example PRIVATE imrobust_plots)
+# Designated initializers that rely on default member initializers are the
+# intended way to fill the figure structs; GCC's -Wextra warns about them anyway.
+target_compile_options(plots_example PRIVATE -Wno-missing-field-initializers)

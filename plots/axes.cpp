@@ -233,6 +233,16 @@ std::vector<double> cell_edges(const std::vector<double>& centres, const char* a
   return edges;
 }
 
+void data_range(double& low, double& high, double requested_min, double requested_max, int ticks) {
+  if (!std::isfinite(low)) low = 0, high = 1;
+  const double pad = (high - low) * 0.04;
+  low -= pad, high += pad;
+  nice_range(low, high, ticks);
+  if (std::isfinite(requested_min)) low = requested_min;
+  if (std::isfinite(requested_max)) high = requested_max;
+  if (!(high > low)) high = low + 1;
+}
+
 Ticks ticks_for(double min, double max, double length_pixels, double spacing_pixels) {
   const int count = std::clamp(static_cast<int>(length_pixels / spacing_pixels) + 1, 2, 11);
   return nice_ticks(min, max, count);

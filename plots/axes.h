@@ -86,6 +86,10 @@ class FigureDrawer {
 // spacing beyond each end. Throws PlotError unless centres strictly increase.
 std::vector<double> cell_edges(const std::vector<double>& centres, const char* axis_name);
 
+// A data range padded a little and widened to nice steps, unless the axis
+// fixes either end. Non-finite low means "no data": [0, 1].
+void data_range(double& low, double& high, double requested_min, double requested_max, int ticks);
+
 // Ticks for an axis of a given pixel length, about one per spacing pixels.
 Ticks ticks_for(double min, double max, double length_pixels, double spacing_pixels);
 

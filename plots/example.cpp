@@ -30,8 +30,16 @@ plots::MapFigure example_map() {
   figure.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
   plots::MapPanel panel;
   // Finer speed steps near zero, where the boundary is.
-  for (double w = -1.0; w <= 1.0001; w += (std::abs(w) < 0.2 ? 0.025 : 0.1)) panel.field.x.push_back(w);
-  for (double t = -1.0; t <= 1.0001; t += 0.1) panel.field.y.push_back(t);
+  for (int i = -10; i <= 10; ++i) {
+    if (std::abs(i) > 2) {
+      panel.field.x.push_back(i * 0.1);
+    } else if (i < 2) {
+      for (int k = 0; k < 4; ++k) panel.field.x.push_back(i * 0.1 + k * 0.025);
+    } else {
+      panel.field.x.push_back(0.2);
+    }
+  }
+  for (int j = -10; j <= 10; ++j) panel.field.y.push_back(j * 0.1);
   std::vector<double> max_real;
   for (double t : panel.field.y) {
     for (double w : panel.field.x) {
@@ -48,6 +56,112 @@ plots::MapFigure example_map() {
   panel.lines.push_back({{-1, 1}, {0.5, -0.5}, "\\omega_{sync} = 0", {plots::Color::from_hex(0xD55E00), 2.2, plots::Dash::solid, plots::colors::white}});
   panel.lines.push_back({{-1, 1}, {-0.95, -0.95}, "torque limit", {plots::colors::black, 1.8, plots::Dash::dotted, plots::colors::white}});
   figure.panels.push_back(panel);
+  return figure;
+}
+
+// The same field for three observers, side by side on one scale.
+plots::MapFigure example_panels() {
+  plots::MapFigure figure = example_map();
+  figure.title = "Probability of instability, regenerating quadrant";
+  figure.subtitle = "classical AFO | robust AFO | NAFO · same gains and error set · 64 samples per cell";
+  const plots::MapPanel base = figure.panels[0];
+  figure.panels.clear();
+  const char* names[] = {"classical AFO", "robust AFO", "NAFO"};
+  const double shrink[] = {1.0, 0.6, 0.3};
+  for (int k = 0; k < 3; ++k) {
+    plots::MapPanel panel = base;
+    panel.title = names[k];
+    std::size_t i = 0;
+    for (double t : panel.field.y)
+      for (double w : panel.field.x) {
+        const double margin = std::abs(w) * 3 / shrink[k] - 0.3 * std::max(0.0, -t) + 0.05;
+        panel.field.values[i++] = 1 / (1 + std::exp(margin * 12));
+      }
+    panel.contours.resize(1);
+    figure.panels.push_back(panel);
+  }
+  return figure;
+}
+
+plots::MapFigure example_linear_map() {
+  plots::MapFigure figure = example_map();
+  figure.title = "Linearized NAFO: largest real part of the closed-loop eigenvalues";
+  figure.color_scale = {plots::ColormapKind::diverging, "max Re(\\lambda) (1/s)", plots::auto_limit,
+                        plots::auto_limit, {}};
+  plots::MapPanel& panel = figure.panels[0];
+  std::size_t i = 0;
+  for (double t : panel.field.y)
+    for (double w : panel.field.x) panel.field.values[i++] = 40 * (0.3 * std::max(0.0, -t) - std::abs(w) * 3 - 0.05);
+  panel.contours = {{0, {}, "max Re(\\lambda) = 0"}};
+  return figure;
+}
+
+plots::MapFigure example_outcomes() {
+  plots::MapFigure figure = example_map();
+  figure.title = "Classical AFO: outcome per operating point";
+  figure.color_scale = {plots::ColormapKind::categorical, "outcome", 0, 0,
+                        {{"stable", plots::Color::from_hex(0x009E73), false},
+                         {"steady-state error > 5 %", plots::Color::from_hex(0xE69F00), false},
+                         {"unstable", plots::Color::from_hex(0xD55E00), false},
+                         {"infeasible (current limit)", std::nullopt, true}}};
+  plots::MapPanel& panel = figure.panels[0];
+  std::size_t i = 0;
+  for (double t : panel.field.y)
+    for (double w : panel.field.x) {
+      const double p = 1 / (1 + std::exp((std::abs(w) * 3 - 0.3 * std::max(0.0, -t) + 0.05) * 12));
+      panel.field.values[i++] = std::abs(t) > 0.85 && std::abs(w) > 0.8 ? 3 : p > 0.5 ? 2 : p > 0.1 ? 1 : 0;
+    }
+  panel.contours.clear();
+  return figure;
+}
+
+plots::SpectrumFigure example_spectrum() {
+  plots::SpectrumFigure figure;
+  figure.title = "Closed-loop eigenvalues as the speed sweeps through zero";
+  figure.subtitle = "NAFO, T_L = \u22120.5 p.u., R_s error +20 %";
+  figure.color_scale = {plots::ColormapKind::viridis, "rotor speed \\omega_m (p.u.)", plots::auto_limit, plots::auto_limit, {}};
+  plots::SpectrumSeries series;
+  for (int k = 0; k <= 40; ++k) {
+    const double w = -0.2 + 0.01 * k;
+    for (double base : {-20.0, -60.0, -140.0}) {
+      const double re = base * (0.2 + std::abs(w) * 4) + (base == -20.0 ? 15 * std::exp(-w * w * 400) : 0);
+      const double im = base == -140.0 ? 0 : (base == -20.0 ? 1 : 0.5) * (300 * w + 40);
+      series.real.insert(series.real.end(), {re, re});
+      series.imag.insert(series.imag.end(), {im, -im});
+      series.parameter.insert(series.parameter.end(), {w, w});
+    }
+  }
+  figure.series.push_back(series);
+  return figure;
+}
+
+plots::TraceFigure example_traces() {
+  plots::TraceFigure figure;
+  figure.title = "Speed reversal under rated regenerating load";
+  figure.subtitle = "NAFO, 10 kHz sampling";
+  for (int i = 0; i <= 20000; ++i) figure.time.push_back(i * 1e-4);
+  std::vector<double> speed, estimate, error, torque, load, s_omega;
+  for (double t : figure.time) {
+    const double w = t < 0.5 ? 0.5 : t < 1.5 ? 0.5 - (t - 0.5) : -0.5;
+    const double e = 0.02 * std::sin(40 * t) * std::exp(-2 * std::abs(t - 1.0)) + 0.003 * std::sin(2000 * t);
+    speed.push_back(w);
+    estimate.push_back(w + e);
+    error.push_back(e);
+    load.push_back(t > 0.2 ? -1.0 : 0.0);
+    torque.push_back((t > 0.2 ? -1.0 : 0.0) + 0.1 * std::exp(-10 * std::abs(t - 0.2)) + 0.02 * std::sin(300 * t));
+    s_omega.push_back(0.2 * std::tanh(5 * (t - 1.0)));
+  }
+  const auto panel = [](std::string label, std::vector<plots::TraceCurve> curves) {
+    plots::TracePanel p;
+    p.y_axis.label = std::move(label);
+    p.curves = std::move(curves);
+    return p;
+  };
+  figure.panels.push_back(panel("speed (p.u.)", {{.label = "\\omega_m", .values = speed},
+                                                 {.label = "\\hat{\\omega}_m", .values = estimate, .dash = plots::Dash::dashed}}));
+  figure.panels.push_back(panel("error (p.u.)", {{.label = "\\hat{\\omega}_m \\minus \\omega_m", .values = error}}));
+  figure.panels.push_back(panel("torque (p.u.)", {{.label = "T_e", .values = torque}, {.label = "T_L", .values = load}}));
+  figure.panels.push_back(panel("s_\\omega", {{.label = "s_\\omega", .values = s_omega}}));
   return figure;
 }
 
@@ -69,6 +183,13 @@ int main(int argc, char** argv) {
     rendered = renderer.render(map);
     plots::write_png(out / "map.png", rendered.image);
     const double warm_seconds = seconds_since(warm_start);
+
+    plots::write_png(out / "panels.png", renderer.render(example_panels()).image);
+    plots::write_png(out / "linear_map.png", renderer.render(example_linear_map()).image);
+    plots::write_png(out / "outcomes.png", renderer.render(example_outcomes()).image);
+    plots::write_png(out / "spectrum.png", renderer.render(example_spectrum()).image);
+    plots::write_png(out / "traces.png", renderer.render(example_traces()).image);
+    plots::write_png(out / "map@2x.png", renderer.render(map, {.scale = 2}).image);
 
     std::printf("backend %s (%s, %dx MSAA)\n", std::string(plots::to_string(renderer.backend())).c_str(),
                 renderer.gl_renderer().c_str(), renderer.samples());

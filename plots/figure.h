@@ -119,9 +119,10 @@ struct SpectrumFigure {
 struct TraceCurve {
   std::string label;
   std::vector<double> values;
-  std::vector<double> time;  // empty: TraceFigure::time
-  LineStyle style;           // default colour: the categorical palette, in order
-  bool default_color = true;
+  std::vector<double> time;    // empty: TraceFigure::time
+  std::optional<Color> color;  // empty: the categorical palette, in curve order
+  double width = 1.8;          // logical pixels
+  Dash dash = Dash::solid;
 };
 
 struct TracePanel {

@@ -24,8 +24,9 @@ Ticks nice_ticks(double low, double high, int max_count) {
     ticks.step = 1;
     return ticks;
   }
-  const int intervals = std::max(1, max_count - 1);
-  double step = nice_step_at_least((high - low) / intervals);
+  // Start a little fine and coarsen until the real count fits: estimating
+  // from the interval count alone jumps from 0.5 to 1 too early.
+  double step = nice_step_at_least((high - low) / (max_count + 1));
   for (;;) {
     const double tolerance = step * 1e-9;
     const double first = std::ceil((low - tolerance) / step) * step;

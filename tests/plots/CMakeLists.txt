@@ -4,6 +4,8 @@ add_executable(plots_test
   colormap_test.cpp
   contour_test.cpp
   map_test.cpp
+  spectrum_test.cpp
+  traces_test.cpp
   png_io_test.cpp
   text_test.cpp
   ticks_test.cpp

@@ -33,7 +33,7 @@ MapFigure small_map() {
   for (double y : panel.field.y)
     for (double x : panel.field.x) panel.field.values.push_back(x * x + y * y);
   panel.contours.push_back({0.5, {}, "r^2 = 0.5"});
-  panel.lines.push_back({{-1, 1}, {1, -1}, "diagonal", {Color(0.8f, 0.2f, 0.1f), 2, Dash::dashed}});
+  panel.lines.push_back({{-1, 1}, {1, -1}, "diagonal", {Color(0.8f, 0.2f, 0.1f), 2, Dash::dashed, std::nullopt}});
   figure.panels.push_back(panel);
   return figure;
 }
