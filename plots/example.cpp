@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
@@ -179,10 +180,16 @@ int main(int argc, char** argv) {
     const double cold_seconds = seconds_since(cold_start);
     plots::write_png(out / "map.png", rendered.image);
 
-    const auto warm_start = std::chrono::steady_clock::now();
-    rendered = renderer.render(map);
-    plots::write_png(out / "map.png", rendered.image);
-    const double warm_seconds = seconds_since(warm_start);
+    // Warm: the best of a few repeats, since other work on the machine adds noise.
+    double warm_render = 1e9, warm_png = 1e9;
+    for (int repeat = 0; repeat < 5; ++repeat) {
+      const auto render_start = std::chrono::steady_clock::now();
+      rendered = renderer.render(map);
+      warm_render = std::min(warm_render, seconds_since(render_start));
+      const auto png_start = std::chrono::steady_clock::now();
+      plots::write_png(out / "map.png", rendered.image);
+      warm_png = std::min(warm_png, seconds_since(png_start));
+    }
 
     plots::write_png(out / "panels.png", renderer.render(example_panels()).image);
     plots::write_png(out / "linear_map.png", renderer.render(example_linear_map()).image);
@@ -193,8 +200,10 @@ int main(int argc, char** argv) {
 
     std::printf("backend %s (%s, %dx MSAA)\n", std::string(plots::to_string(renderer.backend())).c_str(),
                 renderer.gl_renderer().c_str(), renderer.samples());
-    std::printf("map %dx%d: cold %.3f s (context + shaders %.3f s), warm %.3f s (render + PNG)\n",
-                rendered.image.width, rendered.image.height, cold_seconds, context_seconds, warm_seconds);
+    std::printf("map %dx%d: cold %.3f s (context + shaders %.3f s, first frame %.3f s); "
+                "warm %.3f s render + %.3f s PNG\n",
+                rendered.image.width, rendered.image.height, cold_seconds, context_seconds,
+                cold_seconds - context_seconds, warm_render, warm_png);
   } catch (const std::exception& error) {
     std::fprintf(stderr, "plots_example: %s\n", error.what());
     return 1;
