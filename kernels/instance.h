@@ -111,7 +111,7 @@ void set_lane(S<L>& dst, int lane, const S<double>& src) {
   static_assert(sizeof(S<L>) == n * sizeof(L), "per-lane struct must hold only lane values");
   const double* from = reinterpret_cast<const double*>(&src);
   L* to = reinterpret_cast<L*>(&dst);
-  for (std::size_t e = 0; e < n; ++e) lane_set(to[e], lane, L(scalar_t<L>(from[e])));
+  for (std::size_t e = 0; e < n; ++e) lane_set(to[e], lane, scalar_t<L>(from[e]));
 }
 template <class L, template <class> class S>
 S<double> get_lane(const S<L>& src, int lane) {

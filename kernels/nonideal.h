@@ -62,24 +62,29 @@ template <class L>
   return (one / (one + p.dc_gain_error)) * u_cmd + du;
 }
 
-// Two phase sensors (a, b), then Clarke with i_c = -i_a - i_b.
-// Noise: channel 0 and 1 of this lane's stream at this step.
+// Two phase sensors (a, b), then Clarke with i_c = -i_a - i_b. The errors
+// are added to the true (alpha, beta) current rather than rebuilt from the
+// phases, so ideal sensors return the current bit for bit (which the
+// mirror-symmetry test relies on). Noise: channels 0 and 1 of the lane's
+// stream at this step.
 template <class L, bool kNoise>
 [[gnu::always_inline]] inline Vec2<L> measure_current(const SensorParams<L>& p, const Vec2<L>& i,
                                                       const u64_t<L>& key, std::uint64_t step) {
   const Phases<L> ph = to_phases(i);
-  const L one = splat<L>(1.0);
-  L ia = (one + p.gain_a) * ph.a + p.offset_a;
-  L ib = (one + p.gain_b) * ph.b + p.offset_b;
+  L da = p.gain_a * ph.a + p.offset_a;
+  L db = p.gain_b * ph.b + p.offset_b;
   if constexpr (kNoise) {
-    ia = ia + p.noise * unit_noise<L>(key, step, 0);
-    ib = ib + p.noise * unit_noise<L>(key, step, 1);
+    da = da + p.noise * unit_noise<L>(key, step, 0);
+    db = db + p.noise * unit_noise<L>(key, step, 1);
   }
+  const L inv_r3 = splat<L>(1.0 / kSqrt3), two = splat<L>(2.0), one = splat<L>(1.0);
+  const Vec2<L> exact{i.a + da, i.b + (da + two * db) * inv_r3};
+  // ADC quantization acts on the phase readings.
   const auto quantized = p.quantum > splat<L>(0.0);
   const L q = select(quantized, p.quantum, one);
-  ia = select(quantized, q * round_nearest(ia / q), ia);
-  ib = select(quantized, q * round_nearest(ib / q), ib);
-  return {ia, (ia + splat<L>(2.0) * ib) * splat<L>(1.0 / kSqrt3)};
+  const L qa = q * round_nearest((ph.a + da) / q);
+  const L qb = q * round_nearest((ph.b + db) / q);
+  return select(quantized, Vec2<L>{qa, (qa + two * qb) * inv_r3}, exact);
 }
 
 }  // namespace imr

@@ -30,11 +30,11 @@ void set_profile_lane(Profile<L>& p, int lane, const std::vector<ProfilePoint>& 
   const int n = int(pts.size());
   for (int k = 0; k < kKnots; ++k) {
     const ProfilePoint& q = pts[k < n ? k : n - 1];
-    lane_set(p.t[k], lane, L(S(q.t)));
-    lane_set(p.v[k], lane, L(S(q.v)));
+    lane_set(p.t[k], lane, S(q.t));
+    lane_set(p.v[k], lane, S(q.v));
     double inv = 0;
     if (k > 0 && k < n && pts[k].t > pts[k - 1].t) inv = 1.0 / (pts[k].t - pts[k - 1].t);
-    lane_set(p.inv_dt[k], lane, L(S(inv)));
+    lane_set(p.inv_dt[k], lane, S(inv));
   }
 }
 
