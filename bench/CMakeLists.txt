@@ -5,6 +5,17 @@ find_package(benchmark REQUIRED)
 add_library(imrobust_bench_common STATIC counts.cpp)
 target_include_directories(imrobust_bench_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(imrobust_bench_common PUBLIC imrobust_kernels)
+# stdx::simd masked helpers trip -Wmaybe-uninitialized inside GCC 12 intrinsics headers.
+target_compile_options(imrobust_bench_common PUBLIC -Wno-maybe-uninitialized)
 
 add_executable(count_ops count_ops.cpp)
 target_link_libraries(count_ops PRIVATE imrobust_bench_common)
+
+add_executable(peer_check peer_check.cpp)
+target_link_libraries(peer_check PRIVATE imrobust_bench_common)
+
+# The timed loops live in their own object so their symbols are exactly the
+# code that ran (bench/compare disassembles them from kernel_bench).
+add_executable(kernel_bench kernel_bench.cpp hot_loops.cpp peak.cpp)
+target_link_libraries(kernel_bench PRIVATE imrobust_bench_common benchmark::benchmark TBB::tbb)
+target_compile_options(kernel_bench PRIVATE -Wno-uninitialized)
