@@ -1,0 +1,730 @@
+// Linearized stability (issue 4): the one-sample map of exactly what the
+// kernel runs, written in coordinates rotating with the synchronous
+// frequency, its fixed point solved by Newton, and its spectrum. Jacobians
+// come from running drive_step on the dual-number lane; nothing here
+// differentiates the kernel by hand. The continuous-time estimator matrix
+// written from first principles, and the paper's printed (53), live in
+// kernels/linear_paper.h as cross-checks. Notes: kernels/LINEAR.md.
+//
+// Host-side code (Eigen, no threads, no allocation beyond Eigen's fixed-max
+// matrices): one call per map cell.
+#pragma once
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <climits>
+#include <cmath>
+#include <complex>
+#include <cstddef>
+#include <functional>
+#include <vector>
+
+#include "kernels/instance.h"
+#include "kernels/linear_paper.h"
+
+namespace imr {
+
+// ---- what is analysed --------------------------------------------------------
+
+enum class Analysis {
+  estimator,    // observer driven by the true plant (sensored controller): (51)-(53)
+  closed_loop,  // plant + controller + observer, sensorless
+};
+
+enum class LinearClass {
+  stable,          // max_real < -tol
+  marginal,        // |max_real| <= tol
+  unstable,        // max_real > tol
+  no_equilibrium,  // Newton found no fixed point (or a non-finite one)
+  discontinuity,   // the equilibrium sits on a sign rule's switching surface
+  out_of_range,    // the operating point is beyond the torque or voltage limit
+};
+inline constexpr int kLinearClassCount = 6;
+inline const char* linear_class_name(LinearClass c) {
+  constexpr const char* names[] = {"stable", "marginal", "unstable", "no_equilibrium", "discontinuity",
+                                   "out_of_range"};
+  return names[int(c)];
+}
+
+// The operating point of a cell. Dynamometer mode: `speed` is the imposed
+// rotor speed and `torque` the torque reference. Speed mode: `speed` is the
+// speed reference and `torque` the load torque.
+struct OperatingPoint {
+  double speed = 0, torque = 0;
+};
+
+struct LinearOptions {
+  Analysis analysis = Analysis::estimator;
+  // Classification band on max_real = ln(spectral radius)/Ts, in 1/(p.u.
+  // time): 1e-3 is a time constant of 1000 p.u. = 3.2 s.
+  double tol = 1e-3;
+  // A sign rule's argument closer to zero than this (or inside the rule's
+  // hysteresis band) puts the equilibrium on the discontinuity.
+  double discontinuity_tol = 1e-7;
+  int max_newton = 30;
+  double newton_tol = 1e-11;  // on the step and the residual (max norm)
+  bool check_limits = true;   // classify cells beyond |T| or |u| limits as out_of_range
+};
+
+// ---- the state vector of the map ---------------------------------------------
+
+inline constexpr int kMaxState = 23;
+
+enum class StateGroup { plant, control, observer };
+
+// Which elements of DriveState form the map's state, in order. Rotating
+// pairs (space vectors) come as (a, b) at consecutive positions; the
+// observer's elements are last and contiguous.
+struct StateLayout {
+  int n = 0;
+  int elem[kMaxState]{};        // index into DriveState seen as an array of lanes
+  bool pair_a[kMaxState]{};     // first component of a rotating pair (b follows)
+  StateGroup group[kMaxState]{};
+  int obs_first = 0, obs_count = 0;
+  int phase = 0;                // state index fixed to zero (the phase condition)
+  int obs_omega = -1;           // index of the AFO speed integrator (or -1)
+};
+
+namespace lin_detail {
+
+template <class M>
+constexpr int elem_of(std::size_t offset) {
+  return int(offset / sizeof(double));
+}
+using DS = DriveState<double>;
+inline constexpr int kPlantIa = elem_of<DS>(offsetof(DS, plant.i.a));
+inline constexpr int kPlantPsiA = elem_of<DS>(offsetof(DS, plant.psi.a));
+inline constexpr int kPlantOmega = elem_of<DS>(offsetof(DS, plant.omega));
+inline constexpr int kObsIa = elem_of<DS>(offsetof(DS, obs.i.a));
+inline constexpr int kObsPsiA = elem_of<DS>(offsetof(DS, obs.psi.a));
+inline constexpr int kObsOmega = elem_of<DS>(offsetof(DS, obs.omega));
+inline constexpr int kObsSFilt = elem_of<DS>(offsetof(DS, obs.s_filt));
+inline constexpr int kObsOmegaFilt = elem_of<DS>(offsetof(DS, obs.omega_filt));
+inline constexpr int kCtrlSpeed = elem_of<DS>(offsetof(DS, ctrl.i_speed));
+inline constexpr int kCtrlX12 = elem_of<DS>(offsetof(DS, ctrl.i_x12));
+inline constexpr int kCtrlFlux = elem_of<DS>(offsetof(DS, ctrl.i_flux));
+inline constexpr int kCtrlX22 = elem_of<DS>(offsetof(DS, ctrl.i_x22));
+inline constexpr int kCtrlUPrevA = elem_of<DS>(offsetof(DS, ctrl.u_prev.a));
+inline constexpr int kStateElems = int(sizeof(DS) / sizeof(double));
+
+template <class L>
+inline L variable(double v, int k) {
+  if constexpr (is_dual_v<L>)
+    return L::variable(v, k);
+  else
+    return L(v);
+}
+template <class L>
+inline double value_of(const L& x) {
+  if constexpr (is_dual_v<L>)
+    return x.v;
+  else
+    return double(x);
+}
+template <class L>
+inline void cos_sin(const L& th, L& c, L& s) {
+  if constexpr (is_dual_v<L>) {
+    const double cv = std::cos(th.v), sv = std::sin(th.v);
+    c = L(cv, th.d * (-sv));
+    s = L(sv, th.d * cv);
+  } else {
+    c = std::cos(th);
+    s = std::sin(th);
+  }
+}
+
+template <class L>
+inline void step_once(Block<L>& b, const DriveConfig& cfg) {
+  NoTrace sink;
+  const bool afo = cfg.observer.kind == ObserverKind::afo;
+  const bool spd = cfg.mode == ControlMode::speed;
+  if (afo) {
+    if (spd)
+      drive_step<L, ObserverKind::afo, ControlMode::speed, false>(b, cfg, 0, sink);
+    else
+      drive_step<L, ObserverKind::afo, ControlMode::dynamometer, false>(b, cfg, 0, sink);
+  } else {
+    if (spd)
+      drive_step<L, ObserverKind::nafo, ControlMode::speed, false>(b, cfg, 0, sink);
+    else
+      drive_step<L, ObserverKind::nafo, ControlMode::dynamometer, false>(b, cfg, 0, sink);
+  }
+}
+
+}  // namespace lin_detail
+
+// The state of the map for a configuration and an analysis. Held fixed (not
+// states): the imposed speed (dynamometer), the held sign k_f of the sign
+// rules (piecewise constant: zero derivative), metrics and profiles; the
+// NAFO's speed when it is algebraic (it is recomputed from i^, psi^ at every
+// sample); u_prev unless it is read (delay = 1 or rule (49)).
+inline StateLayout make_layout(const DriveConfig& cfg, Analysis analysis) {
+  using namespace lin_detail;
+  StateLayout l;
+  auto pair = [&](int e, StateGroup g) {
+    l.elem[l.n] = e, l.pair_a[l.n] = true, l.group[l.n] = g, ++l.n;
+    l.elem[l.n] = e + 1, l.pair_a[l.n] = false, l.group[l.n] = g, ++l.n;
+  };
+  auto scalar = [&](int e, StateGroup g) { l.elem[l.n] = e, l.pair_a[l.n] = false, l.group[l.n] = g, ++l.n; };
+  const ObserverConfig& oc = cfg.observer;
+  pair(kPlantIa, StateGroup::plant);
+  pair(kPlantPsiA, StateGroup::plant);
+  if (cfg.mode == ControlMode::speed) scalar(kPlantOmega, StateGroup::plant);
+  if (cfg.mode == ControlMode::speed) scalar(kCtrlSpeed, StateGroup::control);
+  scalar(kCtrlX12, StateGroup::control);
+  scalar(kCtrlFlux, StateGroup::control);
+  scalar(kCtrlX22, StateGroup::control);
+  (void)analysis;
+  l.obs_first = l.n;
+  pair(kObsIa, StateGroup::observer);
+  pair(kObsPsiA, StateGroup::observer);
+  const bool afo = oc.kind == ObserverKind::afo;
+  if (afo) {
+    l.obs_omega = l.n;
+    scalar(kObsOmega, StateGroup::observer);
+  } else if (oc.filter == FilterPlace::speed) {
+    scalar(kObsOmegaFilt, StateGroup::observer);
+  } else if (oc.kf == KfMode::omega_hat) {
+    scalar(kObsOmega, StateGroup::observer);  // k_f reads the previous sample's speed
+  }
+  if (oc.filter == FilterPlace::s_omega) scalar(kObsSFilt, StateGroup::observer);
+  l.obs_count = l.n - l.obs_first;
+  l.phase = analysis == Analysis::estimator ? 3 : l.obs_first + 3;  // psi.b of the plant / of the observer
+  return l;
+}
+
+// u_prev enters the state (before the observer block) when it is read.
+inline StateLayout make_layout(const DriveConfig& cfg, Analysis analysis, bool u_prev_is_state) {
+  StateLayout l = make_layout(cfg, analysis);
+  if (!u_prev_is_state) return l;
+  StateLayout m;
+  m.n = 0;
+  for (int k = 0; k < l.obs_first; ++k) {
+    m.elem[m.n] = l.elem[k], m.pair_a[m.n] = l.pair_a[k], m.group[m.n] = l.group[k], ++m.n;
+  }
+  m.elem[m.n] = lin_detail::kCtrlUPrevA, m.pair_a[m.n] = true, m.group[m.n] = StateGroup::control, ++m.n;
+  m.elem[m.n] = lin_detail::kCtrlUPrevA + 1, m.pair_a[m.n] = false, m.group[m.n] = StateGroup::control, ++m.n;
+  m.obs_first = m.n;
+  for (int k = l.obs_first; k < l.n; ++k) {
+    m.elem[m.n] = l.elem[k], m.pair_a[m.n] = l.pair_a[k], m.group[m.n] = l.group[k], ++m.n;
+  }
+  m.obs_count = l.obs_count;
+  m.obs_omega = l.obs_omega < 0 ? -1 : l.obs_omega + 2;
+  m.phase = analysis == Analysis::estimator ? 3 : m.obs_first + 3;
+  return m;
+}
+
+// ---- the map ------------------------------------------------------------------
+
+using MatX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxState + 1, kMaxState + 1>;
+using VecX = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxState + 1, 1>;
+
+// One cell's map, prepared: the instance at the operating point, the
+// configuration (metrics off, divergence freezing off), the layout and the
+// analytic warm start.
+struct CellMap {
+  InstanceSpec spec;
+  DriveConfig cfg;
+  StateLayout lay;
+  Analysis analysis = Analysis::estimator;
+  OperatingPoint op;
+  VecX z0;          // warm start (analytic steady state, observer = plant)
+  double omega_s0;  // analytic synchronous frequency
+  SteadyState<double> ss;
+};
+
+inline CellMap make_cell_map(const InstanceSpec& spec_in, const DriveConfig& cfg_in, const OperatingPoint& op,
+                             Analysis analysis) {
+  CellMap c;
+  c.spec = spec_in;
+  c.cfg = cfg_in;
+  c.analysis = analysis;
+  c.op = op;
+  c.cfg.noise = false;
+  c.cfg.window_start = LONG_MAX;  // no metrics
+  c.cfg.window_mid = LONG_MAX;
+  c.cfg.diverge_error = 1e150;    // never freeze
+  c.spec.p.sensored = analysis == Analysis::estimator ? 1.0 : 0.0;
+  start_at_operating_point(c.spec, op.speed, op.torque, 0, 0);
+  prepare(c.spec, c.cfg.Ts);
+  const ObserverConfig& oc = c.cfg.observer;
+  const bool u_prev_state = oc.kf == KfMode::eq49 || c.spec.p.control.delay > 0.5;
+  c.lay = make_layout(c.cfg, analysis, u_prev_state);
+  c.ss = steady_state(c.spec.plant_machine, op.speed, op.torque, c.spec.p.control.x21_ref);
+  c.omega_s0 = c.ss.omega_s;
+  c.z0.resize(c.lay.n);
+  const double* x0 = reinterpret_cast<const double*>(&c.spec.x0);
+  for (int k = 0; k < c.lay.n; ++k) c.z0[k] = x0[c.lay.elem[k]];
+  return c;
+}
+
+// The map (z, omega_s) -> F: load z into the state (rotating frame at angle
+// 0 = the stationary frame at this sample), run one drive_step, rotate the
+// result back by omega_s*Ts. On the dual lane, direction k < n is z[k] and
+// direction n is omega_s.
+template <class L>
+inline void eval_map_lane(Block<L>& b, const DriveState<L>& x_base, const CellMap& c, const double* z,
+                          double omega_s, L* out) {
+  using namespace lin_detail;
+  const StateLayout& l = c.lay;
+  b.x = x_base;
+  b.active = true;
+  L* xs = reinterpret_cast<L*>(&b.x);
+  for (int k = 0; k < l.n; ++k) xs[l.elem[k]] = variable<L>(z[k], k);
+  const L theta = variable<L>(omega_s, l.n) * L(c.cfg.Ts);
+  step_once(b, c.cfg);
+  L cs, sn;
+  cos_sin(theta, cs, sn);
+  for (int k = 0; k < l.n; ++k) {
+    if (l.pair_a[k]) {
+      const L a = xs[l.elem[k]], bb = xs[l.elem[k + 1]];
+      out[k] = a * cs + bb * sn;
+      out[k + 1] = bb * cs - a * sn;
+      ++k;
+    } else {
+      out[k] = xs[l.elem[k]];
+    }
+  }
+}
+
+// The map on plain doubles (for finite differences and simulations).
+inline VecX map_value(const CellMap& c, const VecX& z, double omega_s) {
+  Block<double> b = make_block<double>({c.spec});
+  const DriveState<double> xb = b.x;
+  double out[kMaxState];
+  eval_map_lane<double>(b, xb, c, z.data(), omega_s, out);
+  VecX f(c.lay.n);
+  for (int k = 0; k < c.lay.n; ++k) f[k] = out[k];
+  return f;
+}
+
+// Value and Jacobian n x (n+1) (last column: d/d omega_s) from the dual lane.
+struct MapJacobian {
+  VecX f;
+  MatX J;
+};
+
+namespace lin_detail {
+template <int N>
+struct DualMapper {
+  Block<Dual<N>> b;
+  DriveState<Dual<N>> xb;
+  explicit DualMapper(const CellMap& c) : b(make_block<Dual<N>>({c.spec})), xb(b.x) {}
+  void eval(const CellMap& c, const VecX& z, double omega_s, MapJacobian& r) {
+    Dual<N> out[kMaxState];
+    eval_map_lane<Dual<N>>(b, xb, c, z.data(), omega_s, out);
+    const int n = c.lay.n;
+    r.f.resize(n);
+    r.J.resize(n, n + 1);
+    for (int i = 0; i < n; ++i) {
+      r.f[i] = out[i].v;
+      for (int k = 0; k <= n; ++k) r.J(i, k) = out[i].d[k];
+    }
+  }
+};
+}  // namespace lin_detail
+
+// Runs `fn(mapper)` with a dual width that holds n + 1 directions.
+template <class Fn>
+inline void with_dual_mapper(const CellMap& c, Fn&& fn) {
+  // The smallest layout (dynamometer, NAFO) has 11 states: 12 directions.
+  const int dirs = c.lay.n + 1;
+  if (dirs <= 16) {
+    lin_detail::DualMapper<16> m(c);
+    fn(m);
+  } else {
+    lin_detail::DualMapper<24> m(c);
+    fn(m);
+  }
+}
+
+inline MapJacobian map_jacobian(const CellMap& c, const VecX& z, double omega_s) {
+  MapJacobian r;
+  with_dual_mapper(c, [&](auto& m) { m.eval(c, z, omega_s, r); });
+  return r;
+}
+
+// ---- the result ----------------------------------------------------------------
+
+inline constexpr int kMaxEig = kMaxState;
+
+struct LinearResult {
+  LinearClass cls = LinearClass::no_equilibrium;
+  bool equilibrium = false;    // Newton converged to a finite fixed point
+  int newton_iterations = 0;
+  double residual = 0;         // max norm of F(z*) - z* at the fixed point
+  // Spectrum: the observer block (estimator) or the closed loop with the
+  // rotation's eigenvalue 1 removed. Sorted by decreasing modulus.
+  int n_eig = 0;
+  std::array<std::complex<double>, kMaxEig> z{};  // discrete-time eigenvalues (per sample)
+  std::array<std::complex<double>, kMaxEig> s{};  // log(z)/Ts: continuous-time equivalents
+  double spectral_radius = 0;  // max |z|
+  double max_real = 0;         // ln(spectral_radius)/Ts = max Re(s), 1/(p.u. time)
+  double least_damping = 1;    // min over complex pairs of -Re(s)/|s| (1 if no pair)
+  double least_damping_freq = 0;  // |Im(s)| of that pair, rad per p.u. time
+  double invariance_residual = 0; // closed loop: |J v - v| for the rotation generator v
+  // Equilibrium.
+  double omega = 0;       // true rotor speed
+  double omega_hat = 0;   // the estimate the drive uses
+  double speed_bias = 0;  // omega_hat - omega
+  double omega_s = 0;     // synchronous frequency (rad per p.u. time)
+  double torque = 0;      // plant electromagnetic torque
+  double cross_err = 0;   // i~ x psi^ at the sample instant (adaptation bracket)
+  double s_omega = 0;     // i~ . psi^ (29)
+  double sign_arg = 0;    // the argument of the sign rule in use (0 if none)
+  // The adaptation loop (speed loop opened), from the continuous estimator
+  // model at this equilibrium (kernels/linear_paper.h): DC gain of the
+  // transfer function from speed error to the adaptation bracket; the
+  // adaptation is locally stable at low frequency only where it is positive.
+  double dc_gain = 0;
+  int dc_sign = 0;
+  DriveState<double> x{};  // the equilibrium, at a sample instant, in the phase-condition frame
+};
+
+namespace lin_detail {
+
+inline void fill_spectrum(LinearResult& r, const MatX& M, double Ts) {
+  const int m = int(M.rows());
+  r.n_eig = m;
+  if (m == 0) return;
+  Eigen::EigenSolver<MatX> es(M, false);
+  std::array<std::complex<double>, kMaxEig> ev{};
+  for (int k = 0; k < m; ++k) ev[k] = es.eigenvalues()[k];
+  std::sort(ev.begin(), ev.begin() + m, [](auto a, auto b) { return std::abs(a) > std::abs(b); });
+  r.spectral_radius = 0;
+  r.least_damping = 1;
+  r.least_damping_freq = 0;
+  for (int k = 0; k < m; ++k) {
+    r.z[k] = ev[k];
+    const double mod = std::abs(ev[k]);
+    r.s[k] = mod > 1e-300 ? std::log(ev[k]) / Ts : std::complex<double>(-std::numeric_limits<double>::infinity(), 0);
+    r.spectral_radius = std::max(r.spectral_radius, mod);
+    const double im = std::fabs(r.s[k].imag());
+    if (im > 1e-9 && std::isfinite(r.s[k].real())) {
+      const double zeta = -r.s[k].real() / std::abs(r.s[k]);
+      if (zeta < r.least_damping) r.least_damping = zeta, r.least_damping_freq = im;
+    }
+  }
+  r.max_real = r.spectral_radius > 1e-300 ? std::log(r.spectral_radius) / Ts
+                                          : -std::numeric_limits<double>::infinity();
+}
+
+}  // namespace lin_detail
+
+// Newton on F(z, omega_s) - z = 0 with the phase condition z[phase] = 0.
+// Returns false if it did not converge. `z`, `omega_s` in/out; `jac` is the
+// map's Jacobian at the solution (to Newton's last step).
+inline bool solve_fixed_point(const CellMap& c, VecX& z, double& omega_s, MapJacobian& jac, int max_iter,
+                              double tol, int* iterations = nullptr, double* residual = nullptr) {
+  const int n = c.lay.n;
+  bool ok = false;
+  int it = 0;
+  double res = 0;
+  with_dual_mapper(c, [&](auto& m) {
+    MatX A(n + 1, n + 1);
+    VecX rhs(n + 1);
+    for (it = 0; it < max_iter; ++it) {
+      m.eval(c, z, omega_s, jac);
+      A.setZero();
+      A.topLeftCorner(n, n + 1) = jac.J;
+      for (int k = 0; k < n; ++k) A(k, k) -= 1.0;
+      A(n, c.lay.phase) = 1.0;
+      rhs.head(n) = jac.f - z;
+      rhs[n] = z[c.lay.phase];
+      res = rhs.head(n).cwiseAbs().maxCoeff();
+      if (!std::isfinite(res)) break;
+      const VecX dy = A.partialPivLu().solve(-rhs);
+      if (!dy.allFinite()) break;
+      z += dy.head(n);
+      omega_s += dy[n];
+      if (dy.cwiseAbs().maxCoeff() < tol && res < 1e3 * tol) {
+        ok = true;
+        ++it;
+        break;
+      }
+    }
+    if (ok) m.eval(c, z, omega_s, jac);  // the Jacobian at the solution
+  });
+  if (ok) res = (jac.f - z).cwiseAbs().maxCoeff();
+  if (iterations) *iterations = it;
+  if (residual) *residual = res;
+  return ok && res < 1e3 * tol;
+}
+
+// The spectrum the analysis reports, from the map's Jacobian (n x n part).
+// Estimator: the observer block (the observer does not act on the plant,
+// so the Jacobian is block-triangular). Closed loop: the quotient by the
+// rotation generator v (J v = v by rotation invariance): in the basis
+// [v, e_k (k != p)] with p the largest component of v, drop the first row
+// and column.
+inline MatX analysed_matrix(const CellMap& c, const MatX& Jz, const VecX& z, double* invariance_residual) {
+  const StateLayout& l = c.lay;
+  const int n = l.n;
+  if (c.analysis == Analysis::estimator) {
+    if (invariance_residual) *invariance_residual = 0;
+    return Jz.block(l.obs_first, l.obs_first, l.obs_count, l.obs_count);
+  }
+  VecX v = VecX::Zero(n);
+  for (int k = 0; k < n; ++k)
+    if (l.pair_a[k]) v[k] = -z[k + 1], v[k + 1] = z[k];
+  if (invariance_residual) *invariance_residual = (Jz * v - v).cwiseAbs().maxCoeff() / v.cwiseAbs().maxCoeff();
+  int p = 0;
+  v.cwiseAbs().maxCoeff(&p);
+  MatX Q = MatX::Identity(n, n);
+  Q.col(p) = v;
+  // Reorder so v is the first column.
+  MatX P = MatX::Zero(n, n);
+  P(0, p) = 1;
+  for (int k = 0, r = 1; k < n; ++k)
+    if (k != p) P(r++, k) = 1;
+  const MatX Qo = Q * P.transpose();  // columns: v, then e_k (k != p)
+  const MatX M = Qo.partialPivLu().solve(Jz * Qo);
+  return M.bottomRightCorner(n - 1, n - 1);
+}
+
+// The continuous estimator model's equilibrium data, read off the kernel's
+// fixed point.
+inline EstimatorPoint estimator_point(const CellMap& c, const LinearResult& r) {
+  EstimatorPoint p;
+  p.i = r.x.plant.i;
+  p.psi_hat = r.x.obs.psi;
+  p.i_hat = r.x.obs.i;
+  p.omega = r.omega;
+  p.omega_hat = r.omega_hat;
+  p.omega_s = r.omega_s;
+  const ObserverConfig& oc = c.cfg.observer;
+  const double sz = oc.sgn_zero;
+  auto sgn = [&](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : sz); };
+  switch (oc.kf) {
+    case KfMode::constant: p.k_f = c.spec.p.gains.k_f_const; break;
+    case KfMode::omega_hat: p.k_f = r.omega_hat; p.kf_is_omega_hat = true; break;
+    case KfMode::sign_ref: p.k_f = sgn(c.op.speed); break;
+    case KfMode::sign_hat: p.k_f = sgn(r.omega_hat); break;
+    case KfMode::eq49:
+    case KfMode::eq50: p.k_f = sgn(r.sign_arg); break;
+  }
+  return p;
+}
+
+// The argument of the sign rule in use at the equilibrium, and whether the
+// rule sits on its switching surface there.
+inline double sign_rule_argument(const CellMap& c, const DriveState<double>& x) {
+  const ObserverConfig& oc = c.cfg.observer;
+  const Vec2<double> e = x.obs.i - x.plant.i;  // ideal sensors
+  switch (oc.kf) {
+    case KfMode::constant:
+    case KfMode::omega_hat: return 0;
+    case KfMode::sign_ref: return c.op.speed;
+    case KfMode::sign_hat: return x.obs.omega;
+    case KfMode::eq49: return oc.kf_rule_sign * cross(x.obs.i, x.ctrl.u_prev);
+    case KfMode::eq50: return oc.kf_rule_sign * cross_error(e, x.obs.psi);
+  }
+  return 0;
+}
+
+// One cell: equilibrium, spectrum, class and criteria.
+inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, const OperatingPoint& op,
+                              const LinearOptions& opt = {}) {
+  LinearResult r;
+  const CellMap c = make_cell_map(spec, cfg, op, opt.analysis);
+  r.omega = op.speed;
+  if (opt.check_limits) {
+    const double tlim = c.spec.p.control.speed.limit * c.spec.p.model.lm_lr;
+    if (std::fabs(op.torque) > tlim * (1 + 1e-12) || norm2(c.ss.u) > c.spec.p.control.u_max * c.spec.p.control.u_max) {
+      r.cls = LinearClass::out_of_range;
+      return r;
+    }
+  }
+  VecX z = c.z0;
+  double ws = c.omega_s0;
+  MapJacobian jac;
+  r.equilibrium = solve_fixed_point(c, z, ws, jac, opt.max_newton, opt.newton_tol, &r.newton_iterations, &r.residual);
+  if (!r.equilibrium || !z.allFinite()) {
+    r.cls = LinearClass::no_equilibrium;
+    r.equilibrium = false;
+    return r;
+  }
+  // The equilibrium state.
+  r.x = c.spec.x0;
+  double* xs = reinterpret_cast<double*>(&r.x);
+  for (int k = 0; k < c.lay.n; ++k) xs[c.lay.elem[k]] = z[k];
+  if (cfg.mode == ControlMode::dynamometer) r.x.plant.omega = op.speed;
+  // The speed the drive uses at this sample: the AFO integrator, or the
+  // NAFO's algebraic speed (what the next step's first line computes).
+  {
+    Block<double> b = make_block<double>({c.spec});
+    b.x = r.x;
+    lin_detail::step_once(b, c.cfg);
+    // drive_step writes the speed it used into obs.omega for the NAFO (held).
+    r.omega_hat = cfg.observer.kind == ObserverKind::afo ? r.x.obs.omega : b.x.obs.omega;
+    if (cfg.observer.kind == ObserverKind::nafo) r.x.obs.omega = r.omega_hat;
+  }
+  r.omega = r.x.plant.omega;
+  r.speed_bias = r.omega_hat - r.omega;
+  r.omega_s = ws;
+  r.torque = torque(c.spec.p.plant, r.x.plant.psi, r.x.plant.i);
+  const Vec2<double> e = r.x.obs.i - r.x.plant.i;
+  r.cross_err = cross_error(e, r.x.obs.psi);
+  r.s_omega = s_omega(e, r.x.obs.psi);
+  r.sign_arg = sign_rule_argument(c, r.x);
+
+  const MatX Jz = jac.J.leftCols(c.lay.n);
+  const MatX M = analysed_matrix(c, Jz, z, &r.invariance_residual);
+  lin_detail::fill_spectrum(r, M, c.cfg.Ts);
+
+  const EstimatorPoint ep = estimator_point(c, r);
+  const double g0 = adaptation_dc_gain(c.spec, c.cfg, ep);
+  r.dc_gain = g0;
+  r.dc_sign = g0 > 0 ? 1 : (g0 < 0 ? -1 : 0);
+
+  const bool sign_rule = cfg.observer.kf != KfMode::constant && cfg.observer.kf != KfMode::omega_hat;
+  if (sign_rule && std::fabs(r.sign_arg) <= std::max(opt.discontinuity_tol, c.spec.p.gains.hysteresis)) {
+    r.cls = LinearClass::discontinuity;
+  } else if (r.max_real > opt.tol) {
+    r.cls = LinearClass::unstable;
+  } else if (r.max_real < -opt.tol) {
+    r.cls = LinearClass::stable;
+  } else {
+    r.cls = LinearClass::marginal;
+  }
+  return r;
+}
+
+// ---- sweeps and criteria ------------------------------------------------------
+
+// One parameter of a sweep. Machine ratios act on the drive's model (the
+// plant stays nominal): Rs, Rr scale the resistances; Lm scales the
+// magnetizing inductance with the leakages kept; Lsigma scales both leakages.
+enum class SweepParam { speed, torque, k_c, c_alpha, c_psi, gamma, gamma1, filter_bw, Rs_ratio, Rr_ratio, Lm_ratio,
+                        Lsigma_ratio };
+
+inline void apply_sweep_param(InstanceSpec& s, DriveConfig& cfg, OperatingPoint& op, SweepParam p, double v) {
+  (void)cfg;
+  const MachineParams<double> nom = s.plant_machine;
+  MachineParams<double>& m = s.model_machine;
+  switch (p) {
+    case SweepParam::speed: op.speed = v; break;
+    case SweepParam::torque: op.torque = v; break;
+    case SweepParam::k_c: s.p.gains.k_c = v; break;
+    case SweepParam::c_alpha: s.p.gains.c_alpha = v; break;
+    case SweepParam::c_psi: s.p.gains.c_psi = v; break;
+    case SweepParam::gamma: s.p.gains.gamma = v; break;
+    case SweepParam::gamma1: s.p.gains.gamma1 = v; break;
+    case SweepParam::filter_bw: s.p.gains.filter_bw = v; break;
+    case SweepParam::Rs_ratio: m.Rs = v * nom.Rs; break;
+    case SweepParam::Rr_ratio: m.Rr = v * nom.Rr; break;
+    case SweepParam::Lm_ratio: {
+      const double ls = m.Ls - m.Lm, lr = m.Lr - m.Lm;
+      m.Lm = v * nom.Lm;
+      m.Ls = m.Lm + ls;
+      m.Lr = m.Lm + lr;
+      break;
+    }
+    case SweepParam::Lsigma_ratio:
+      m.Ls = m.Lm + v * (nom.Ls - nom.Lm);
+      m.Lr = m.Lm + v * (nom.Lr - nom.Lm);
+      break;
+  }
+}
+
+struct SweepPoint {
+  double value;
+  LinearResult r;
+};
+
+// Spectra (and every criterion) along one parameter; the other settings from
+// the spec, the config and the operating point.
+inline std::vector<SweepPoint> sweep(const InstanceSpec& spec, const DriveConfig& cfg, const OperatingPoint& op,
+                                     SweepParam p, const std::vector<double>& values, const LinearOptions& opt = {}) {
+  std::vector<SweepPoint> out;
+  out.reserve(values.size());
+  for (double v : values) {
+    InstanceSpec s = spec;
+    DriveConfig c = cfg;
+    OperatingPoint o = op;
+    apply_sweep_param(s, c, o, p, v);
+    out.push_back({v, linearize(s, c, o, opt)});
+  }
+  return out;
+}
+
+// A model error as ratios (model / plant), on the physically independent set.
+struct ModelError {
+  double Rs = 1, Rr = 1, Lm = 1, Lsigma = 1;
+};
+inline void apply_model_error(InstanceSpec& s, const ModelError& e) {
+  DriveConfig cfg;
+  OperatingPoint op;
+  s.model_machine = s.plant_machine;
+  apply_sweep_param(s, cfg, op, SweepParam::Rs_ratio, e.Rs);
+  apply_sweep_param(s, cfg, op, SweepParam::Rr_ratio, e.Rr);
+  apply_sweep_param(s, cfg, op, SweepParam::Lm_ratio, e.Lm);
+  apply_sweep_param(s, cfg, op, SweepParam::Lsigma_ratio, e.Lsigma);
+  s.p.control = [&] {
+    ControllerParams<double> c = s.p.control;
+    c.speed.limit = 0.9 * s.model_machine.Lr / s.model_machine.Lm;
+    return c;
+  }();
+}
+// The corners of a box of ratios (each parameter at 1 - d, 1 + d; d = 0 is
+// left out), plus the nominal point: 2^k + 1 model errors.
+inline std::vector<ModelError> tolerance_box(double dRs, double dRr, double dLm, double dLsigma) {
+  std::vector<ModelError> out{ModelError{}};
+  const double d[4] = {dRs, dRr, dLm, dLsigma};
+  for (int mask = 0; mask < 16; ++mask) {
+    bool skip = false;
+    double f[4];
+    for (int k = 0; k < 4; ++k) {
+      const bool hi = (mask >> k) & 1;
+      if (d[k] == 0 && hi) skip = true;
+      f[k] = 1 + (hi ? d[k] : -d[k]);
+    }
+    if (!skip) out.push_back({f[0], f[1], f[2], f[3]});
+  }
+  return out;
+}
+
+// The headline number: the smallest |omega_s| at which the torque (rated
+// regenerating: -0.74 p.u.) is held stably for every model error of the
+// set. Scans `speeds` (regenerating side: speed * torque < 0), from high to
+// low |speed|; the boundary is the last speed before the first cell where
+// some error is not stable (unstable, marginal, no equilibrium or on a
+// discontinuity). Returns the |omega_s| there (plant nominal, so omega_s
+// depends on the speed only).
+struct Headline {
+  bool found = false;        // false: unstable already at the highest speed scanned
+  double speed = 0;          // the lowest stable speed of the scan
+  double omega_s = 0;        // its synchronous frequency
+  double first_failure = 0;  // the speed just below, where some error fails
+  int cells = 0;
+};
+inline Headline headline_min_omega_s(const InstanceSpec& spec, const DriveConfig& cfg, double torque_pu,
+                                     std::vector<double> speeds, const std::vector<ModelError>& errors,
+                                     const LinearOptions& opt = {}) {
+  std::sort(speeds.begin(), speeds.end(), [](double a, double b) { return std::fabs(a) > std::fabs(b); });
+  Headline h;
+  for (double w : speeds) {
+    bool all_stable = true;
+    for (const ModelError& e : errors) {
+      InstanceSpec s = spec;
+      apply_model_error(s, e);
+      const LinearResult r = linearize(s, cfg, {w, torque_pu}, opt);
+      ++h.cells;
+      if (r.cls != LinearClass::stable) {
+        all_stable = false;
+        break;
+      }
+      if (!h.found || std::fabs(w) <= std::fabs(h.speed)) h.omega_s = r.omega_s;
+    }
+    if (!all_stable) {
+      h.first_failure = w;
+      break;
+    }
+    h.found = true;
+    h.speed = w;
+  }
+  return h;
+}
+
+}  // namespace imr
