@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "kernels/controller.h"
+#include "kernels/dual.h"
 #include "kernels/metrics.h"
 #include "kernels/nonideal.h"
 #include "kernels/observer.h"

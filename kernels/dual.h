@@ -83,8 +83,17 @@ template <int N>
 inline void lane_set(Dual<N>& x, int, const Dual<N>& v) {
   x = v;
 }
+template <int N>
+inline void lane_set(Dual<N>& x, int, double v) {
+  x = Dual<N>(v);
+}
 template <class L>
-  requires std::is_same_v<L, Dual<L::D::size()>>
+inline constexpr bool is_dual_v = false;
+template <int N>
+inline constexpr bool is_dual_v<Dual<N>> = true;
+
+template <class L>
+  requires is_dual_v<L>
 inline L uniform_from_bits(std::uint64_t bits) {
   return L(uniform_from_bits<double>(bits));
 }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "kernels/dual.h"
 #include "kernels/lane.h"
 
 namespace imr {
