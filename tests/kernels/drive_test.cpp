@@ -7,6 +7,7 @@
 #include <ostream>
 
 #include "kernels/instance.h"
+#include "kernels/trace.h"
 #include "tests/kernels/equilibrium.h"
 
 namespace imr {
@@ -132,6 +133,31 @@ TEST(SensorlessMotoring, LiteralEq49SignLosesTheNafo) {
   set_window(cfg, steps, 0.2);
   run_block(b, cfg, 0, steps);
   EXPECT_TRUE(is_unstable(lane_metrics(b, 0, cfg, steps, OutcomeThresholds{}).outcome));
+}
+
+}  // namespace
+}  // namespace imr
+
+namespace imr {
+namespace {
+
+TEST(Trace, RecordsTheChosenLaneDecimated) {
+  DriveConfig cfg;
+  std::vector<InstanceSpec> specs;
+  for (double w : {0.2, 0.6}) {
+    InstanceSpec s = paper_instance();
+    start_at_operating_point(s, w, 0.3, 0.02, 0.02);
+    prepare(s, cfg.Ts);
+    specs.push_back(s);
+  }
+  Block<Simd<double, 8>> b = make_block<Simd<double, 8>>(specs);
+  TraceRecorder rec(1, 10, 1000);
+  run_block(b, cfg, 0, 1000, rec);
+  ASSERT_EQ(rec.rows.size(), 100u);
+  EXPECT_DOUBLE_EQ(rec.rows[3].t, 30 * cfg.Ts);
+  EXPECT_DOUBLE_EQ(rec.rows[0].omega, 0.6);  // lane 1, not lane 0
+  EXPECT_NEAR(rec.rows[0].omega_hat, 0.62, 1e-12);
+  EXPECT_NEAR(rec.rows.back().omega_hat, 0.6, 0.01);
 }
 
 }  // namespace
