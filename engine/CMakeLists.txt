@@ -1,1 +1,49 @@
-# engine: filled in by its issue
+# The engine: studies -> samples -> blocks -> maps -> files, and the imrobust CLI.
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# studies/default.toml is the built-in study: embedded at configure time so
+# `imrobust run` without a file runs exactly that file.
+set(IMROBUST_DEFAULT_STUDY ${PROJECT_SOURCE_DIR}/studies/default.toml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${IMROBUST_DEFAULT_STUDY})
+file(READ ${IMROBUST_DEFAULT_STUDY} IMROBUST_DEFAULT_STUDY_TEXT)
+configure_file(default_study.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp @ONLY)
+
+add_library(imrobust_engine STATIC
+  study.cpp
+  samples.cpp
+  run.cpp
+  run_f64x16.cpp
+  run_f64x8.cpp
+  run_f64x1.cpp
+  run_f32x32.cpp
+  run_f32x16.cpp
+  run_f32x1.cpp
+  progress.cpp
+  map.cpp
+  output.cpp
+  commands.cpp
+  simulate.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp
+)
+target_include_directories(imrobust_engine PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(imrobust_engine PUBLIC imrobust_kernels TBB::tbb nlohmann_json::nlohmann_json)
+target_compile_definitions(imrobust_engine PRIVATE
+  IMROBUST_VERSION="${PROJECT_VERSION}"
+  IMROBUST_FLAGS_STRING="${IMROBUST_FLAGS_STRING}")
+
+# GCC 12 warns inside its own AVX-512 intrinsics for stdx::simd masked
+# operations; the noise hides real warnings of the engine.
+set_source_files_properties(
+  run_f64x16.cpp run_f64x8.cpp run_f64x1.cpp run_f32x32.cpp run_f32x16.cpp run_f32x1.cpp simulate.cpp
+  PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+
+if(TARGET imrobust_plots)
+  target_sources(imrobust_engine PRIVATE render.cpp)
+  target_link_libraries(imrobust_engine PRIVATE imrobust_plots)
+else()
+  target_sources(imrobust_engine PRIVATE render_none.cpp)
+endif()
+
+add_executable(imrobust main.cpp)
+target_link_libraries(imrobust PRIVATE imrobust_engine CLI11::CLI11)

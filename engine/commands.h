@@ -1,0 +1,39 @@
+// The imrobust commands as functions returning the contract's exit status:
+// 0 done, 1 failure while running, 2 bad usage or bad study, 130 interrupted.
+#pragma once
+
+#include <atomic>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace imr::engine {
+
+inline constexpr int kExitOk = 0, kExitFailure = 1, kExitBadInput = 2, kExitInterrupted = 130;
+
+struct RunArgs {
+  std::string study;  // empty: the built-in default study
+  std::string out;    // empty: out/<study name>
+  int threads = 0;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  bool render = true;
+};
+int run_command(const RunArgs& a, const std::atomic<bool>* stop);
+
+int validate_command(const std::string& study, const std::vector<std::string>& sets);
+
+struct SimulateArgs {
+  std::string study;
+  double speed = 0, torque = 0;
+  std::optional<int> sample;
+  std::string out;  // empty: out/<study name>/simulate
+  std::vector<std::string> sets;
+  bool quiet = false;
+};
+int simulate_command(const SimulateArgs& a);
+
+// Redraws every PNG of a result directory from its CSV files.
+int render_command(const std::string& dir);
+
+}  // namespace imr::engine

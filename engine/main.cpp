@@ -1,0 +1,78 @@
+// imrobust: the command line (CLI11). Usage errors exit 2, like bad studies.
+#include <csignal>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "engine/commands.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_interrupt(int) {
+  // First Ctrl-C: finish the running blocks and write what is done; a second one kills.
+  g_stop.store(true);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace imr::engine;
+  CLI::App app{"imrobust: Monte-Carlo robustness maps for sensorless induction-machine drives"};
+  app.require_subcommand(1);
+
+  RunArgs run;
+  CLI::App* run_cmd = app.add_subcommand("run", "run a study (the built-in default study without STUDY)");
+  run_cmd->add_option("study", run.study, "study file (TOML)");
+  run_cmd->add_option("--out", run.out, "output directory (default out/<study name>)");
+  run_cmd->add_option("--threads", run.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 4096));
+  run_cmd->add_option("--set", run.sets, "override a study key: KEY=VALUE with a TOML value")->take_all();
+  run_cmd->add_flag("--quiet", run.quiet, "no progress on stderr");
+  bool no_render = false;
+  run_cmd->add_flag("--no-render", no_render, "do not draw the PNG images");
+
+  std::string validate_study;
+  std::vector<std::string> validate_sets;
+  CLI::App* validate_cmd = app.add_subcommand("validate", "check a study file without running it");
+  validate_cmd->add_option("study", validate_study, "study file (TOML)")->required();
+  validate_cmd->add_option("--set", validate_sets, "override a study key: KEY=VALUE")->take_all();
+
+  SimulateArgs sim;
+  int sample = -1;
+  CLI::App* sim_cmd = app.add_subcommand("simulate", "one cell with time traces (trace.csv)");
+  sim_cmd->add_option("study", sim.study, "study file (TOML)")->required();
+  sim_cmd->add_option("--speed", sim.speed, "rotor speed of the cell (p.u.)")->required();
+  sim_cmd->add_option("--torque", sim.torque, "torque of the cell (p.u.)")->required();
+  sim_cmd->add_option("--sample", sample, "only this sample (default: all)")->check(CLI::NonNegativeNumber);
+  sim_cmd->add_option("--out", sim.out, "output directory (default out/<study name>/simulate)");
+  sim_cmd->add_option("--set", sim.sets, "override a study key: KEY=VALUE")->take_all();
+  sim_cmd->add_flag("--quiet", sim.quiet, "no messages on stderr");
+
+  std::string render_dir;
+  CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
+  render_cmd->add_option("dir", render_dir, "result directory")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitBadInput;
+  }
+
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
+  if (*run_cmd) {
+    run.render = !no_render;
+    return run_command(run, &g_stop);
+  }
+  if (*validate_cmd) return validate_command(validate_study, validate_sets);
+  if (*sim_cmd) {
+    if (sample >= 0) sim.sample = sample;
+    return simulate_command(sim);
+  }
+  if (*render_cmd) return render_command(render_dir);
+  return kExitBadInput;
+}

@@ -1,0 +1,195 @@
+#include "engine/map.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+namespace imr::engine {
+
+std::string number_text(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  if (x == 0) return "0";  // no "-0"
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+
+void wilson95(int k, int n, double& lo, double& hi) {
+  if (n <= 0) {
+    lo = 0, hi = 1;
+    return;
+  }
+  const double z = 1.959963984540054, p = double(k) / n, z2n = z * z / n;
+  const double centre = (p + z2n / 2) / (1 + z2n);
+  const double half = z / (1 + z2n) * std::sqrt(p * (1 - p) / n + z2n / (4.0 * n));
+  lo = std::max(0.0, centre - half);
+  hi = std::min(1.0, centre + half);
+}
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double mean(const std::vector<double>& v) {
+  if (v.empty()) return kNaN;
+  double s = 0;
+  for (double x : v) s += x;
+  return s / double(v.size());
+}
+double percentile(std::vector<double> v, double q) {  // nearest rank
+  if (v.empty()) return kNaN;
+  std::sort(v.begin(), v.end());
+  const std::size_t rank = std::size_t(std::ceil(q * double(v.size())));
+  return v[std::min(v.size() - 1, rank > 0 ? rank - 1 : 0)];
+}
+
+double final_value(const std::vector<ProfilePoint>& shape) { return shape.empty() ? 1.0 : shape.back().v; }
+
+// Plant rotor resistance of a sample, for the synchronous frequency.
+double plant_Rr(const Study& st, const SampleDraw& d) {
+  if (st.perturb_model) return st.machine.Rr;
+  return st.machine.Rr * d.q[int(Quantity::Rr)] * (1 + st.copper_alpha * d.q[int(Quantity::temperature)]);
+}
+
+bool feasible(const Study& st, const Cell& cell, const InstanceResult& r) {
+  if (!r.done) return false;
+  if (std::isfinite(r.m.decided_at) && r.m.outcome == Outcome::diverged && r.m.decided_at < double(st.steps) * st.base_config.Ts)
+    return false;  // the plant itself went non-finite
+  if (r.m.limit_fraction > st.thresholds.limit_fraction) return false;
+  if (st.mode == ControlMode::dynamometer)
+    return std::fabs(r.te - cell.torque * final_value(st.torque_shape)) <= st.feasible_torque;
+  return std::fabs(r.speed_true - cell.omega * final_value(st.speed_shape)) <= st.feasible_speed;
+}
+
+}  // namespace
+
+std::vector<CellSummary> summarize(const Study& st, const RunResult& run) {
+  std::vector<CellSummary> rows;
+  const std::size_t n_cells = run.cells.size(), n_samples = std::size_t(st.samples);
+  for (std::size_t o = 0; o < st.observers.size(); ++o) {
+    for (std::size_t c = 0; c < n_cells; ++c) {
+      const Cell& cell = run.cells[c];
+      bool complete = run.sensored[c].done;
+      for (std::size_t s = 0; s < n_samples && complete; ++s)
+        complete = run.sensorless[slot_index(st, n_cells, o, c, s)].done;
+      if (!complete) continue;
+      CellSummary r;
+      r.observer = st.observers[o].label;
+      r.speed = cell.speed_given;
+      r.torque = cell.torque;
+      r.omega = cell.omega;
+      r.samples = int(n_samples);
+      std::vector<double> err_ss, ripple, signed_err, torque_err, flux_err, growth, speed_true, omega_s;
+      for (std::size_t s = 0; s < n_samples; ++s) {
+        const InstanceResult& x = run.sensorless[slot_index(st, n_cells, o, c, s)];
+        ++r.outcome_count[int(x.m.outcome)];
+        growth.push_back(x.m.growth_rate);
+        if (is_unstable(x.m.outcome)) ++r.unstable;
+        // A diverged lane froze early: its window statistics are truncated.
+        if (x.m.outcome != Outcome::diverged) {
+          err_ss.push_back(x.m.speed_err_max);
+          ripple.push_back(x.m.te_ripple);
+          signed_err.push_back(x.m.speed_err_mean);
+          torque_err.push_back(x.m.torque_err_mean);
+          flux_err.push_back(x.m.flux_angle_err);
+        }
+        if (!is_unstable(x.m.outcome) && x.psi_sq > 0) {
+          speed_true.push_back(x.speed_true);
+          omega_s.push_back(x.speed_true + plant_Rr(st, run.samples[s]) * x.te / x.psi_sq);
+        }
+      }
+      r.p_unstable = double(r.unstable) / double(r.samples);
+      wilson95(r.unstable, r.samples, r.p_lo, r.p_hi);
+      r.err_ss_mean = mean(err_ss);
+      r.err_ss_p95 = percentile(err_ss, 0.95);
+      r.err_ss_max = err_ss.empty() ? kNaN : *std::max_element(err_ss.begin(), err_ss.end());
+      r.te_ripple_mean = mean(ripple);
+      r.err_signed_mean = mean(signed_err);
+      r.torque_err_mean = mean(torque_err);
+      r.flux_angle_err_mean = mean(flux_err);
+      r.growth_median = percentile(growth, 0.5);
+      r.speed_true = mean(speed_true);
+      r.omega_s = mean(omega_s);
+      r.feasible = feasible(st, cell, run.sensored[c]);
+      rows.push_back(std::move(r));
+    }
+  }
+  return rows;
+}
+
+const std::vector<std::string>& map_columns() {
+  static const std::vector<std::string> cols = {
+      "speed", "torque", "samples", "unstable", "p_unstable", "err_ss_mean", "err_ss_p95", "err_ss_max",
+      "te_ripple_mean", "observer", "omega", "p_unstable_lo", "p_unstable_hi", "converged", "biased", "oscillating",
+      "limit", "diverged", "err_signed_mean", "torque_err_mean", "flux_angle_err_mean", "growth_median",
+      "speed_true", "omega_s", "feasible"};
+  return cols;
+}
+
+static std::string header(const std::vector<std::string>& cols) {
+  std::string s;
+  for (std::size_t k = 0; k < cols.size(); ++k) s += (k ? "," : "") + cols[k];
+  return s + "\n";
+}
+
+std::string map_csv(const std::vector<CellSummary>& rows) {
+  std::string s = header(map_columns());
+  for (const CellSummary& r : rows) {
+    const auto n = number_text;
+    s += n(r.speed) + "," + n(r.torque) + "," + std::to_string(r.samples) + "," + std::to_string(r.unstable) + "," +
+         n(r.p_unstable) + "," + n(r.err_ss_mean) + "," + n(r.err_ss_p95) + "," + n(r.err_ss_max) + "," +
+         n(r.te_ripple_mean) + "," + r.observer + "," + n(r.omega) + "," + n(r.p_lo) + "," + n(r.p_hi);
+    for (int k = 0; k < kOutcomeCount; ++k) s += "," + std::to_string(r.outcome_count[k]);
+    s += "," + n(r.err_signed_mean) + "," + n(r.torque_err_mean) + "," + n(r.flux_angle_err_mean) + "," +
+         n(r.growth_median) + "," + n(r.speed_true) + "," + n(r.omega_s) + "," + (r.feasible ? "1" : "0") + "\n";
+  }
+  return s;
+}
+
+std::string samples_csv(const Study& st, const std::vector<SampleDraw>& samples) {
+  std::vector<std::string> cols{"sample"};
+  for (int q = 0; q < kQuantityCount; ++q) {
+    std::string k = quantity_key(Quantity(q));
+    std::replace(k.begin(), k.end(), '.', '_');
+    cols.push_back(is_ratio_quantity(Quantity(q)) ? k + "_ratio" : k);
+  }
+  std::string s = header(cols);
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    s += std::to_string(k);
+    for (int q = 0; q < kQuantityCount; ++q) {
+      double v = samples[k].q[q];
+      // Reported as model/plant, whichever side was perturbed.
+      if (is_ratio_quantity(Quantity(q)) && !st.perturb_model) v = 1 / v;
+      s += "," + number_text(v);
+    }
+    s += "\n";
+  }
+  return s;
+}
+
+std::string instances_csv(const Study& st, const RunResult& run) {
+  std::string s = header({"observer", "cell", "speed", "torque", "sample", "outcome", "decided_at", "speed_err_mean",
+                          "speed_err_max", "speed_err_pp", "growth_rate", "torque_err_mean", "flux_angle_err",
+                          "te_mean", "te_ripple", "limit_fraction", "final_error", "speed_true"});
+  const std::size_t n_cells = run.cells.size();
+  auto row = [&](const std::string& label, std::size_t c, const std::string& sample, const InstanceResult& x) {
+    if (!x.done) return;
+    const auto n = number_text;
+    const LaneMetrics& m = x.m;
+    s += label + "," + std::to_string(c) + "," + n(run.cells[c].speed_given) + "," + n(run.cells[c].torque) + "," +
+         sample + "," + outcome_name(m.outcome) + "," + n(m.decided_at / st.omega_base) + "," + n(m.speed_err_mean) +
+         "," + n(m.speed_err_max) + "," + n(m.speed_err_pp) + "," + n(m.growth_rate) + "," + n(m.torque_err_mean) +
+         "," + n(m.flux_angle_err) + "," + n(m.te_mean) + "," + n(m.te_ripple) + "," + n(m.limit_fraction) + "," +
+         n(m.final_error) + "," + n(x.speed_true) + "\n";
+  };
+  for (std::size_t o = 0; o < st.observers.size(); ++o)
+    for (std::size_t c = 0; c < n_cells; ++c)
+      for (std::size_t smp = 0; smp < std::size_t(st.samples); ++smp)
+        row(st.observers[o].label, c, std::to_string(smp), run.sensorless[slot_index(st, n_cells, o, c, smp)]);
+  for (std::size_t c = 0; c < n_cells; ++c) row("sensored", c, "nominal", run.sensored[c]);
+  return s;
+}
+
+}  // namespace imr::engine

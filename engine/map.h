@@ -1,0 +1,40 @@
+// Per-instance results -> per-cell statistics, each cell reduced in sample
+// order (never in completion order), so the numbers do not depend on threads.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "engine/run.h"
+
+namespace imr::engine {
+
+struct CellSummary {
+  std::string observer;
+  double speed = 0, torque = 0, omega = 0;
+  int samples = 0, unstable = 0;
+  int outcome_count[kOutcomeCount] = {};
+  double p_unstable = 0, p_lo = 0, p_hi = 0;
+  double err_ss_mean = 0, err_ss_p95 = 0, err_ss_max = 0;  // of each sample's max |omega_hat - omega| in the window
+  double te_ripple_mean = 0;
+  double err_signed_mean = 0, torque_err_mean = 0, flux_angle_err_mean = 0, growth_median = 0;
+  double speed_true = 0, omega_s = 0;
+  bool feasible = true;
+};
+
+// One summary per (observer, cell) whose instances all finished, observer-major.
+std::vector<CellSummary> summarize(const Study& st, const RunResult& run);
+
+// Wilson score interval for k successes out of n at 95%.
+void wilson95(int k, int n, double& lo, double& hi);
+
+// The columns of map.csv: the contract's first, in its order.
+const std::vector<std::string>& map_columns();
+std::string map_csv(const std::vector<CellSummary>& rows);
+std::string samples_csv(const Study& st, const std::vector<SampleDraw>& samples);
+std::string instances_csv(const Study& st, const RunResult& run);
+
+// Shortest round-trip text of a double ("nan" for NaN): same bytes everywhere.
+std::string number_text(double x);
+
+}  // namespace imr::engine

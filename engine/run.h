@@ -1,0 +1,75 @@
+// Samples -> blocks of W lanes -> kernel -> one result slot per instance.
+// The only place that knows about threads.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "engine/samples.h"
+
+namespace imr::engine {
+
+// One instance's outcome, plus window means the kernel's metrics do not keep
+// (true speed, |psi|^2 and torque of the plant, from the trace sink).
+struct InstanceResult {
+  LaneMetrics m;
+  double speed_true = 0, psi_sq = 0, te = 0;
+  bool done = false;
+};
+
+// Blocks are uniform in their DriveConfig, so instances are grouped by
+// observer (and the sensored runs form a group of their own).
+struct WorkGroup {
+  DriveConfig config;
+  std::vector<std::size_t> slots;  // result slots, in order
+};
+
+struct WorkPlan {
+  std::vector<WorkGroup> groups;
+  std::function<InstanceSpec(std::size_t slot)> spec_of;
+  std::function<void(std::size_t slot)> on_done;  // after a slot's result is stored (any thread)
+  long steps = 0;
+  OutcomeThresholds thresholds;
+  std::vector<InstanceResult>* results = nullptr;
+  const std::atomic<bool>* stop = nullptr;       // checked before each block
+  std::atomic<long long>* steps_executed = nullptr;
+};
+
+// Runs every block of the plan on lane type L (one instantiation per
+// supported width, in its own translation unit).
+template <class L>
+void execute_plan(const WorkPlan& plan);
+
+// Dispatch on the study's precision and lane width.
+void execute_plan(const WorkPlan& plan, Precision precision, int lanes);
+std::string lane_type_name(Precision precision, int lanes);
+
+// Everything a run produces before it is reduced into maps.
+struct RunResult {
+  std::vector<Cell> cells;
+  std::vector<SampleDraw> samples;
+  std::vector<InstanceResult> sensorless;  // slot (observer * cells + cell) * samples + sample
+  std::vector<InstanceResult> sensored;    // slot cell
+  double wall_seconds = 0;
+  long long steps_executed = 0;
+  int threads = 0;
+  bool interrupted = false;
+};
+
+struct RunOptions {
+  int threads = 0;        // 0: all cores
+  bool quiet = false;
+  const std::atomic<bool>* stop = nullptr;
+};
+
+RunResult run_study(const Study& st, const RunOptions& opt);
+
+inline std::size_t slot_index(const Study& st, std::size_t n_cells, std::size_t observer, std::size_t cell,
+                              std::size_t sample) {
+  return (observer * n_cells + cell) * std::size_t(st.samples) + sample;
+}
+
+}  // namespace imr::engine

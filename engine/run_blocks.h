@@ -1,0 +1,74 @@
+// The block loop for one lane type; included only by the per-width
+// translation units (run_f64.cpp, run_f32.cpp) that instantiate it.
+#pragma once
+
+#include <memory>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "engine/run.h"
+
+namespace imr::engine {
+
+// Window means of plant signals, accumulated per lane by the kernel's trace
+// hook (it sees every sample; only those inside the metrics window count).
+template <class L>
+struct WindowMeans {
+  static constexpr bool enabled = true;
+  long window_start = 0;
+  L n{}, omega{}, psi_sq{}, te{};
+  template <class S>
+  [[gnu::always_inline]] void operator()(long step, const Signals<S>& s) {
+    if (step < window_start) return;
+    n = n + splat<L>(1.0);
+    omega = omega + s.omega;
+    psi_sq = psi_sq + s.psi_sq;
+    te = te + s.te;
+  }
+};
+
+template <class L>
+void execute_plan(const WorkPlan& plan) {
+  constexpr std::size_t W = std::size_t(width_v<L>);
+  struct Job {
+    std::size_t group, first, count;
+  };
+  std::vector<Job> jobs;
+  for (std::size_t g = 0; g < plan.groups.size(); ++g)
+    for (std::size_t k = 0; k < plan.groups[g].slots.size(); k += W)
+      jobs.push_back({g, k, std::min(W, plan.groups[g].slots.size() - k)});
+
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, jobs.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t j = r.begin(); j != r.end(); ++j) {
+      if (plan.stop && plan.stop->load(std::memory_order_relaxed)) return;
+      const Job& job = jobs[j];
+      const WorkGroup& grp = plan.groups[job.group];
+      auto block = std::make_unique<Block<L>>();
+      for (std::size_t lane = 0; lane < W; ++lane) {
+        // Missing lanes repeat the last instance; their results are dropped.
+        const std::size_t slot = grp.slots[job.first + std::min(lane, job.count - 1)];
+        load_lane(*block, int(lane), plan.spec_of(slot));
+      }
+      WindowMeans<L> means;
+      means.window_start = grp.config.window_start;
+      const long end = run_block(*block, grp.config, 0, plan.steps, means);
+      if (plan.steps_executed) *plan.steps_executed += (long long)(end) * (long long)(job.count);
+      for (std::size_t lane = 0; lane < job.count; ++lane) {
+        const std::size_t slot = grp.slots[job.first + lane];
+        InstanceResult& res = (*plan.results)[slot];
+        res.m = lane_metrics(*block, int(lane), grp.config, plan.steps, plan.thresholds);
+        const double n = double(lane_get(means.n, int(lane)));
+        if (n > 0) {
+          res.speed_true = double(lane_get(means.omega, int(lane))) / n;
+          res.psi_sq = double(lane_get(means.psi_sq, int(lane))) / n;
+          res.te = double(lane_get(means.te, int(lane))) / n;
+        }
+        res.done = true;
+        if (plan.on_done) plan.on_done(slot);
+      }
+    }
+  });
+}
+
+}  // namespace imr::engine

@@ -1,0 +1,101 @@
+// `imrobust simulate`: one cell, its samples (or one), every observer, with
+// the time series of the paper's figures written to trace.csv.
+#include <filesystem>
+#include <iostream>
+
+#include "engine/commands.h"
+#include "engine/map.h"
+#include "engine/output.h"
+#include "engine/samples.h"
+
+namespace imr::engine {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Collects every `every`-th sample of one scalar lane as CSV rows.
+struct TraceRows {
+  static constexpr bool enabled = true;
+  std::string prefix;  // "observer,sample,"
+  double time_scale = 1;
+  int every = 1;
+  std::string* out = nullptr;
+  void operator()(long step, const Signals<double>& s) {
+    if (step % every != 0) return;
+    const auto n = number_text;
+    *out += prefix + n(s.t * time_scale) + "," + n(s.omega) + "," + n(s.omega_hat) + "," + n(s.omega_ref) + "," +
+            n(s.te) + "," + n(s.te_hat) + "," + n(s.s_omega) + "," + n(s.s_filt) + "," + n(s.psi_sq) + "," +
+            n(s.psi_hat_sq) + "," + n(s.i_err.a) + "," + n(s.i_err.b) + "," + n(s.u.a) + "," + n(s.u.b) + "\n";
+  }
+};
+
+}  // namespace
+
+int simulate_command(const SimulateArgs& a) {
+  std::vector<std::string> sets = a.sets;
+  // The cell is given on the command line: a one-cell grid, validated like any override.
+  sets.push_back("grid.speed=[" + number_text(a.speed) + "]");
+  sets.push_back("grid.torque=[" + number_text(a.torque) + "]");
+  Study st;
+  try {
+    st = a.study.empty() ? load_study("<built-in default.toml>", sets, default_study_text()) : load_study(a.study, sets);
+  } catch (const StudyError& e) {
+    for (const StudyIssue& i : e.issues) std::cerr << i.text() << "\n";
+    return kExitBadInput;
+  }
+  if (a.sample && (*a.sample < 0 || *a.sample >= st.samples)) {
+    std::cerr << "imrobust: --sample " << *a.sample << " is outside 0.." << st.samples - 1 << "\n";
+    return kExitBadInput;
+  }
+  try {
+    const fs::path dir = a.out.empty() ? fs::path("out") / st.name / "simulate" : fs::path(a.out);
+    fs::create_directories(dir);
+    RunResult run;
+    run.cells = make_cells(st);
+    run.samples = draw_samples(st);
+    const Cell& cell = run.cells.front();
+    const std::size_t n_samples = std::size_t(st.samples);
+    run.sensorless.resize(st.observers.size() * n_samples);
+    run.sensored.resize(1);
+    std::string trace =
+        "observer,sample,t,omega,omega_hat,omega_ref,te,te_hat,s_omega,s_filt,psi_sq,psi_hat_sq,i_err_a,i_err_b,u_a,"
+        "u_b\n";
+    const auto t0 = std::chrono::steady_clock::now();
+    auto simulate_one = [&](const DriveConfig& cfg, const InstanceSpec& spec, const std::string& label,
+                            const std::string& sample, InstanceResult& res) {
+      Block<double> blk{};
+      load_lane(blk, 0, spec);
+      TraceRows sink{label + "," + sample + ",", 1.0 / st.omega_base, st.trace_every, &trace};
+      const long end = run_block(blk, cfg, 0, st.steps, sink);
+      run.steps_executed += end;
+      res.m = lane_metrics(blk, 0, cfg, st.steps, st.thresholds);
+      res.done = true;
+    };
+    for (std::size_t o = 0; o < st.observers.size(); ++o) {
+      const DriveConfig cfg = block_config(st, st.observers[o]);
+      for (std::size_t s = 0; s < n_samples; ++s) {
+        if (a.sample && std::size_t(*a.sample) != s) continue;
+        simulate_one(cfg, make_instance(st, cell, 0, run.samples[s], s, st.observers[o]), st.observers[o].label,
+                     std::to_string(s), run.sensorless[o * n_samples + s]);
+      }
+    }
+    simulate_one(sensored_config(st), make_sensored_instance(st, cell, 0), "sensored", "nominal", run.sensored[0]);
+    run.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run.threads = 1;
+    write_atomically(dir / "trace.csv", trace);
+    write_atomically(dir / "instances.csv", instances_csv(st, run));
+    nlohmann::json manifest = run_manifest(st, run, "simulate", {"trace.csv", "instances.csv", "manifest.json"});
+    manifest["simulate"] = {{"speed", a.speed}, {"torque", a.torque}, {"trace_every", st.trace_every}};
+    if (a.sample) manifest["simulate"]["sample"] = *a.sample;
+    manifest["build"]["lane_type"] = "double";  // traces run on the scalar reference lane
+    write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+    if (!a.quiet) std::cerr << "imrobust: wrote " << (dir / "trace.csv").string() << "\n";
+    return kExitOk;
+  } catch (const std::exception& e) {
+    std::cerr << "imrobust: error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
+
+}  // namespace imr::engine

@@ -1,0 +1,827 @@
+// Study loading: TOML (toml++) -> overrides -> validation -> Study.
+// Every accessor below both reads a key and records its resolved value, so
+// the manifest's copy of the study cannot drift from what was run.
+#include "engine/study.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+namespace imr::engine {
+
+using nlohmann::json;
+
+std::string StudyIssue::text() const {
+  std::ostringstream s;
+  s << source;
+  if (line > 0) s << ':' << line << ':' << column;
+  s << ": ";
+  if (!key.empty()) s << "key '" << key << "': ";
+  s << reason;
+  return s.str();
+}
+
+static std::string join_issues(const std::vector<StudyIssue>& all) {
+  std::string s;
+  for (const StudyIssue& i : all) s += i.text() + "\n";
+  return s;
+}
+
+StudyError::StudyError(std::vector<StudyIssue> all) : std::runtime_error(join_issues(all)), issues(std::move(all)) {}
+
+const char* quantity_key(Quantity q) {
+  static const char* names[] = {"Rs",
+                                "Rr",
+                                "Lm",
+                                "Lsigma_s",
+                                "Lsigma_r",
+                                "J",
+                                "temperature",
+                                "inverter.dead_voltage",
+                                "inverter.compensation",
+                                "inverter.threshold",
+                                "inverter.r_on",
+                                "inverter.dc_gain_error",
+                                "sensors.offset_a",
+                                "sensors.offset_b",
+                                "sensors.gain_a",
+                                "sensors.gain_b"};
+  return names[int(q)];
+}
+bool is_ratio_quantity(Quantity q) { return int(q) <= int(Quantity::J); }
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t sub = prev[j - 1] + (std::tolower(a[i - 1]) == std::tolower(b[j - 1]) ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string format_number(double x) {
+  std::ostringstream s;
+  s.precision(12);
+  s << x;
+  return s.str();
+}
+
+std::string type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    default: return "a date/time";
+  }
+}
+
+struct Range {
+  double lo = -kInf, hi = kInf;
+  bool lo_open = false, hi_open = false;
+  bool contains(double x) const {
+    return !std::isnan(x) && (lo_open ? x > lo : x >= lo) && (hi_open ? x < hi : x <= hi);
+  }
+  std::string describe() const {
+    std::string s;
+    if (lo > -kInf && hi < kInf)
+      return std::string("must be in ") + (lo_open ? "(" : "[") + format_number(lo) + ", " + format_number(hi) +
+             (hi_open ? ")" : "]");
+    if (lo > -kInf) return std::string("must be ") + (lo_open ? "> " : ">= ") + format_number(lo);
+    if (hi < kInf) return std::string("must be ") + (hi_open ? "< " : "<= ") + format_number(hi);
+    return "must be finite";
+  }
+};
+Range positive() { return {0, kInf, true, false}; }
+Range nonnegative() { return {0, kInf, false, false}; }
+Range between(double a, double b) { return {a, b, false, false}; }
+Range any_finite() { return {-kInf, kInf, false, false}; }
+
+struct Context {
+  std::vector<StudyIssue> issues;
+  std::string file;  // default source for nodes without one
+
+  StudyIssue locate(const toml::node* n, const std::string& key) const {
+    StudyIssue i;
+    i.source = file;
+    i.key = key;
+    if (n) {
+      const toml::source_region& r = n->source();
+      if (r.path) i.source = *r.path;
+      i.line = int(r.begin.line);
+      i.column = int(r.begin.column);
+    }
+    return i;
+  }
+  void add(const toml::node* n, const std::string& key, const std::string& reason) {
+    StudyIssue i = locate(n, key);
+    i.reason = reason;
+    issues.push_back(std::move(i));
+  }
+};
+
+// One table of the study: reads typed keys with defaults, records the
+// resolved values, and at the end reports keys nobody asked for.
+class Section {
+ public:
+  Section(Context& cx, const toml::table* table, std::string prefix, json& out)
+      : cx_(cx), table_(table), prefix_(std::move(prefix)), out_(out) {
+    if (!out_.is_object()) out_ = json::object();
+  }
+
+  std::string path(const std::string& key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
+  const toml::node* where() const { return table_; }
+  const toml::node* node(const std::string& key) {
+    known_.push_back(key);
+    return table_ ? table_->get(key) : nullptr;
+  }
+  bool has(const std::string& key) const { return table_ && table_->get(key); }
+  // Position to blame for a problem that involves this key (or the table).
+  const toml::node* blame(const std::string& key) const {
+    const toml::node* n = table_ ? table_->get(key) : nullptr;
+    return n ? n : table_;
+  }
+  void issue(const std::string& key, const std::string& reason) { cx_.add(blame(key), path(key), reason); }
+
+  double number(const std::string& key, double def, Range range) {
+    const toml::node* n = node(key);
+    double v = def;
+    if (n) {
+      if (!n->is_number()) {
+        cx_.add(n, path(key), "expected a number, got " + type_name(*n));
+      } else {
+        v = n->value<double>().value_or(def);
+        if (!std::isfinite(v) || !range.contains(v)) {
+          cx_.add(n, path(key), range.describe() + " (got " + format_number(v) + ")");
+          v = def;
+        }
+      }
+    }
+    out_[key] = v;
+    return v;
+  }
+  long long integer(const std::string& key, long long def, long long lo, long long hi) {
+    const toml::node* n = node(key);
+    long long v = def;
+    if (n) {
+      if (!n->is_integer()) {
+        cx_.add(n, path(key), "expected an integer, got " + type_name(*n));
+      } else {
+        v = n->value<long long>().value_or(def);
+        if (v < lo || v > hi) {
+          cx_.add(n, path(key), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "] (got " +
+                                    std::to_string(v) + ")");
+          v = def;
+        }
+      }
+    }
+    out_[key] = v;
+    return v;
+  }
+  bool boolean(const std::string& key, bool def) {
+    const toml::node* n = node(key);
+    bool v = def;
+    if (n) {
+      if (!n->is_boolean())
+        cx_.add(n, path(key), "expected true or false, got " + type_name(*n));
+      else
+        v = n->value<bool>().value_or(def);
+    }
+    out_[key] = v;
+    return v;
+  }
+  std::string string(const std::string& key, const std::string& def) {
+    const toml::node* n = node(key);
+    std::string v = def;
+    if (n) {
+      if (!n->is_string())
+        cx_.add(n, path(key), "expected a string, got " + type_name(*n));
+      else
+        v = n->value<std::string>().value_or(def);
+    }
+    out_[key] = v;
+    return v;
+  }
+  std::string choice(const std::string& key, const std::string& def, std::initializer_list<const char*> options) {
+    const toml::node* n = node(key);
+    std::string v = def;
+    if (n) {
+      if (!n->is_string()) {
+        cx_.add(n, path(key), "expected a string, got " + type_name(*n));
+      } else {
+        v = n->value<std::string>().value_or(def);
+        if (std::find(options.begin(), options.end(), v) == options.end()) {
+          std::string list;
+          for (const char* o : options) list += std::string(list.empty() ? "" : ", ") + '"' + o + '"';
+          cx_.add(n, path(key), "must be one of " + list + " (got \"" + v + "\")");
+          v = def;
+        }
+      }
+    }
+    out_[key] = v;
+    return v;
+  }
+  // A nested table; a missing one reads as empty (all defaults).
+  Section sub(const std::string& key) {
+    const toml::node* n = node(key);
+    const toml::table* t = nullptr;
+    if (n) {
+      if (n->is_table())
+        t = n->as_table();
+      else
+        cx_.add(n, path(key), "expected a table, got " + type_name(*n));
+    }
+    return Section(cx_, t, path(key), out_[key]);
+  }
+  // Keys present in the file that no accessor asked for.
+  void finish() {
+    if (!table_) return;
+    for (auto&& [k, v] : *table_) {
+      const std::string key(k.str());
+      if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
+      std::string best;
+      std::size_t best_d = 1000;
+      for (const std::string& cand : known_) {
+        const std::size_t d = edit_distance(key, cand);
+        if (d < best_d) best_d = d, best = cand;
+      }
+      std::string reason = "unknown key";
+      if (!best.empty() && best_d <= std::max<std::size_t>(2, key.size() / 3))
+        reason += "; did you mean '" + path(best) + "'?";
+      cx_.add(&v, path(key), reason);
+    }
+  }
+  json& out() { return out_; }
+  Context& context() { return cx_; }
+
+ private:
+  Context& cx_;
+  const toml::table* table_;
+  std::string prefix_;
+  json& out_;
+  std::vector<std::string> known_;
+};
+
+// ---- values with structure ---------------------------------------------------
+
+// A grid axis: a list of numbers, or { from, to, steps } (steps = point count).
+std::vector<double> read_axis(Section& s, const std::string& key, const std::vector<double>& def) {
+  const toml::node* n = s.node(key);
+  std::vector<double> v = def;
+  Context& cx = s.context();
+  const std::string path = s.path(key);
+  if (n) {
+    v.clear();
+    if (const toml::array* a = n->as_array()) {
+      for (const toml::node& e : *a) {
+        if (!e.is_number() || !std::isfinite(e.value<double>().value_or(NAN))) {
+          cx.add(&e, path, "every grid value must be a finite number, got " + type_name(e));
+          return def;
+        }
+        v.push_back(e.value<double>().value_or(0));
+      }
+      if (v.empty()) cx.add(n, path, "empty grid: give at least one value");
+    } else if (const toml::table* t = n->as_table()) {
+      json ignored;
+      Section g(cx, t, path, ignored);
+      const double from = g.number("from", 0, any_finite());
+      const double to = g.number("to", 0, any_finite());
+      const long long steps = g.integer("steps", 0, -(1ll << 40), 1ll << 40);
+      for (const char* req : {"from", "to", "steps"})
+        if (!t->get(req)) g.issue(req, "missing: a grid table needs from, to and steps");
+      g.finish();
+      if (steps < 1)
+        cx.add(t->get("steps") ? t->get("steps") : n, path + ".steps",
+               "empty grid: steps must be >= 1 (got " + std::to_string(steps) + ")");
+      else if (steps > 100000)
+        cx.add(t->get("steps"), path + ".steps", "absurd grid size (" + std::to_string(steps) + " > 100000 points)");
+      else
+        for (long long k = 0; k < steps; ++k)
+          v.push_back(steps == 1 ? from : from + (to - from) * double(k) / double(steps - 1));
+    } else {
+      cx.add(n, path, "expected a list of numbers or a table { from, to, steps }, got " + type_name(*n));
+      return def;
+    }
+  }
+  s.out()[key] = v;
+  return v;
+}
+
+// A profile shape: [[t_seconds, factor], ...], times non-decreasing.
+std::vector<ProfilePoint> read_shape(Section& s, const std::string& key, const std::vector<ProfilePoint>& def_s,
+                                     double omega_base) {
+  const toml::node* n = s.node(key);
+  Context& cx = s.context();
+  const std::string path = s.path(key);
+  std::vector<ProfilePoint> pts;
+  if (!n) {
+    json list = json::array();
+    for (const ProfilePoint& p : def_s) list.push_back({p.t, p.v});
+    s.out()[key] = list;
+    for (ProfilePoint p : def_s) pts.push_back({p.t * omega_base, p.v});
+    return pts;
+  }
+  const toml::array* a = n->as_array();
+  if (!a || a->empty()) {
+    cx.add(n, path, "expected a non-empty list of [time_s, factor] pairs");
+    return {{0, 1}};
+  }
+  if (a->size() > std::size_t(kKnots)) {
+    cx.add(n, path, "at most " + std::to_string(kKnots) + " points (got " + std::to_string(a->size()) + ")");
+    return {{0, 1}};
+  }
+  json list = json::array();
+  double last_t = -kInf;
+  for (const toml::node& e : *a) {
+    const toml::array* pair = e.as_array();
+    if (!pair || pair->size() != 2 || !(*pair)[0].is_number() || !(*pair)[1].is_number()) {
+      cx.add(&e, path, "each point must be [time_s, factor] with two numbers");
+      return {{0, 1}};
+    }
+    const double t = (*pair)[0].value<double>().value_or(0), v = (*pair)[1].value<double>().value_or(0);
+    if (!std::isfinite(t) || !std::isfinite(v) || t < 0 || t < last_t) {
+      cx.add(&e, path, "times must be finite, >= 0 and non-decreasing");
+      return {{0, 1}};
+    }
+    last_t = t;
+    list.push_back({t, v});
+    pts.push_back({t * omega_base, v});
+  }
+  s.out()[key] = list;
+  return pts;
+}
+
+// An uncertainty entry: a number (fixed) or a table with exactly one of
+// fixed / uniform / normal (with optional truncate) / list.
+Distribution read_distribution(Section& parent, const std::string& key, bool ratio) {
+  Distribution d;
+  const toml::node* n = parent.node(key);
+  Context& cx = parent.context();
+  const std::string path = parent.path(key);
+  json& out = parent.out()[key];
+  if (!n) {
+    out = "none";
+    return d;
+  }
+  if (n->is_number()) {
+    d.kind = Distribution::Kind::fixed;
+    d.value = n->value<double>().value_or(0);
+  } else if (const toml::table* t = n->as_table()) {
+    Section s(cx, t, path, out);
+    int given = 0;
+    for (const char* k : {"fixed", "uniform", "normal", "list"}) given += t->get(k) ? 1 : 0;
+    if (given != 1) {
+      cx.add(n, path, "give exactly one of fixed, uniform, normal or list");
+      s.finish();
+      return {};
+    }
+    if (t->get("fixed")) {
+      d.kind = Distribution::Kind::fixed;
+      d.value = s.number("fixed", ratio ? 1.0 : 0.0, any_finite());
+    } else if (t->get("uniform")) {
+      d.kind = Distribution::Kind::uniform;
+      d.spread = s.number("uniform", 0, ratio ? Range{0, 1, false, true} : nonnegative());
+    } else if (t->get("normal")) {
+      d.kind = Distribution::Kind::normal;
+      d.spread = s.number("normal", 0, nonnegative());
+      d.truncate = s.number("truncate", 3.0, positive());
+      if (ratio && d.spread * d.truncate >= 1.0)
+        s.issue("normal", "sigma * truncate must stay below 1 so the ratio stays positive (got " +
+                              format_number(d.spread * d.truncate) + ")");
+    } else {
+      d.kind = Distribution::Kind::list;
+      const toml::node* l = s.node("list");
+      const toml::array* a = l->as_array();
+      if (!a || a->empty()) {
+        cx.add(l, path + ".list", "expected a non-empty list of numbers");
+      } else {
+        for (const toml::node& e : *a) {
+          if (!e.is_number()) {
+            cx.add(&e, path + ".list", "expected a number, got " + type_name(e));
+            break;
+          }
+          d.values.push_back(e.value<double>().value_or(0));
+        }
+        s.out()["list"] = d.values;
+      }
+    }
+    s.finish();
+    out["kind"] = std::array<const char*, 5>{"none", "fixed", "uniform", "normal", "list"}[int(d.kind)];
+  } else {
+    cx.add(n, path, "expected a number or a table such as { uniform = 0.1 }, got " + type_name(*n));
+    return {};
+  }
+  auto check_ratio = [&](double r) {
+    if (ratio && !(r > 0)) cx.add(n, path, "a ratio must be > 0 (got " + format_number(r) + ")");
+  };
+  if (d.kind == Distribution::Kind::fixed) {
+    check_ratio(d.value);
+    if (n->is_number()) out = json{{"kind", "fixed"}, {"fixed", d.value}};
+  }
+  for (double v : d.values) check_ratio(v);
+  return d;
+}
+
+ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::string& default_label) {
+  ObserverChoice o = base;
+  ObserverGains<double>& g = o.gains;
+  ObserverConfig& c = o.config;
+  const std::string kind = s.choice("kind", c.kind == ObserverKind::afo ? "afo" : "nafo", {"afo", "nafo"});
+  c.kind = kind == "afo" ? ObserverKind::afo : ObserverKind::nafo;
+  g.gamma = s.number("gamma", g.gamma, positive());
+  g.gamma1 = s.number("gamma1", g.gamma1, nonnegative());
+  g.c_alpha = s.number("c_alpha", g.c_alpha, nonnegative());
+  g.c_psi = s.number("c_psi", g.c_psi, any_finite());
+  g.c_psi1 = s.number("c_psi1", g.c_psi1, any_finite());
+  g.k_c = s.number("k_c", g.k_c, nonnegative());
+  static const char* kf_names[] = {"const", "omega_hat", "sign_ref", "sign_hat", "eq49", "eq50"};
+  const std::string kf =
+      s.choice("k_f", kf_names[int(c.kf)], {"const", "omega_hat", "sign_ref", "sign_hat", "eq49", "eq50"});
+  c.kf = KfMode(std::find_if(std::begin(kf_names), std::end(kf_names), [&](const char* x) { return kf == x; }) -
+                std::begin(kf_names));
+  g.k_f_const = s.number("k_f_const", g.k_f_const, any_finite());
+  static const char* filter_names[] = {"none", "s_omega", "speed"};
+  const std::string filter = s.choice("filter", filter_names[int(c.filter)], {"none", "s_omega", "speed"});
+  c.filter = filter == "none" ? FilterPlace::none : filter == "s_omega" ? FilterPlace::s_omega : FilterPlace::speed;
+  if (c.filter == FilterPlace::speed && c.kind == ObserverKind::afo)
+    s.issue("filter", "\"speed\" filters the NAFO's algebraic speed; an AFO takes \"none\" or \"s_omega\"");
+  g.filter_bw = s.number("filter_bandwidth", g.filter_bw, positive());
+  g.hysteresis = s.number("hysteresis", g.hysteresis, nonnegative());
+  static const char* method_names[] = {"rk4", "euler", "exact_hold"};
+  const std::string method = s.choice("method", method_names[int(c.method)], {"rk4", "euler", "exact_hold"});
+  c.method = method == "rk4" ? ObserverMethod::rk4 : method == "euler" ? ObserverMethod::euler : ObserverMethod::exact_hold;
+  const std::string inputs =
+      s.choice("inputs", c.inputs == SpeedLawInputs::held ? "held" : "per_stage", {"held", "per_stage"});
+  c.inputs = inputs == "held" ? SpeedLawInputs::held : SpeedLawInputs::per_stage;
+  c.sgn_zero = s.number("sgn_zero", c.sgn_zero, between(-1, 1));
+  // The reading preset expands to the two sign options; explicit keys win.
+  o.reading = s.choice("reading", base.reading, {"working", "literal"});
+  const bool literal = o.reading == "literal";
+  c.nafo_sign = int(s.integer("nafo_sign", literal ? 1 : -1, -1, 1));
+  c.kf_rule_sign = int(s.integer("kf_rule_sign", literal ? -1 : 1, -1, 1));
+  for (const char* k : {"nafo_sign", "kf_rule_sign"})
+    if (s.has(k) && s.out()[k] == 0) s.issue(k, "must be -1 or +1");
+  o.label = s.string("label", default_label);
+  if ((s.has("label") || !default_label.empty()) && (o.label.empty() || o.label.find_first_of("/\\ ,\"") != std::string::npos))
+    s.issue("label", "a label names files and CSV rows: non-empty, without spaces, commas, quotes or slashes");
+  return o;
+}
+
+}  // namespace
+
+// ---- the whole study -------------------------------------------------------------
+
+namespace {
+
+void merge_override(toml::table& into, toml::table&& from, Context& cx, const std::string& prefix) {
+  for (auto&& [k, v] : from) {
+    const std::string key(k.str());
+    const std::string path = prefix.empty() ? key : prefix + "." + key;
+    toml::node* existing = into.get(key);
+    if (v.is_table() && existing && existing->is_table()) {
+      merge_override(*existing->as_table(), std::move(*v.as_table()), cx, path);
+    } else if (v.is_table() && existing && !existing->is_table() && !existing->is_array()) {
+      cx.add(&v, path, "cannot override: the study has a value, not a table, here");
+    } else {
+      v.visit([&](auto&& concrete) { into.insert_or_assign(key, std::move(concrete)); });
+    }
+  }
+}
+
+}  // namespace
+
+Study load_study(const std::string& path, const std::vector<std::string>& overrides,
+                 const std::optional<std::string>& text) {
+  Context cx;
+  cx.file = path;
+  Study st;
+  st.source = path;
+
+  toml::table root;
+  try {
+    if (text) {
+      root = toml::parse(*text, path);
+    } else {
+      std::ifstream in(path, std::ios::binary);
+      if (!in) throw StudyError({StudyIssue{path, 0, 0, "", "cannot open the study file"}});
+      std::stringstream buf;
+      buf << in.rdbuf();
+      root = toml::parse(buf.str(), path);
+    }
+  } catch (const toml::parse_error& e) {
+    const toml::source_region& r = e.source();
+    throw StudyError({StudyIssue{r.path ? *r.path : path, int(r.begin.line), int(r.begin.column), "",
+                                 "TOML syntax error: " + std::string(e.description())}});
+  }
+
+  // --set KEY=VALUE: parsed as the TOML line `KEY = VALUE`, so dotted keys and
+  // every TOML value type work, and each value keeps its own source region.
+  st.overrides = json::array();
+  for (std::size_t k = 0; k < overrides.size(); ++k) {
+    const std::string& o = overrides[k];
+    const std::string src = "--set[" + std::to_string(k + 1) + "]";
+    st.overrides.push_back(o);
+    const std::size_t eq = o.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      cx.issues.push_back({src, 1, 1, "", "expected KEY=VALUE, got '" + o + "'"});
+      continue;
+    }
+    try {
+      toml::table t = toml::parse(o.substr(0, eq) + " = " + o.substr(eq + 1), src);
+      merge_override(root, std::move(t), cx, "");
+    } catch (const toml::parse_error& e) {
+      cx.issues.push_back({src, 1, int(e.source().begin.column), o.substr(0, eq),
+                           "not a TOML value: " + std::string(e.description()) +
+                               " (strings need quotes: --set observer.kind='\"nafo\"')"});
+    }
+  }
+
+  json& R = st.resolved;
+  R = json::object();
+  Section top(cx, &root, "", R);
+
+  {  // [study]
+    Section s = top.sub("study");
+    const std::string stem = std::filesystem::path(path).stem().string();
+    st.name = s.string("name", stem.empty() ? "study" : stem);
+    if (st.name.empty() || st.name.find_first_of("/\\") != std::string::npos)
+      s.issue("name", "the name becomes a directory: non-empty and without slashes");
+    st.description = s.string("description", "");
+    s.finish();
+  }
+
+  {  // [machine]
+    Section s = top.sub("machine");
+    const std::string units = s.choice("units", "pu", {"pu", "si"});
+    Section base = s.sub("base");
+    const double f_base = base.number("frequency", 50.0, positive());
+    double z_base = 1;
+    if (units == "si") {
+      const bool has_z = base.has("impedance");
+      const double u_b = base.number("voltage", 0, nonnegative());
+      const double i_b = base.number("current", 0, nonnegative());
+      z_base = base.number("impedance", (u_b > 0 && i_b > 0) ? u_b / i_b : 0, nonnegative());
+      if (!has_z && !(u_b > 0 && i_b > 0)) s.issue("base", "SI units need base.impedance, or base.voltage and base.current");
+      if (!(z_base > 0)) z_base = 1;
+      base.out()["impedance"] = z_base;
+    } else {
+      for (const char* k : {"voltage", "current", "impedance"}) base.node(k);
+    }
+    base.finish();
+    const double omega_b = 2 * 3.14159265358979323846 * f_base;
+    st.omega_base = omega_b;
+    const MachineParams<double> pu = table1_pu();
+    // SI: R in ohm -> R/Z_b; L in henry -> omega_b*L/Z_b. Defaults stay p.u.
+    const double r_scale = units == "si" ? 1.0 / z_base : 1.0, l_scale = units == "si" ? omega_b / z_base : 1.0;
+    auto param = [&](const char* key, double pu_default, double scale) {
+      const double given = s.number(key, pu_default / scale, positive());
+      return given * scale;
+    };
+    st.machine.Rs = param("Rs", pu.Rs, r_scale);
+    st.machine.Rr = param("Rr", pu.Rr, r_scale);
+    st.machine.Lm = param("Lm", pu.Lm, l_scale);
+    st.machine.Ls = param("Ls", pu.Ls, l_scale);
+    st.machine.Lr = param("Lr", pu.Lr, l_scale);
+    st.machine.J = s.number("J", pu.J, positive());  // p.u. always: J = omega_b * T_M
+    s.out()["per_unit"] = {{"Rs", st.machine.Rs}, {"Rr", st.machine.Rr}, {"Lm", st.machine.Lm},
+                           {"Ls", st.machine.Ls}, {"Lr", st.machine.Lr}, {"J", st.machine.J}};
+    const MachineParams<double>& m = st.machine;
+    if (m.Lm * m.Lm >= m.Ls * m.Lr)
+      s.issue("Lm", "impossible machine: Lm^2 >= Ls*Lr (Lm = " + format_number(m.Lm) + ", Ls = " + format_number(m.Ls) +
+                        ", Lr = " + format_number(m.Lr) + " p.u.); the leakages must be positive");
+    else if (m.Lm >= m.Ls || m.Lm >= m.Lr)
+      s.issue("Lm", "Lm must be below Ls and Lr (negative leakage inductance)");
+    s.finish();
+  }
+
+  ObserverConfig shared_config;  // keys of [control] that live in the observer config
+  {  // [control]
+    Section s = top.sub("control");
+    const std::string mode = s.choice("mode", "dynamometer", {"dynamometer", "speed"});
+    st.mode = mode == "speed" ? ControlMode::speed : ControlMode::dynamometer;
+    const ControllerParams<double> d = paper_control(st.machine);
+    ControllerParams<double>& c = st.control;
+    c.speed.kp = s.number("speed_kp", d.speed.kp, nonnegative());
+    c.speed.ki = s.number("speed_ki", d.speed.ki, nonnegative());
+    const double t_lim = s.number("torque_limit", 0.9, positive());
+    c.speed.limit = t_lim * st.machine.Lr / st.machine.Lm;  // on x12* = T*/(Lm/Lr)
+    c.x12.kp = s.number("x12_kp", d.x12.kp, nonnegative());
+    c.x12.ki = s.number("x12_ki", d.x12.ki, nonnegative());
+    c.x12.limit = s.number("x12_limit", d.x12.limit, positive());
+    c.flux.kp = s.number("flux_kp", d.flux.kp, nonnegative());
+    c.flux.ki = s.number("flux_ki", d.flux.ki, nonnegative());
+    c.flux.limit = s.number("flux_limit", d.flux.limit, positive());
+    c.x22.kp = s.number("x22_kp", d.x22.kp, nonnegative());
+    c.x22.ki = s.number("x22_ki", d.x22.ki, nonnegative());
+    c.x22.limit = s.number("x22_limit", d.x22.limit, positive());
+    c.x21_ref = s.number("flux_ref", d.x21_ref, Range{0, 4, true, false});
+    c.u_max = s.number("u_max", d.u_max, positive());
+    c.delay = double(s.integer("delay", 0, 0, 1));
+    shared_config.controller_uses_estimated_current =
+        s.choice("current_feedback", "measured", {"measured", "estimated"}) == "estimated";
+    s.finish();
+  }
+
+  {  // [observer] and [[observers]]
+    ObserverChoice base;
+    base.config = shared_config;
+    base.gains = paper_gains();
+    base.reading = "working";
+    Section s = top.sub("observer");
+    base = read_observer(s, base, "");
+    s.finish();
+    const toml::node* list = top.node("observers");
+    if (!list) {
+      if (base.label.empty()) base.label = base.config.kind == ObserverKind::afo ? "afo" : "nafo";
+      R["observer"]["label"] = base.label;
+      st.observers.push_back(base);
+    } else if (const toml::array* a = list->as_array(); a && a->is_array_of_tables() && !a->empty()) {
+      json& out = R["observers"] = json::array();
+      for (std::size_t k = 0; k < a->size(); ++k) {
+        out.push_back(json::object());
+        Section e(cx, (*a)[k].as_table(), "observers[" + std::to_string(k) + "]", out.back());
+        ObserverChoice o = read_observer(e, base, "observer" + std::to_string(k + 1));
+        e.finish();
+        for (const ObserverChoice& prev : st.observers)
+          if (prev.label == o.label) e.issue("label", "duplicate observer label '" + o.label + "'");
+        st.observers.push_back(o);
+      }
+    } else {
+      cx.add(list, "observers", "expected an array of tables ([[observers]]) with at least one entry");
+    }
+  }
+
+  double torque_limit_pu = 0.9;
+  {  // [inverter], [sensors]
+    Section s = top.sub("inverter");
+    InverterParams<double>& v = st.inverter;
+    v = ideal_inverter();
+    v.dead_voltage = s.number("dead_voltage", v.dead_voltage, nonnegative());
+    v.compensation = s.number("compensation", v.compensation, between(0, 1));
+    v.threshold = s.number("threshold", v.threshold, nonnegative());
+    v.r_on = s.number("r_on", v.r_on, nonnegative());
+    v.i_linear = s.number("i_linear", v.i_linear, positive());
+    v.dc_gain_error = s.number("dc_gain_error", v.dc_gain_error, Range{-0.5, 0.5, false, false});
+    s.finish();
+    Section n = top.sub("sensors");
+    SensorParams<double>& q = st.sensors;
+    q = ideal_sensors();
+    q.offset_a = n.number("offset_a", q.offset_a, between(-1, 1));
+    q.offset_b = n.number("offset_b", q.offset_b, between(-1, 1));
+    q.gain_a = n.number("gain_a", q.gain_a, between(-0.5, 0.5));
+    q.gain_b = n.number("gain_b", q.gain_b, between(-0.5, 0.5));
+    q.noise = n.number("noise", q.noise, between(0, 1));
+    q.quantum = n.number("quantum", q.quantum, between(0, 1));
+    n.finish();
+  }
+  torque_limit_pu = st.control.speed.limit * st.machine.Lm / st.machine.Lr;
+
+  {  // [uncertainty]
+    Section s = top.sub("uncertainty");
+    const std::string side = s.choice("side", "model", {"model", "plant"});
+    st.perturb_model = side == "model";
+    st.copper_alpha = s.number("copper_alpha", 0.00393, nonnegative());
+    Section inv = s.sub("inverter");
+    Section sen = s.sub("sensors");
+    for (int q = 0; q < kQuantityCount; ++q) {
+      const std::string key = quantity_key(Quantity(q));
+      const bool ratio = is_ratio_quantity(Quantity(q));
+      if (key.rfind("inverter.", 0) == 0)
+        st.uncertainty[q] = read_distribution(inv, key.substr(9), ratio);
+      else if (key.rfind("sensors.", 0) == 0)
+        st.uncertainty[q] = read_distribution(sen, key.substr(8), ratio);
+      else
+        st.uncertainty[q] = read_distribution(s, key, ratio);
+    }
+    inv.finish();
+    sen.finish();
+    s.finish();
+  }
+
+  {  // [grid]
+    Section s = top.sub("grid");
+    const std::string axis = s.choice("speed_axis", "rotor", {"rotor", "stator_frequency"});
+    st.speed_axis = axis == "rotor" ? SpeedAxis::rotor : SpeedAxis::stator_frequency;
+    st.grid_speed = read_axis(s, "speed", {-0.3, -0.2, -0.1, -0.05, 0, 0.05, 0.1, 0.2, 0.3});
+    st.grid_torque = read_axis(s, "torque", {-0.85, -0.5, 0, 0.5, 0.85});
+    s.finish();
+  }
+
+  {  // [mc]
+    Section s = top.sub("mc");
+    st.samples = int(s.integer("samples", 16, 1, 1000000));
+    st.seed = std::uint64_t(s.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+    st.sampling = s.choice("sampling", "random", {"random", "lhs"}) == "lhs" ? Sampling::lhs : Sampling::random;
+    s.finish();
+  }
+
+  {  // [init], [profile]
+    Section s = top.sub("init");
+    const std::string start = s.choice("start", st.mode == ControlMode::speed ? "standstill" : "operating_point",
+                                       {"operating_point", "standstill"});
+    st.start = start == "standstill" ? StartKind::standstill : StartKind::operating_point;
+    st.init_speed_error = s.number("speed_error", 0.02, between(-1, 1));
+    st.init_flux_error = s.number("flux_error", 0.02, Range{-0.9, 1, false, false});
+    s.finish();
+    Section p = top.sub("profile");
+    const double ramp = p.number("ramp", 1.0, nonnegative());
+    const double load_step = p.number("load_step", 2.0, nonnegative());
+    std::vector<ProfilePoint> def_speed{{0, 1}}, def_torque{{0, 1}};
+    if (st.start == StartKind::standstill) {
+      def_speed = {{0, 0}, {ramp, 1}};
+      def_torque = {{0, 0}, {load_step, 0}, {load_step, 1}};
+    }
+    st.speed_shape = read_shape(p, "speed", def_speed, st.omega_base);
+    st.torque_shape = read_shape(p, "torque", def_torque, st.omega_base);
+    p.finish();
+  }
+
+  {  // [run]
+    Section s = top.sub("run");
+    st.duration_s = s.number("duration", 2.0, positive());
+    st.Ts_s = s.number("Ts", 150e-6, Range{1e-7, 1e-2, false, false});
+    st.window = s.number("window", 0.25, Range{0, 1, true, false});
+    DriveConfig& c = st.base_config;
+    c.plant = s.choice("plant_method", "rk4", {"rk4", "exact_hold"}) == "rk4" ? PlantMethod::rk4 : PlantMethod::exact_hold;
+    c.plant_substeps = int(s.integer("plant_substeps", 4, 1, 64));
+    c.hold_terms = int(s.integer("hold_terms", 12, 2, 40));
+    c.Ts = st.Ts_s * st.omega_base;
+    const std::string precision = s.choice("precision", "double", {"double", "float"});
+    st.precision = precision == "double" ? Precision::f64 : Precision::f32;
+    st.lanes = int(s.integer("lanes", st.precision == Precision::f64 ? 16 : 32, 1, 32));
+    const bool lanes_ok = st.precision == Precision::f64 ? (st.lanes == 1 || st.lanes == 8 || st.lanes == 16)
+                                                         : (st.lanes == 1 || st.lanes == 16 || st.lanes == 32);
+    if (!lanes_ok)
+      s.issue("lanes", std::string("lane width ") + std::to_string(st.lanes) + " is not built for " + precision +
+                           " (double: 1, 8, 16; float: 1, 16, 32)");
+    const double steps = st.duration_s / st.Ts_s;
+    if (steps > 1e8) s.issue("duration", "absurd horizon: " + format_number(steps) + " samples (> 1e8)");
+    st.steps = long(std::llround(std::min(steps, 1e8)));
+    if (st.steps < 8) s.issue("duration", "the horizon must cover at least 8 samples of Ts");
+    s.finish();
+  }
+
+  {  // [thresholds]
+    Section s = top.sub("thresholds");
+    OutcomeThresholds& t = st.thresholds;
+    t.diverge_error = s.number("diverge_error", t.diverge_error, positive());
+    t.bias = s.number("bias", t.bias, positive());
+    t.oscillation = s.number("oscillation", t.oscillation, positive());
+    t.limit_fraction = s.number("limit_fraction", t.limit_fraction, between(0, 1));
+    t.growth = s.number("growth", t.growth, positive());
+    st.feasible_torque = s.number("feasible_torque", 0.05, positive());
+    st.feasible_speed = s.number("feasible_speed", 0.05, positive());
+    st.base_config.diverge_error = t.diverge_error;
+    s.finish();
+  }
+
+  {  // [output]
+    Section s = top.sub("output");
+    st.write_instances = s.boolean("instances", true);
+    st.render = s.boolean("render", true);
+    st.trace_every = int(s.integer("trace_every", 10, 1, 1000000));
+    s.finish();
+  }
+  top.finish();
+
+  // Cross-key checks, once every key has a value.
+  {
+    double last_knot = 0;
+    for (const auto* shape : {&st.speed_shape, &st.torque_shape})
+      for (const ProfilePoint& p : *shape) last_knot = std::max(last_knot, p.t);
+    if (last_knot / st.omega_base >= st.duration_s * (1 - st.window))
+      cx.add(root.get("run") && root["run"]["duration"].node() ? root["run"]["duration"].node() : nullptr,
+             "run.duration", "the metrics window (the final " + format_number(st.window * 100) +
+                                 "%) starts before the last profile point at " +
+                                 format_number(last_knot / st.omega_base) + " s");
+    const double cells = double(st.grid_speed.size()) * double(st.grid_torque.size());
+    if (cells > 1e6) cx.add(root["grid"].node(), "grid", "absurd grid: " + format_number(cells) + " cells (> 1e6)");
+    const double instance_steps = cells * double(st.samples) * double(st.observers.size()) * double(st.steps);
+    if (instance_steps > 1e14)
+      cx.add(root["mc"]["samples"].node() ? root["mc"]["samples"].node() : root["mc"].node(), "mc.samples",
+             "absurd size: " + format_number(instance_steps) + " instance-steps (> 1e14)");
+    (void)torque_limit_pu;
+  }
+
+  if (!cx.issues.empty()) throw StudyError(std::move(cx.issues));
+
+  return st;
+}
+
+}  // namespace imr::engine

@@ -1,0 +1,123 @@
+// A study as plain records: what the TOML file says, validated once, with
+// every default filled in. Nothing here knows about lanes or threads.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "kernels/instance.h"
+
+namespace imr::engine {
+
+// One problem in a study, located in its source (a file, or a --set override).
+struct StudyIssue {
+  std::string source;  // file path, or "--set[N]"
+  int line = 0, column = 0;
+  std::string key;     // dotted path, empty when the file as a whole is at fault
+  std::string reason;
+  std::string text() const;  // FILE:LINE:COL: key 'a.b': reason
+};
+
+// Thrown by load_study with every problem found, so a user fixes them in one go.
+struct StudyError : std::runtime_error {
+  std::vector<StudyIssue> issues;
+  explicit StudyError(std::vector<StudyIssue> all);
+};
+
+// A distribution for one uncertain quantity. Ratio quantities (machine
+// parameters) are drawn as a multiplier around 1; additive ones (temperature,
+// inverter, sensors) as an offset around their nominal value.
+struct Distribution {
+  enum class Kind { none, fixed, uniform, normal, list };
+  Kind kind = Kind::none;
+  double value = 0;     // fixed: the ratio (ratio quantities) or the value (additive)
+  double spread = 0;    // uniform: half width (relative or absolute); normal: sigma
+  double truncate = 3;  // normal: truncated at this many sigmas
+  std::vector<double> values;  // list: used in sample order, cycling
+};
+
+// The quantities a sample perturbs, in a fixed order (the order fixes the
+// random streams, so appending keeps existing draws).
+enum class Quantity {
+  Rs, Rr, Lm, Lsigma_s, Lsigma_r, J, temperature,
+  dead_voltage, compensation, threshold, r_on, dc_gain_error,
+  offset_a, offset_b, gain_a, gain_b,
+  count
+};
+inline constexpr int kQuantityCount = int(Quantity::count);
+const char* quantity_key(Quantity q);  // key under [uncertainty], e.g. "inverter.dead_voltage"
+bool is_ratio_quantity(Quantity q);
+
+struct ObserverChoice {
+  std::string label;
+  ObserverConfig config;
+  ObserverGains<double> gains;
+  std::string reading;  // "working" or "literal"
+};
+
+enum class StartKind { operating_point, standstill };
+enum class SpeedAxis { rotor, stator_frequency };
+enum class Precision { f64, f32 };
+enum class Sampling { random, lhs };
+
+struct Study {
+  std::string name;
+  std::string description;
+  std::string source;  // the file it came from ("<built-in default>" for the embedded one)
+  double omega_base = 2 * 3.14159265358979323846 * 50;  // rad/s; p.u. time = omega_base * t
+
+  MachineParams<double> machine;  // p.u. (converted once if given in SI)
+  ControllerParams<double> control;
+  ControlMode mode = ControlMode::dynamometer;
+  InverterParams<double> inverter;
+  SensorParams<double> sensors;
+  std::vector<ObserverChoice> observers;
+
+  Distribution uncertainty[kQuantityCount];
+  bool perturb_model = true;  // false: the plant is perturbed, the model stays nominal
+  double copper_alpha = 0.00393;
+
+  std::vector<double> grid_speed, grid_torque;  // as written (grid_speed may be stator frequency, see speed_axis)
+  SpeedAxis speed_axis = SpeedAxis::rotor;
+
+  int samples = 16;
+  std::uint64_t seed = 1;
+  Sampling sampling = Sampling::random;
+
+  StartKind start = StartKind::operating_point;
+  double init_speed_error = 0.02, init_flux_error = 0.02;
+  std::vector<ProfilePoint> speed_shape, torque_shape;  // p.u. time, factor of the cell's value
+
+  double duration_s = 2.0;
+  double Ts_s = 150e-6;
+  long steps = 0;              // duration / Ts
+  double window = 0.25;        // final fraction of the horizon the metrics see
+  DriveConfig base_config;     // plant method, sub-steps, Ts, diverge threshold (observer set per block)
+  Precision precision = Precision::f64;
+  int lanes = 16;
+
+  OutcomeThresholds thresholds;
+  double feasible_torque = 0.05, feasible_speed = 0.05;
+
+  bool write_instances = true;
+  bool render = true;
+  int trace_every = 10;
+
+  nlohmann::json resolved;   // the study with every default filled in, presets expanded
+  nlohmann::json overrides;  // the --set strings as given
+};
+
+// Reads, overrides and validates; throws StudyError listing every problem.
+// `text` replaces reading `path` when given (the built-in default study).
+Study load_study(const std::string& path, const std::vector<std::string>& overrides,
+                 const std::optional<std::string>& text = std::nullopt);
+
+// The built-in default study (studies/default.toml, embedded at build time).
+const std::string& default_study_text();
+
+}  // namespace imr::engine

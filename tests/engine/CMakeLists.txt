@@ -1,0 +1,15 @@
+add_executable(engine_test
+  cli_support.cpp
+  bad_study_test.cpp
+  determinism_test.cpp
+  sampling_test.cpp
+  end_to_end_test.cpp
+  study_test.cpp
+)
+target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)
+# The tests run the real command line, as a user would.
+target_compile_definitions(engine_test PRIVATE
+  IMROBUST_EXE="$<TARGET_FILE:imrobust>"
+  IMROBUST_STUDIES="${PROJECT_SOURCE_DIR}/studies")
+add_dependencies(engine_test imrobust)
+gtest_discover_tests(engine_test TEST_PREFIX "engine." DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,111 @@
+// Bad studies are refused before any work: exit status 2, a message naming
+// the file (or the --set), the line and the key, and no output directory.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "cli_support.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using imr::test::run_imrobust;
+
+struct BadInput {
+  const char* name;
+  const char* toml;             // the study file
+  std::vector<std::string> sets;
+  const char* key;              // expected in the message as key 'KEY' (empty: none, e.g. syntax errors)
+  int line;                     // expected line (0: the --set source, checked by `source`)
+  const char* source = nullptr; // expected source instead of the file (e.g. "--set[1]")
+  const char* also = nullptr;   // another expected fragment of the message
+};
+
+void PrintTo(const BadInput& b, std::ostream* os) { *os << b.name; }
+
+class BadStudy : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(BadStudy, ExitsTwoNamesFileLineKeyAndWritesNothing) {
+  const BadInput& b = GetParam();
+  const fs::path dir = imr::test::scratch_dir();
+  const fs::path study = dir / "study.toml";
+  imr::test::write_file(study, b.toml);
+  const fs::path out = dir / "out";
+  std::vector<std::string> args = {"run", study.string(), "--out", out.string(), "--quiet", "--no-render"};
+  for (const std::string& s : b.sets) args.push_back("--set=" + s);
+  const auto r = run_imrobust(args);
+  EXPECT_EQ(r.status, 2) << r.err;
+  const std::string where = std::string(b.source ? b.source : study.string()) + ":" + std::to_string(b.line) + ":";
+  EXPECT_NE(r.err.find(where), std::string::npos) << "expected '" << where << "' in:\n" << r.err;
+  if (*b.key) {
+    const std::string key = std::string("key '") + b.key + "'";
+    EXPECT_NE(r.err.find(key), std::string::npos) << "expected " << key << " in:\n" << r.err;
+  }
+  if (b.also) EXPECT_NE(r.err.find(b.also), std::string::npos) << "expected '" << b.also << "' in:\n" << r.err;
+  EXPECT_FALSE(fs::exists(out)) << "a refused study must write nothing";
+}
+
+const BadInput kBadInputs[] = {
+    {"syntax_error", "[machine\nRs = 0.035\n", {}, "", 1, nullptr, "TOML syntax error"},
+    {"wrong_type", "[observer]\ngamma = \"big\"\n", {}, "observer.gamma", 2, nullptr, "expected a number"},
+    {"unknown_key", "[observer]\ngama = 0.8\n", {}, "observer.gama", 2, nullptr, "did you mean 'observer.gamma'"},
+    {"unknown_section", "[obsrver]\ngamma = 0.8\n", {}, "obsrver", 1, nullptr, "did you mean 'observer'"},
+    {"out_of_range", "[observer]\ngamma = -1.0\n", {}, "observer.gamma", 2, nullptr, "must be > 0"},
+    {"bad_choice", "[observer]\nkind = \"ekf\"\n", {}, "observer.kind", 2, nullptr, "must be one of"},
+    {"impossible_machine", "[machine]\nLm = 2.1\n", {}, "machine.Lm", 2, nullptr, "Lm^2 >= Ls*Lr"},
+    {"empty_grid_list", "[grid]\nspeed = []\n", {}, "grid.speed", 2, nullptr, "empty grid"},
+    {"empty_grid_table", "[grid]\ntorque = { from = 0.0, to = 1.0, steps = 0 }\n", {}, "grid.torque.steps", 2,
+     nullptr, "empty grid"},
+    {"absurd_samples", "[mc]\nsamples = 100000000\n", {}, "mc.samples", 2, nullptr, "must be in"},
+    {"bad_distribution", "[uncertainty]\nRs = { uniform = 1.5 }\n", {}, "uncertainty.Rs.uniform", 2},
+    {"two_distributions", "[uncertainty]\nRr = { uniform = 0.1, normal = 0.1 }\n", {}, "uncertainty.Rr", 2, nullptr,
+     "exactly one"},
+    {"bad_lane_width", "[run]\nlanes = 4\n", {}, "run.lanes", 2, nullptr, "not built"},
+    {"duplicate_label", "[[observers]]\nlabel = \"a\"\n[[observers]]\nlabel = \"a\"\n", {}, "observers[1].label", 4,
+     nullptr, "duplicate"},
+    {"observer_entry_unknown_key", "[[observers]]\nlabel = \"a\"\nk_cc = 6.0\n", {}, "observers[0].k_cc", 3, nullptr,
+     "did you mean 'observers[0].k_c'"},
+    {"too_many_profile_points", "[profile]\nspeed = [[0,0],[1,1],[2,1],[3,1],[4,1],[5,1],[6,1]]\n[run]\nduration = 20.0\n",
+     {}, "profile.speed", 2, nullptr, "at most"},
+    {"window_before_profile_end", "[profile]\ntorque = [[0.0, 0.0], [1.5, 1.0]]\n[run]\nduration = 1.0\n", {},
+     "run.duration", 4, nullptr, "metrics window"},
+    {"set_not_toml", "", {"observer.gamma=big"}, "observer.gamma", 1, "--set[1]", "not a TOML value"},
+    {"set_without_equals", "", {"observer.gamma"}, "", 1, "--set[1]", "KEY=VALUE"},
+    {"set_wrong_type", "", {"observer.kind=3"}, "observer.kind", 1, "--set[1]", "expected a string"},
+    {"set_unknown_key", "[mc]\nsamples = 2\n", {"mc.sample=4"}, "mc.sample", 1, "--set[1]", "did you mean 'mc.samples'"},
+    {"set_out_of_range_second", "", {"mc.samples=2", "init.flux_error=-5.0"}, "init.flux_error", 1, "--set[2]"},
+    {"ts_out_of_range", "[run]\nTs = 1.0\n", {}, "run.Ts", 2, nullptr, "must be in"},
+    {"negative_ratio_list", "[uncertainty]\nJ = { list = [1.0, -2.0] }\n", {}, "uncertainty.J", 2, nullptr, "ratio"},
+    {"section_not_table", "grid = 3\n", {}, "grid", 1, nullptr, "expected a table"},
+    {"afo_with_speed_filter", "[observer]\nkind = \"afo\"\nfilter = \"speed\"\n", {}, "observer.filter", 3},
+};
+
+INSTANTIATE_TEST_SUITE_P(Inputs, BadStudy, ::testing::ValuesIn(kBadInputs),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+TEST(BadStudyFile, MissingFileExitsTwo) {
+  const fs::path dir = imr::test::scratch_dir();
+  const fs::path out = dir / "out";
+  const auto r = run_imrobust({"run", (dir / "no_such_study.toml").string(), "--out", out.string(), "--quiet"});
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("no_such_study.toml"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("cannot open"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(BadStudyFile, ValidateReportsEveryProblemAtOnce) {
+  const fs::path dir = imr::test::scratch_dir();
+  const fs::path study = dir / "study.toml";
+  imr::test::write_file(study, "[observer]\ngamma = -1.0\nk_c = \"x\"\n[mc]\nsamples = 0\n");
+  const auto r = run_imrobust({"validate", study.string()});
+  EXPECT_EQ(r.status, 2);
+  for (const char* key : {"observer.gamma", "observer.k_c", "mc.samples"})
+    EXPECT_NE(r.err.find(std::string("key '") + key + "'"), std::string::npos) << r.err;
+}
+
+TEST(BadUsage, UnknownOptionExitsTwo) {
+  const auto r = run_imrobust({"run", "--no-such-option"});
+  EXPECT_EQ(r.status, 2) << r.err;
+}
+
+}  // namespace

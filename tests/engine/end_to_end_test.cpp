@@ -1,0 +1,157 @@
+// A small study end to end through the command line: the expected cells,
+// the contract's files and columns, and the physics the kernel tests found:
+// in the regenerating cell (omega = 0.05, T = -0.75) the classical AFO loses
+// the flux while the robust AFO (k_c = 6) converges.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_support.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using imr::test::read_file;
+using imr::test::run_imrobust;
+
+using Row = std::map<std::string, std::string>;
+
+std::vector<Row> read_csv(const fs::path& p) {
+  std::istringstream in(read_file(p));
+  std::string line;
+  std::vector<std::string> cols;
+  std::vector<Row> rows;
+  auto split = [](const std::string& s) {
+    std::vector<std::string> v;
+    std::string cell;
+    std::istringstream ss(s);
+    while (std::getline(ss, cell, ',')) v.push_back(cell);
+    return v;
+  };
+  if (std::getline(in, line)) cols = split(line);
+  while (std::getline(in, line)) {
+    const auto v = split(line);
+    Row r;
+    for (std::size_t k = 0; k < cols.size() && k < v.size(); ++k) r[cols[k]] = v[k];
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+const char* kStudy = R"(
+[study]
+name = "regenerating"
+[grid]
+speed = [0.05, 0.5]
+torque = [-0.75, 0.5]
+[mc]
+samples = 2
+[run]
+duration = 2.5
+[[observers]]
+label = "afo_classical"
+k_c = 0.0
+[[observers]]
+label = "afo_robust"
+k_c = 6.0
+filter = "s_omega"
+)";
+
+class EndToEnd : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() / "imrobust_engine_test" / "EndToEnd");
+    fs::remove_all(*dir_);
+    fs::create_directories(*dir_);
+    imr::test::write_file(*dir_ / "study.toml", kStudy);
+    result_ = new imr::test::CommandResult(
+        run_imrobust({"run", (*dir_ / "study.toml").string(), "--out", (*dir_ / "out").string(), "--no-render"}));
+  }
+  static fs::path* dir_;
+  static imr::test::CommandResult* result_;
+  static Row cell(const std::string& obs, const std::string& speed, const std::string& torque) {
+    for (const Row& r : read_csv(*dir_ / "out" / "map.csv"))
+      if (r.at("observer") == obs && r.at("speed") == speed && r.at("torque") == torque) return r;
+    ADD_FAILURE() << "no row " << obs << " " << speed << " " << torque;
+    return {};
+  }
+};
+fs::path* EndToEnd::dir_ = nullptr;
+imr::test::CommandResult* EndToEnd::result_ = nullptr;
+
+TEST_F(EndToEnd, RunsAndWritesTheContractFiles) {
+  ASSERT_EQ(result_->status, 0) << result_->err;
+  for (const char* f : {"map.csv", "manifest.json", "samples.csv", "instances.csv"})
+    EXPECT_TRUE(fs::exists(*dir_ / "out" / f)) << f;
+  const std::string head = read_file(*dir_ / "out" / "map.csv").substr(0, 200);
+  EXPECT_EQ(head.rfind("speed,torque,samples,unstable,p_unstable,err_ss_mean,err_ss_p95,err_ss_max,te_ripple_mean", 0), 0u)
+      << head;
+  // Progress went to stderr (plain lines: not a terminal) and the summary line.
+  EXPECT_NE(result_->err.find("imrobust:"), std::string::npos);
+}
+
+TEST_F(EndToEnd, HasOneRowPerObserverAndCell) {
+  const auto rows = read_csv(*dir_ / "out" / "map.csv");
+  EXPECT_EQ(rows.size(), 2u * 2u * 2u);
+  for (const Row& r : rows) EXPECT_EQ(r.at("samples"), "2");
+}
+
+TEST_F(EndToEnd, ClassicalAfoIsUnstableInTheRegeneratingCell) {
+  const Row r = cell("afo_classical", "0.05", "-0.75");
+  EXPECT_EQ(r.at("p_unstable"), "1") << "outcomes: converged " << r.at("converged") << " biased " << r.at("biased");
+  EXPECT_EQ(r.at("feasible"), "1");  // the drive can hold the point; the observer cannot
+}
+
+TEST_F(EndToEnd, RobustAfoConvergesInTheRegeneratingCell) {
+  const Row r = cell("afo_robust", "0.05", "-0.75");
+  EXPECT_EQ(r.at("p_unstable"), "0");
+  EXPECT_LT(std::stod(r.at("err_ss_max")), 0.05);
+}
+
+TEST_F(EndToEnd, BothAreStableMotoring) {
+  for (const char* obs : {"afo_classical", "afo_robust"}) {
+    const Row r = cell(obs, "0.5", "0.5");
+    EXPECT_EQ(r.at("p_unstable"), "0") << obs;
+    EXPECT_NEAR(std::stod(r.at("speed_true")), 0.5, 1e-9) << obs;  // dynamometer: speed imposed
+  }
+}
+
+TEST_F(EndToEnd, ManifestRecordsHorizonSeedAndRates) {
+  const auto j = nlohmann::json::parse(read_file(*dir_ / "out" / "manifest.json"));
+  EXPECT_EQ(j["seed"], 1);
+  EXPECT_EQ(j["horizon"]["duration_s"], 2.5);
+  EXPECT_EQ(j["initial_error"]["speed_error_pu"], 0.02);
+  EXPECT_EQ(j["study"]["observer"]["gamma"], 0.8);  // defaults filled in
+  EXPECT_EQ(j["counts"]["instances"], 2 * 4 * 2);
+  EXPECT_GT(j["run"]["instance_steps_per_s"].get<double>(), 0);
+  EXPECT_FALSE(j["build"]["flags"].get<std::string>().empty());
+  EXPECT_EQ(j["build"]["lane_width"], 16);
+}
+
+TEST(Simulate, WritesATrace) {
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "study.toml", kStudy);
+  const auto r = run_imrobust({"simulate", (dir / "study.toml").string(), "--speed", "0.05", "--torque", "-0.75",
+                               "--sample", "0", "--out", (dir / "sim").string(), "--set", "run.duration=0.5",
+                               "--quiet"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto rows = read_csv(dir / "sim" / "trace.csv");
+  ASSERT_FALSE(rows.empty());
+  EXPECT_EQ(rows.front().count("omega_hat"), 1u);
+  EXPECT_TRUE(fs::exists(dir / "sim" / "manifest.json"));
+}
+
+TEST(DefaultStudy, ValidatesAndEveryShippedStudyToo) {
+  EXPECT_EQ(run_imrobust({"validate", std::string(IMROBUST_STUDIES) + "/default.toml"}).status, 0);
+  for (const auto& e : fs::directory_iterator(IMROBUST_STUDIES))
+    if (e.path().extension() == ".toml") {
+      const auto r = run_imrobust({"validate", e.path().string()});
+      EXPECT_EQ(r.status, 0) << e.path() << "\n" << r.err;
+    }
+}
+
+}  // namespace
