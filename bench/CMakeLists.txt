@@ -16,6 +16,12 @@ target_link_libraries(peer_check PRIVATE imrobust_bench_common)
 
 # The timed loops live in their own object so their symbols are exactly the
 # code that ran (bench/compare disassembles them from kernel_bench).
-add_executable(kernel_bench kernel_bench.cpp hot_loops.cpp peak.cpp)
+add_library(imrobust_bench_loops OBJECT hot_loops.cpp)
+target_link_libraries(imrobust_bench_loops PUBLIC imrobust_bench_common)
+add_executable(kernel_bench kernel_bench.cpp peak.cpp $<TARGET_OBJECTS:imrobust_bench_loops>)
 target_link_libraries(kernel_bench PRIVATE imrobust_bench_common benchmark::benchmark TBB::tbb)
 target_compile_options(kernel_bench PRIVATE -Wno-uninitialized)
+
+# Dynamic instruction counts by single-stepping the same loop object.
+add_executable(itrace itrace.cpp $<TARGET_OBJECTS:imrobust_bench_loops>)
+target_link_libraries(itrace PRIVATE imrobust_bench_common)

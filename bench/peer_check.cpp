@@ -6,6 +6,7 @@
 //                              metrics, for bench/numpy_peer.py --check
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -17,7 +18,7 @@ using namespace imr::bench;
 
 namespace {
 
-constexpr long kSteps = 400;
+long kSteps = 400;  // peer_check --dump PREFIX [STEPS]
 constexpr int kInstances = 64;
 using L = Simd<double, 16>;
 
@@ -67,7 +68,8 @@ double rel(double a, double b) { return std::fabs(a - b) / std::max(1.0, std::fa
 }  // namespace
 
 int main(int argc, char** argv) {
-  const char* dump = argc == 3 && std::strcmp(argv[1], "--dump") == 0 ? argv[2] : nullptr;
+  const char* dump = argc >= 3 && std::strcmp(argv[1], "--dump") == 0 ? argv[2] : nullptr;
+  if (dump && argc >= 4) kSteps = std::atol(argv[3]);
   int failures = 0;
   for (Variant v : kVariants) {
     const DriveConfig cfg = variant_config(v);

@@ -1,0 +1,335 @@
+#!/usr/bin/python3
+"""Peer (a): the kernel's closed-loop step written the way a Python user would,
+with numpy arrays along the instance axis: every instance advances one control
+period per call (profiles, ideal current sensors, speed-law inputs, the
+multiscalar controller with its four PIs and the voltage circle, the inverter
+model, the observer by RK4, the plant by 4 RK4 sub-steps, divergence freezing
+and the streaming metrics), with the kernel's operation order so the results
+agree to rounding.
+
+  numpy_peer.py --check DUMP.txt      run the dumped instances (bench/peer_check
+                                      --dump) and compare with the kernel's result
+  numpy_peer.py --bench DUMP.txt N..  instance-steps/s at N instances (the dumped
+                                      population tiled), median of --reps runs
+"""
+import argparse
+import sys
+import time
+
+import numpy as np
+
+R3 = 1.7320508075688772  # kSqrt3
+MAGIC = 6755399441055744.0  # round_nearest for double
+
+
+def load(path):
+    with open(path) as f:
+        meta = dict(kv.split("=") for kv in f.readline()[1:].split())
+        names = f.readline().split()
+        data = np.loadtxt(f, ndmin=2)
+    return meta, {n: data[:, i].copy() for i, n in enumerate(names)}
+
+
+def lmin(a, b):  # lane_min: b < a ? b : a
+    return np.where(b < a, b, a)
+
+
+def lmax(a, b):  # lane_max: a < b ? b : a
+    return np.where(a < b, b, a)
+
+
+class Drive:
+    """All instances of one configuration; arrays of shape (N,)."""
+
+    STATE = ["plant.i.a", "plant.i.b", "plant.psi.a", "plant.psi.b", "plant.omega",
+             "obs.i.a", "obs.i.b", "obs.psi.a", "obs.psi.b", "obs.omega", "obs.s_filt",
+             "obs.omega_filt", "obs.k_f", "ctrl.i_speed", "ctrl.i_x12", "ctrl.i_flux",
+             "ctrl.i_x22", "ctrl.u_prev.a", "ctrl.u_prev.b"]
+
+    def __init__(self, cols, nafo, Ts, substeps=4, n=None):
+        rows = len(cols["plant.a1"])
+        n = rows if n is None else n
+        idx = np.arange(n) % rows
+        self.p = {k: v[idx].copy() for k, v in cols.items() if not k.startswith(("x0.", "x1.", "m.", "active"))}
+        self.x = {k: cols["x0." + k][idx].copy() for k in self.STATE}
+        z = np.zeros(n)
+        self.m = {k: z.copy() for k in ["n1", "n2", "err_sq1", "err_sq2", "speed_err_sum", "torque_err_sum",
+                                        "flux_cross_sum", "flux_dot_sum", "te_sum", "te_sq_sum", "limit_steps"]}
+        self.m["speed_err_min"] = np.full(n, np.inf)
+        self.m["speed_err_max"] = np.full(n, -np.inf)
+        self.m["diverged_at"] = np.full(n, np.inf)
+        self.active = np.ones(n, dtype=bool)
+        self.nafo, self.Ts, self.substeps = nafo, Ts, substeps
+        self.nafo_sign = -1.0
+
+    def profile(self, name, t):
+        p = self.p
+        v = p[f"prof.{name}.v0"]
+        for k in range(1, 6):
+            t0, t1 = p[f"prof.{name}.t{k - 1}"], p[f"prof.{name}.t{k}"]
+            ramp = (t - t0) * p[f"prof.{name}.inv_dt{k}"]
+            frac = np.where(t >= t1, 1.0, np.where(t > t0, ramp, 0.0))
+            v = v + (p[f"prof.{name}.v{k}"] - p[f"prof.{name}.v{k - 1}"]) * frac
+        return v
+
+    def pi_step(self, g, integ_name, err):
+        p, x = self.p, self.x
+        kp, ki, lim = p[f"control.{g}.kp"], p[f"control.{g}.ki"], p[f"control.{g}.limit"]
+        integ = x[integ_name]
+        y = kp * err + integ
+        hi, lo = y > lim, y < -lim
+        push = (hi & (err > 0.0)) | (lo & (err < 0.0))
+        nxt = np.where(push, integ, integ + ki * err)
+        x[integ_name] = lmax(-lim, lmin(lim, nxt))
+        return lmax(-lim, lmin(lim, y)), hi | lo
+
+    def step(self, k):
+        p, x, m = self.p, self.x, self.m
+        h = self.Ts
+        t = float(k) * h
+        before = {key: v for key, v in x.items()}  # arrays are replaced, never mutated
+
+        speed_prof = self.profile("speed", t)
+        torque_prof = self.profile("torque", t)
+        x["plant.omega"] = speed_prof  # dynamometer: the speed is imposed
+
+        # Measurement i[k]: two phase sensors, gain, offset, quantizer.
+        pia, pib = x["plant.i.a"], x["plant.i.b"]
+        ph_a = pia
+        ph_b = -0.5 * pia + (0.5 * R3) * pib
+        ia = (1.0 + p["sensors.gain_a"]) * ph_a + p["sensors.offset_a"]
+        ib = (1.0 + p["sensors.gain_b"]) * ph_b + p["sensors.offset_b"]
+        quantized = p["sensors.quantum"] > 0.0
+        q = np.where(quantized, p["sensors.quantum"], 1.0)
+        ia = np.where(quantized, q * (((ia / q) + MAGIC) - MAGIC), ia)
+        ib = np.where(quantized, q * (((ib / q) + MAGIC) - MAGIC), ib)
+        ima, imb = ia, (ia + 2.0 * ib) * (1.0 / R3)
+
+        # Speed-law inputs held over the sample.
+        oia, oib, opa, opb = x["obs.i.a"], x["obs.i.b"], x["obs.psi.a"], x["obs.psi.b"]
+        e0a, e0b = oia - ima, oib - imb
+        ex0 = e0a * opb - e0b * opa
+        s0 = e0a * opa + e0b * opb
+        kc_term = p["gains.k_c"] * p["gains.k_f_const"] * s0
+        if self.nafo:
+            x["obs.omega"] = self.nafo_sign * p["gains.gamma"] * (ex0 + kc_term) / (opa * opa + opb * opb)
+        omega_hat = x["obs.omega"]
+
+        # Metrics inputs at the sample instant.
+        ppa, ppb, pom = x["plant.psi.a"], x["plant.psi.b"], x["plant.omega"]
+        te = p["plant.lm_lr"] * (ppa * pib - ppb * pia)
+        te_hat = p["model.lm_lr"] * (opa * oib - opb * oia)
+        speed_err = omega_hat - pom
+        iea, ieb, pea, peb = oia - pia, oib - pib, opa - ppa, opb - ppb
+        err_sq = (iea * iea + ieb * ieb) + (pea * pea + peb * peb) + speed_err * speed_err
+
+        # Multiscalar control from the estimates (or the plant when sensored).
+        sensored = p["sensored"] > 0.5
+        fb_om = np.where(sensored, pom, omega_hat)
+        fpa, fpb = np.where(sensored, ppa, opa), np.where(sensored, ppb, opb)
+        fia, fib = np.where(sensored, ima, ima), np.where(sensored, imb, imb)
+        a1, a2, a3, a4, a5, a6 = (p[f"model.a{j}"] for j in range(1, 7))
+        x11 = fb_om
+        x12 = fpa * fib - fpb * fia
+        x21 = fpa * fpa + fpb * fpb
+        x22 = fpa * fia + fpb * fib
+        lim = p["control.speed.limit"]
+        x12_ref = lmax(-lim, lmin(lim, torque_prof / p["model.lm_lr"]))
+        sat_speed = np.abs(torque_prof / p["model.lm_lr"]) > lim
+        m1, _ = self.pi_step("x12", "ctrl.i_x12", x12_ref - x12)
+        x22_ref, _ = self.pi_step("flux", "ctrl.i_flux", p["control.x21_ref"] - x21)
+        m2, _ = self.pi_step("x22", "ctrl.i_x22", x22_ref - x22)
+        inv_tv = -(a1 + a5)
+        inv_a4 = 1.0 / a4
+        i_sq = (x12 * x12 + x22 * x22) / x21
+        u1 = (x11 * (x22 + a3 * x21) + m1 * inv_tv) * inv_a4
+        u2 = (-(x11 * x12) - a2 * x21 - a6 * i_sq + m2 * inv_tv) * inv_a4
+        s = 1.0 / x21
+        ua = s * (u2 * fpa + u1 * (-fpb))
+        ub = s * (u2 * fpb + u1 * fpa)
+        mag2 = ua * ua + ub * ub
+        umax = p["control.u_max"]
+        over = mag2 > umax * umax
+        scale = np.where(over, umax / np.sqrt(np.where(over, mag2, 1.0)), 1.0)
+        ua, ub = scale * ua, scale * ub
+        at_limit = sat_speed | over
+        delayed = p["control.delay"] > 0.5
+        uaa = np.where(delayed, x["ctrl.u_prev.a"], ua)
+        uab = np.where(delayed, x["ctrl.u_prev.b"], ub)
+        x["ctrl.u_prev.a"], x["ctrl.u_prev.b"] = ua, ub
+
+        # Inverter.
+        ipa = pia
+        ipb = -0.5 * pia + (0.5 * R3) * pib
+        ipc = -0.5 * pia - (0.5 * R3) * pib
+        inv_lin = 1.0 / p["inverter.i_linear"]
+        drop = p["inverter.dead_voltage"] * (1.0 - p["inverter.compensation"]) + p["inverter.threshold"]
+        r_on = p["inverter.r_on"]
+
+        def phase_error(v):
+            sg = lmax(-1.0, lmin(1.0, v * inv_lin))
+            return -(drop * sg) - r_on * v
+
+        ea, eb, ec = phase_error(ipa), phase_error(ipb), phase_error(ipc)
+        dua = (2.0 / 3.0) * (ea - 0.5 * eb - 0.5 * ec)
+        dub = (1.0 / R3) * (eb - ec)
+        g = 1.0 / (1.0 + p["inverter.dc_gain_error"])
+        upa, upb = g * uaa + dua, g * uab + dub
+
+        # Observer: one RK4 step with u and i[k] held.
+        c_alpha, c_psi, c_psi1 = p["gains.c_alpha"], p["gains.c_psi"], p["gains.c_psi1"]
+        gamma_a3 = -(p["gains.gamma"] * a3)
+        gamma1 = p["gains.gamma1"]
+        nafo = self.nafo
+
+        def obs_rhs(yia, yib, ypa, ypb, yom):
+            ea_, eb_ = yia - ima, yib - imb
+            w3 = a3 * yom
+            dia = a1 * yia + a2 * ypa - w3 * (-ypb) + a4 * uaa - c_alpha * ea_
+            dib = a1 * yib + a2 * ypb - w3 * ypa + a4 * uab - c_alpha * eb_
+            wc = c_psi * yom
+            dpa = a5 * ypa + yom * (-ypb) + a6 * yia - c_psi1 * ea_ - wc * (-eb_)
+            dpb = a5 * ypb + yom * ypa + a6 * yib - c_psi1 * eb_ - wc * ea_
+            if nafo:
+                dom = 0.0
+            else:
+                dom = gamma_a3 * ((ea_ * ypb - eb_ * ypa) + gamma1 * yom + kc_term)
+            return dia, dib, dpa, dpb, dom
+
+        y0 = (oia, oib, opa, opb, omega_hat)
+        on = rk4(y0, h, obs_rhs)
+        if nafo:
+            on = on[:4] + (omega_hat,)
+
+        # Plant: RK4 sub-steps with the voltage held.
+        c1, c2, c3, c4, c5, c6 = (p[f"plant.a{j}"] for j in range(1, 7))
+        lm_lr, inv_J = p["plant.lm_lr"], p["plant.inv_J"]
+        mech = 0.0
+
+        def plant_rhs(yia, yib, ypa, ypb, yom):
+            w3 = c3 * yom
+            dia = c1 * yia + c2 * ypa - w3 * (-ypb) + c4 * upa
+            dib = c1 * yib + c2 * ypb - w3 * ypa + c4 * upb
+            dpa = c5 * ypa + yom * (-ypb) + c6 * yia
+            dpb = c5 * ypb + yom * ypa + c6 * yib
+            dom = mech * (lm_lr * (ypa * yib - ypb * yia) - torque_prof) * inv_J
+            return dia, dib, dpa, dpb, dom
+
+        hs = h / float(self.substeps)
+        pn = (pia, pib, ppa, ppb, pom)
+        for _ in range(self.substeps):
+            pn = rk4(pn, hs, plant_rhs)
+
+        # Divergence: freeze a lane at its last good state.
+        tot = (pn[0] + pn[1] + pn[2] + pn[3] + pn[4] + on[0] + on[1] + on[2] + on[3] + on[4]
+               + x["obs.s_filt"] + x["obs.omega_filt"])
+        finite = (tot - tot) == 0.0
+        bad = ~finite | ~(err_sq <= 1.0)
+        keep = self.active & ~bad
+        new = {"plant.i.a": pn[0], "plant.i.b": pn[1], "plant.psi.a": pn[2], "plant.psi.b": pn[3],
+               "plant.omega": pn[4], "obs.i.a": on[0], "obs.i.b": on[1], "obs.psi.a": on[2],
+               "obs.psi.b": on[3], "obs.omega": on[4]}
+        x.update(new)
+        for key in x:
+            x[key] = np.where(keep, x[key], before[key])
+        m["diverged_at"] = np.where(self.active & bad, t, m["diverged_at"])
+        live = keep
+        self.active = keep
+
+        # Metrics (the whole run is the window, all in its second half).
+        w = np.where(live, 1.0, 0.0)
+        m["n2"] = m["n2"] + w
+        m["err_sq2"] = m["err_sq2"] + w * err_sq
+        m["speed_err_sum"] = m["speed_err_sum"] + w * speed_err
+        m["speed_err_min"] = np.where(live, lmin(m["speed_err_min"], speed_err), m["speed_err_min"])
+        m["speed_err_max"] = np.where(live, lmax(m["speed_err_max"], speed_err), m["speed_err_max"])
+        m["torque_err_sum"] = m["torque_err_sum"] + w * np.abs(te_hat - te)
+        qa, qb, ra, rb = x["obs.psi.a"], x["obs.psi.b"], x["plant.psi.a"], x["plant.psi.b"]
+        m["flux_cross_sum"] = m["flux_cross_sum"] + w * (qa * rb - qb * ra)
+        m["flux_dot_sum"] = m["flux_dot_sum"] + w * (qa * ra + qb * rb)
+        m["te_sum"] = m["te_sum"] + w * te
+        m["te_sq_sum"] = m["te_sq_sum"] + w * te * te
+        m["limit_steps"] = m["limit_steps"] + np.where(live & at_limit, 1.0, 0.0)
+
+
+def rk4(x, h, f):
+    half = 0.5 * h
+    k1 = f(*x)
+    k2 = f(*(xi + half * ki for xi, ki in zip(x, k1)))
+    k3 = f(*(xi + half * ki for xi, ki in zip(x, k2)))
+    k4 = f(*(xi + h * ki for xi, ki in zip(x, k3)))
+    sixth = h / 6.0
+    return tuple(xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+
+
+def check(path):
+    meta, cols = load(path)
+    steps, Ts = int(meta["steps"]), float(meta["Ts"])
+    d = Drive(cols, meta["variant"] == "nafo", Ts)
+    for k in range(steps):
+        d.step(k)
+    worst, exact, total = 0.0, 0, 0
+    for key in Drive.STATE:
+        ref = cols["x1." + key]
+        diff = np.abs(d.x[key] - ref) / np.maximum(1.0, np.abs(ref))
+        worst = max(worst, float(diff.max()))
+        exact += int(np.sum(d.x[key] == ref))
+        total += ref.size
+    for key, v in d.m.items():
+        ref = cols["m." + key]
+        same = (v == ref) | (np.isinf(v) & np.isinf(ref))
+        diff = np.where(same, 0.0, np.abs(v - ref) / np.maximum(1.0, np.abs(ref)))
+        worst = max(worst, float(diff.max()))
+        exact += int(np.sum(same))
+        total += ref.size
+    inactive = int(np.sum(~d.active)) + int(np.sum(cols["active"] == 0))
+    ok = worst <= 1e-12 and inactive == 0
+    print(f"peer_check numpy {meta['variant']} instances={len(cols['plant.a1'])} steps={steps} "
+          f"max_rel={worst:.2e} bit_identical={exact}/{total} inactive={inactive} {'OK' if ok else 'FAIL'}")
+    return ok
+
+
+def bench(path, sizes, reps, budget):
+    meta, cols = load(path)
+    Ts = float(meta["Ts"])
+    for n in sizes:
+        # Enough steps for about `budget` seconds per repetition (first one calibrates).
+        d = Drive(cols, meta["variant"] == "nafo", Ts, n=n)
+        t0 = time.perf_counter()
+        d.step(0)
+        per_step = time.perf_counter() - t0
+        steps = max(3, int(budget / max(per_step, 1e-6)))
+        rates = []
+        k = 1
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                d.step(k)
+                k += 1
+            dt = time.perf_counter() - t0
+            rates.append(n * steps / dt)
+        rates.sort()
+        active = float(np.mean(d.active))
+        print(f"numpy_peer {meta['variant']} instances={n} steps={steps} reps={reps} "
+              f"inst_steps_per_s_median={rates[len(rates) // 2]:.6g} min={rates[0]:.6g} max={rates[-1]:.6g} "
+              f"active={active:.3f}", flush=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--check", metavar="DUMP")
+    ap.add_argument("--bench", metavar="DUMP")
+    ap.add_argument("sizes", nargs="*", type=int, default=[1000, 10000, 100000])
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=1.0, help="time per repetition")
+    a = ap.parse_args()
+    ok = True
+    if a.check:
+        ok = check(a.check)
+    if a.bench:
+        bench(a.bench, a.sizes, a.reps, a.seconds)
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
