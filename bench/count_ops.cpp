@@ -8,8 +8,9 @@ using namespace imr::bench;
 
 int main() {
   std::printf("# counted operations per instance-step (counting lane, %s)\n", "64 steps");
+  const PlantSetting cheap = cheapest_plant(plant_candidates(Variant::afo, kBudgetSteps), kPlantErrorBudget).setting;
   for (Variant v : kVariants)
-    for (PlantSetting ps : {PlantSetting{}, PlantSetting{imr::PlantMethod::rk4, 1, 12}, PlantSetting{imr::PlantMethod::exact_hold, 4, 12}}) {
+    for (PlantSetting ps : {PlantSetting{}, cheap, PlantSetting{imr::PlantMethod::rk4, 1, 12}}) {
       const StepCounts c = count_step(v, ps);
       std::printf("count %s %s flops=%.1f add=%.1f sub=%.1f mul=%.1f div=%.1f sqrt=%.1f cmp=%.1f select=%.1f mask=%.1f neg=%.1f abs=%.1f\n",
                   variant_name(v), ps.name().c_str(), c.flops, c.add, c.sub, c.mul, c.div, c.sqrt, c.cmp, c.select,

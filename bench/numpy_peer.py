@@ -299,20 +299,22 @@ def bench(path, sizes, reps, budget):
         d.step(0)
         per_step = time.perf_counter() - t0
         steps = max(3, int(budget / max(per_step, 1e-6)))
-        rates = []
+        rates, cpu_rates = [], []
         k = 1
         for _ in range(reps):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             for _ in range(steps):
                 d.step(k)
                 k += 1
-            dt = time.perf_counter() - t0
+            dt, dc = time.perf_counter() - t0, time.process_time() - c0
             rates.append(n * steps / dt)
+            cpu_rates.append(n * steps / dc)
         rates.sort()
+        cpu_rates.sort()
         active = float(np.mean(d.active))
         print(f"numpy_peer {meta['variant']} instances={n} steps={steps} reps={reps} "
               f"inst_steps_per_s_median={rates[len(rates) // 2]:.6g} min={rates[0]:.6g} max={rates[-1]:.6g} "
-              f"active={active:.3f}", flush=True)
+              f"per_cpu_s_median={cpu_rates[len(cpu_rates) // 2]:.6g} active={active:.3f}", flush=True)
 
 
 def main():
