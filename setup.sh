@@ -11,6 +11,7 @@ packages=(
   libfreetype-dev libpng-dev fonts-dejavu-core
   libopenmpi-dev openmpi-bin
   python3 python3-numpy
+  llvm
 )
 
 missing=()
