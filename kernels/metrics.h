@@ -39,6 +39,7 @@ struct OutcomeThresholds {
   double oscillation = 0.05;     // peak-to-peak speed error above this is "oscillating"
   double limit_fraction = 0.5;   // fraction of the window at a limit for "limit"
   double growth = 0.02;          // growth rate (1/p.u. time) above which a lane counts as diverging
+  double lost = 0.25;            // RMS estimation-error norm at the end above which the estimate is lost
 };
 
 // The per-lane result, in double whatever the lane precision.
@@ -93,7 +94,9 @@ LaneMetrics finish_lane(const MetricAccum<L>& m, int k, double half_span, double
   if (std::isfinite(diverged_at)) {
     r.outcome = Outcome::diverged;
     r.decided_at = diverged_at;
-  } else if (r.growth_rate > th.growth && r.final_error > th.bias) {
+  } else if ((r.growth_rate > th.growth && r.final_error > th.bias) || r.final_error > th.lost) {
+    // Growing past the bias band, or settled far from the machine (a slow
+    // drift that collapsed the flux): either way the estimate is lost.
     r.outcome = Outcome::diverged;
     r.decided_at = end_time;
   } else if (r.limit_fraction > th.limit_fraction) {
