@@ -541,8 +541,22 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
   MapJacobian jac;
   r.equilibrium = solve_fixed_point(c, z, ws, jac, opt.max_newton, opt.newton_tol, &r.newton_iterations, &r.residual);
   if (!r.equilibrium || !z.allFinite()) {
-    r.cls = LinearClass::no_equilibrium;
+    // Where an eigenvalue of the map sits at 1 (a real pole crossing s = 0,
+    // e.g. the outer edge of the classical AFO's unstable band, or omega_s = 0
+    // at no load) the fixed point is not isolated and Newton stalls: judged
+    // at the analytic warm start, such a cell is marginal, not missing.
     r.equilibrium = false;
+    r.cls = LinearClass::no_equilibrium;
+    const MapJacobian j0 = map_jacobian(c, c.z0, c.omega_s0);
+    const MatX M0 = analysed_matrix(c, j0.J.leftCols(c.lay.n), c.z0, nullptr);
+    if (M0.allFinite()) {
+      LinearResult t;
+      lin_detail::fill_spectrum(t, M0, c.cfg.Ts);
+      for (int k = 0; k < t.n_eig; ++k)
+        if (std::abs(t.s[k]) <= 10 * std::max(opt.tol, 1e-3)) r.cls = LinearClass::marginal;
+      r.n_eig = t.n_eig, r.z = t.z, r.s = t.s, r.spectral_radius = t.spectral_radius, r.max_real = t.max_real;
+      r.least_damping = t.least_damping, r.least_damping_freq = t.least_damping_freq;
+    }
     return r;
   }
   // The equilibrium state.
@@ -687,8 +701,8 @@ inline std::vector<ModelError> tolerance_box(double dRs, double dRr, double dLm,
 
 // The headline number: the smallest |omega_s| at which the torque (rated
 // regenerating: -0.74 p.u.) is held stably for every model error of the
-// set. Scans `speeds` (regenerating side: speed * torque < 0), from high to
-// low |speed|; the boundary is the last speed before the first cell where
+// set. Scans `speeds` from deepest in regeneration (speed * torque most
+// negative) towards and past zero speed; the boundary is the last speed before the first cell where
 // some error is not stable (unstable, marginal, no equilibrium or on a
 // discontinuity). Returns the |omega_s| there (plant nominal, so omega_s
 // depends on the speed only).
@@ -702,7 +716,9 @@ struct Headline {
 inline Headline headline_min_omega_s(const InstanceSpec& spec, const DriveConfig& cfg, double torque_pu,
                                      std::vector<double> speeds, const std::vector<ModelError>& errors,
                                      const LinearOptions& opt = {}) {
-  std::sort(speeds.begin(), speeds.end(), [](double a, double b) { return std::fabs(a) > std::fabs(b); });
+  // Deepest into regeneration first (speed * torque most negative).
+  const double side = torque_pu < 0 ? 1.0 : -1.0;
+  std::sort(speeds.begin(), speeds.end(), [&](double a, double b) { return side * a > side * b; });
   Headline h;
   for (double w : speeds) {
     bool all_stable = true;
