@@ -4,5 +4,7 @@ target_include_directories(imrobust_kernels INTERFACE ${PROJECT_SOURCE_DIR})
 target_link_libraries(imrobust_kernels INTERFACE Eigen3::Eigen)
 # GCC 12 clones stdx::simd's masked-assign helpers by IPA constant
 # propagation / SRA before [[gnu::flatten]] can inline them, leaving calls in
-# the hot loop; without these two passes the time loop is call-free.
-target_compile_options(imrobust_kernels INTERFACE -fno-ipa-cp -fno-ipa-sra)
+# the hot loop; without these two passes the time loop is call-free. Copies of
+# the per-block state structs (1-2 KB at 16 lanes) would otherwise become
+# memcpy calls: -minline-all-stringops expands them in place.
+target_compile_options(imrobust_kernels INTERFACE -fno-ipa-cp -fno-ipa-sra -minline-all-stringops)

@@ -272,8 +272,8 @@ template <class L, ObserverKind kKind, ControlMode kMode, bool kNoise, class Sin
     m.speed_err_min = select(live, lane_min(m.speed_err_min, speed_err), m.speed_err_min);
     m.speed_err_max = select(live, lane_max(m.speed_err_max, speed_err), m.speed_err_max);
     m.torque_err_sum = m.torque_err_sum + w * lane_abs(te_hat - te);
-    m.flux_cross_sum = m.flux_cross_sum + w * cross(o.psi, x.plant.psi);
-    m.flux_dot_sum = m.flux_dot_sum + w * dot(o.psi, x.plant.psi);
+    m.flux_cross_sum = m.flux_cross_sum + w * cross(before.obs.psi, before.plant.psi);
+    m.flux_dot_sum = m.flux_dot_sum + w * dot(before.obs.psi, before.plant.psi);
     m.te_sum = m.te_sum + w * te;
     m.te_sq_sum = m.te_sq_sum + w * te * te;
     m.limit_steps = m.limit_steps + select(live & at_limit, one, zero);
