@@ -62,7 +62,10 @@ struct LinearOptions {
   // A sign rule's argument closer to zero than this (or inside the rule's
   // hysteresis band) puts the equilibrium on the discontinuity.
   double discontinuity_tol = 1e-7;
-  int max_newton = 30;
+  int max_newton = 40;
+  // A fixed point whose speed estimate is further than this from the true
+  // speed is another branch, not this operating point's equilibrium.
+  double max_bias = 0.5;
   double newton_tol = 1e-11;  // on the step and the residual (max norm)
   bool check_limits = true;   // classify cells beyond |T| or |u| limits as out_of_range
 };
@@ -434,8 +437,12 @@ inline bool solve_fixed_point(const CellMap& c, VecX& z, double& omega_s, MapJac
       rhs[n] = z[c.lay.phase];
       res = rhs.head(n).cwiseAbs().maxCoeff();
       if (!std::isfinite(res)) break;
-      const VecX dy = A.partialPivLu().solve(-rhs);
+      VecX dy = A.partialPivLu().solve(-rhs);
       if (!dy.allFinite()) break;
+      // Trust region: a step beyond 0.1 p.u. is shortened, so Newton stays on
+      // the operating point's branch rather than jumping to a far root.
+      const double big = dy.cwiseAbs().maxCoeff();
+      if (big > 0.1) dy *= 0.1 / big;
       z += dy.head(n);
       omega_s += dy[n];
       if (dy.cwiseAbs().maxCoeff() < tol && res < 1e3 * tol) {
@@ -576,6 +583,11 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
   }
   r.omega = r.x.plant.omega;
   r.speed_bias = r.omega_hat - r.omega;
+  if (!(std::fabs(r.speed_bias) <= opt.max_bias)) {
+    r.equilibrium = false;
+    r.cls = LinearClass::no_equilibrium;
+    return r;
+  }
   r.omega_s = ws;
   r.torque = torque(c.spec.p.plant, r.x.plant.psi, r.x.plant.i);
   const Vec2<double> e = r.x.obs.i - r.x.plant.i;
