@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "kernels/controller.h"
 #include "kernels/dual.h"
@@ -101,9 +102,13 @@ template <class L>
 }  // namespace detail
 
 // One control period for all lanes of a block: sample k covers
-// [k*Ts, (k+1)*Ts). Branches below are on block-uniform choices only.
-template <class L, ObserverKind kKind, ControlMode kMode, bool kNoise, class Sink = NoTrace>
+// [k*Ts, (k+1)*Ts). Branches below are on block-uniform choices only; the
+// observer kind is a template parameter because it changes the state the
+// step carries, the rest (mode, noise, methods) are predictable run-time
+// branches, which keeps the number of instantiations (and compile time) low.
+template <class L, ObserverKind kKind, class Sink = NoTrace>
 [[gnu::always_inline]] inline void drive_step(Block<L>& blk, const DriveConfig& cfg, long k, Sink& sink) {
+  const bool speed_mode = cfg.mode == ControlMode::speed;
   const DriveParams<L>& p = blk.p;
   DriveState<L>& x = blk.x;
   const ObserverConfig& oc = cfg.observer;
@@ -115,10 +120,11 @@ template <class L, ObserverKind kKind, ControlMode kMode, bool kNoise, class Sin
   // References and load at the sample instant.
   const L speed_prof = profile_value(p.speed, t);
   const L torque_prof = profile_value(p.torque, t);
-  if constexpr (kMode == ControlMode::dynamometer) x.plant.omega = speed_prof;
+  if (!speed_mode) x.plant.omega = speed_prof;
 
   // Measurement i[k].
-  const Vec2<L> i_meas = measure_current<L, kNoise>(p.sensors, x.plant.i, blk.noise_key, std::uint64_t(k));
+  const Vec2<L> i_meas = cfg.noise ? measure_current<L, true>(p.sensors, x.plant.i, blk.noise_key, std::uint64_t(k))
+                                   : measure_current<L, false>(p.sensors, x.plant.i, blk.noise_key, std::uint64_t(k));
 
   // Speed-law inputs held over the sample: current error, (29), sign rules, filters.
   ObserverState<L>& o = x.obs;
@@ -165,8 +171,10 @@ template <class L, ObserverKind kKind, ControlMode kMode, bool kNoise, class Sin
   const Vec2<L> fb_psi = select(sensored, x.plant.psi, o.psi);
   const Vec2<L> fb_i = select(sensored, i_meas, i_fb_sensorless);
   mask_t<L> at_limit;
-  const L ref = kMode == ControlMode::speed ? speed_prof : torque_prof;
-  const Vec2<L> u_cmd = multiscalar_control<L, kMode>(mc, p.control, x.ctrl, fb_omega, fb_psi, fb_i, ref, at_limit);
+  const Vec2<L> u_cmd =
+      speed_mode ? multiscalar_control<L, ControlMode::speed>(mc, p.control, x.ctrl, fb_omega, fb_psi, fb_i, speed_prof, at_limit)
+                 : multiscalar_control<L, ControlMode::dynamometer>(mc, p.control, x.ctrl, fb_omega, fb_psi, fb_i, torque_prof,
+                                                                    at_limit);
   const Vec2<L> u_applied = select(p.control.delay > splat<L>(0.5), x.ctrl.u_prev, u_cmd);
   x.ctrl.u_prev = u_cmd;
   const Vec2<L> u_plant = inverter_output(p.inverter, u_applied, x.plant.i);
@@ -221,7 +229,7 @@ template <class L, ObserverKind kKind, ControlMode kMode, bool kNoise, class Sin
   }
 
   // Plant: sub-steps with the voltage held over the sample.
-  const L mech = kMode == ControlMode::speed ? one : zero;
+  const L mech = speed_mode ? one : zero;
   PlantState<L> pn = x.plant;
   if (cfg.plant == PlantMethod::rk4) {
     const L hs = h / splat<L>(double(cfg.plant_substeps));
@@ -285,33 +293,34 @@ template <class L, ObserverKind kKind, ControlMode kMode, bool kNoise, class Sin
   }
 }
 
+// Older spelling with the mode and noise as template arguments; they must
+// agree with cfg, which is what the step reads.
+template <class L, ObserverKind kKind, ControlMode, bool, class Sink = NoTrace>
+[[gnu::always_inline]] inline void drive_step(Block<L>& blk, const DriveConfig& cfg, long k, Sink& sink) {
+  drive_step<L, kKind, Sink>(blk, cfg, k, sink);
+}
+
 // The time loop of one block: all `steps` samples, then the metrics are
 // final. A block whose lanes have all diverged stops early.
-template <class L, ObserverKind kKind, ControlMode kMode, bool kNoise, class Sink>
+template <class L, ObserverKind kKind, class Sink>
 [[gnu::flatten]] inline long run_block_t(Block<L>& blk, const DriveConfig& cfg, long first, long steps, Sink& sink) {
   for (long k = first; k < first + steps; ++k) {
-    drive_step<L, kKind, kMode, kNoise>(blk, cfg, k, sink);
+    drive_step<L, kKind, Sink>(blk, cfg, k, sink);
     if ((k & 31) == 31 && none_of(blk.active)) return k + 1;
   }
   return first + steps;
 }
+template <class L, ObserverKind kKind, ControlMode, bool, class Sink>
+inline long run_block_t(Block<L>& blk, const DriveConfig& cfg, long first, long steps, Sink& sink) {
+  return run_block_t<L, kKind, Sink>(blk, cfg, first, steps, sink);
+}
 
-// Dispatch of the block-uniform choices to the instantiations.
+// Dispatch of the observer kind to its instantiation.
 template <class L, class Sink = NoTrace>
 inline long run_block(Block<L>& blk, const DriveConfig& cfg, long first, long steps, Sink&& sink = Sink{}) {
-  auto go = [&]<ObserverKind K, ControlMode M, bool N>() { return run_block_t<L, K, M, N>(blk, cfg, first, steps, sink); };
-  const bool afo = cfg.observer.kind == ObserverKind::afo;
-  const bool spd = cfg.mode == ControlMode::speed;
-  if (cfg.noise) {
-    if (afo) return spd ? go.template operator()<ObserverKind::afo, ControlMode::speed, true>()
-                        : go.template operator()<ObserverKind::afo, ControlMode::dynamometer, true>();
-    return spd ? go.template operator()<ObserverKind::nafo, ControlMode::speed, true>()
-               : go.template operator()<ObserverKind::nafo, ControlMode::dynamometer, true>();
-  }
-  if (afo) return spd ? go.template operator()<ObserverKind::afo, ControlMode::speed, false>()
-                      : go.template operator()<ObserverKind::afo, ControlMode::dynamometer, false>();
-  return spd ? go.template operator()<ObserverKind::nafo, ControlMode::speed, false>()
-             : go.template operator()<ObserverKind::nafo, ControlMode::dynamometer, false>();
+  using S = std::remove_reference_t<Sink>;
+  if (cfg.observer.kind == ObserverKind::afo) return run_block_t<L, ObserverKind::afo, S>(blk, cfg, first, steps, sink);
+  return run_block_t<L, ObserverKind::nafo, S>(blk, cfg, first, steps, sink);
 }
 
 }  // namespace imr

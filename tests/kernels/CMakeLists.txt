@@ -14,5 +14,5 @@ gtest_discover_tests(kernels_test DISCOVERY_TIMEOUT 60)
 add_library(hot_loop_probe OBJECT hot_loop_probe.cpp)
 target_link_libraries(hot_loop_probe PRIVATE imrobust_kernels)
 add_test(NAME kernels.hot_loop_has_no_calls
-  COMMAND ${CMAKE_COMMAND} -DOBJ=$<TARGET_OBJECTS:hot_loop_probe> -DSYMBOLS=imr_probe_d16_afo_dyn,imr_probe_d16_afo_dyn_noise,imr_probe_d16_nafo_speed,imr_probe_f32_afo_dyn
+  COMMAND ${CMAKE_COMMAND} -DOBJ=$<TARGET_OBJECTS:hot_loop_probe> -DSYMBOLS=imr_probe_d16_afo,imr_probe_d16_nafo,imr_probe_f32_afo
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_calls.cmake)

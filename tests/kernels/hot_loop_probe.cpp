@@ -1,9 +1,20 @@
-// An instantiation of the default block's time loop (double x16, AFO,
-// dynamometer, with noise) under a plain C name, for the no-calls check.
+// Instantiations of the time loop under plain C names, for the no-calls
+// check: the default block (double x16) with both observers, and float x32.
 #include "kernels/instance.h"
 
-extern "C" [[gnu::flatten]] long imr_hot_loop_probe(imr::Block<imr::Simd<double, 16>>& b, const imr::DriveConfig& cfg, long n) {
+namespace {
+template <class L, imr::ObserverKind K>
+[[gnu::flatten]] long probe(imr::Block<L>& b, const imr::DriveConfig& cfg, long n) {
   imr::NoTrace sink;
-  return imr::run_block_t<imr::Simd<double, 16>, imr::ObserverKind::afo, imr::ControlMode::dynamometer, true>(
-      b, cfg, 0, n, sink);
+  return imr::run_block_t<L, K, imr::NoTrace>(b, cfg, 0, n, sink);
 }
+using D16 = imr::Simd<double, 16>;
+using F32 = imr::Simd<float, 32>;
+}  // namespace
+
+#define IMR_PROBE(name, L, K) \
+  extern "C" [[gnu::flatten]] long name(imr::Block<L>& b, const imr::DriveConfig& c, long n) { return probe<L, K>(b, c, n); }
+
+IMR_PROBE(imr_probe_d16_afo, D16, imr::ObserverKind::afo)
+IMR_PROBE(imr_probe_d16_nafo, D16, imr::ObserverKind::nafo)
+IMR_PROBE(imr_probe_f32_afo, F32, imr::ObserverKind::afo)
