@@ -30,6 +30,7 @@ struct SimulateArgs {
   std::string out;  // empty: out/<study name>/simulate
   std::vector<std::string> sets;
   bool quiet = false;
+  bool render = true;
 };
 int simulate_command(const SimulateArgs& a);
 

@@ -50,6 +50,8 @@ int main(int argc, char** argv) {
   sim_cmd->add_option("--out", sim.out, "output directory (default out/<study name>/simulate)");
   sim_cmd->add_option("--set", sim.sets, "override a study key: KEY=VALUE")->take_all();
   sim_cmd->add_flag("--quiet", sim.quiet, "no messages on stderr");
+  bool sim_no_render = false;
+  sim_cmd->add_flag("--no-render", sim_no_render, "do not draw the trace images");
 
   std::string render_dir;
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
@@ -71,6 +73,7 @@ int main(int argc, char** argv) {
   if (*validate_cmd) return validate_command(validate_study, validate_sets);
   if (*sim_cmd) {
     if (sample >= 0) sim.sample = sample;
+    sim.render = !sim_no_render;
     return simulate_command(sim);
   }
   if (*render_cmd) return render_command(render_dir);

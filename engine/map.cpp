@@ -178,11 +178,14 @@ std::string instances_csv(const Study& st, const RunResult& run) {
     if (!x.done) return;
     const auto n = number_text;
     const LaneMetrics& m = x.m;
+    // A frozen lane's plant means depend on when its block stopped (a block
+    // stops once all its lanes are frozen), so they are not reported.
+    const bool frozen = m.outcome == Outcome::diverged && m.decided_at < double(st.steps) * st.base_config.Ts;
     s += label + "," + std::to_string(c) + "," + n(run.cells[c].speed_given) + "," + n(run.cells[c].torque) + "," +
          sample + "," + outcome_name(m.outcome) + "," + n(m.decided_at / st.omega_base) + "," + n(m.speed_err_mean) +
          "," + n(m.speed_err_max) + "," + n(m.speed_err_pp) + "," + n(m.growth_rate) + "," + n(m.torque_err_mean) +
          "," + n(m.flux_angle_err) + "," + n(m.te_mean) + "," + n(m.te_ripple) + "," + n(m.limit_fraction) + "," +
-         n(m.final_error) + "," + n(x.speed_true) + "\n";
+         n(m.final_error) + "," + n(frozen ? std::numeric_limits<double>::quiet_NaN() : x.speed_true) + "\n";
   };
   for (std::size_t o = 0; o < st.observers.size(); ++o)
     for (std::size_t c = 0; c < n_cells; ++c)

@@ -55,15 +55,16 @@ RunResult run_study(const Study& st, const RunOptions& opt) {
     const std::size_t sample = slot % n_samples, cell = (slot / n_samples) % n_cells, obs = slot / (n_samples * n_cells);
     return make_instance(st, out.cells[cell], cell, out.samples[sample], sample, st.observers[obs]);
   };
-  // A cell is finished when all its instances, over every observer and the
-  // sensored run, are.
-  std::unique_ptr<std::atomic<int>[]> remaining(new std::atomic<int>[n_cells]);
-  for (std::size_t c = 0; c < n_cells; ++c) remaining[c] = int(n_obs * n_samples + 1);
+  // Progress counts map cells, one per (observer, cell): finished when all
+  // its samples are (blocks run observer-major, so whole cells finish early).
+  const std::size_t n_maps = n_obs * n_cells;
+  std::unique_ptr<std::atomic<int>[]> remaining(new std::atomic<int>[n_maps]);
+  for (std::size_t m = 0; m < n_maps; ++m) remaining[m] = int(n_samples);
   std::atomic<long long> steps_executed{0};
-  Progress progress(n_cells, results.size(), opt.quiet);
+  Progress progress(n_maps, results.size(), opt.quiet);
   plan.on_done = [&](std::size_t slot) {
-    const std::size_t cell = slot >= n_sensorless ? slot - n_sensorless : (slot / n_samples) % n_cells;
-    progress.instance_done(--remaining[cell] == 0, steps_executed.load(std::memory_order_relaxed));
+    const bool finished = slot < n_sensorless && --remaining[slot / n_samples] == 0;
+    progress.instance_done(finished, steps_executed.load(std::memory_order_relaxed));
   };
   plan.steps = st.steps;
   plan.thresholds = st.thresholds;

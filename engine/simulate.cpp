@@ -6,6 +6,7 @@
 #include "engine/commands.h"
 #include "engine/map.h"
 #include "engine/output.h"
+#include "engine/render.h"
 #include "engine/samples.h"
 
 namespace imr::engine {
@@ -90,6 +91,10 @@ int simulate_command(const SimulateArgs& a) {
     if (a.sample) manifest["simulate"]["sample"] = *a.sample;
     manifest["build"]["lane_type"] = "double";  // traces run on the scalar reference lane
     write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+    if (a.render && st.render) {
+      for (const std::string& p : render_directory(dir, a.quiet)) manifest["files"].push_back(p);
+      write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+    }
     if (!a.quiet) std::cerr << "imrobust: wrote " << (dir / "trace.csv").string() << "\n";
     return kExitOk;
   } catch (const std::exception& e) {

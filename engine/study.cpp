@@ -494,7 +494,9 @@ void merge_override(toml::table& into, toml::table&& from, Context& cx, const st
     const std::string key(k.str());
     const std::string path = prefix.empty() ? key : prefix + "." + key;
     toml::node* existing = into.get(key);
-    if (v.is_table() && existing && existing->is_table()) {
+    // Dotted keys merge into the study's tables; an inline table is a value
+    // (a distribution, a grid range) and replaces what was there.
+    if (v.is_table() && !v.as_table()->is_inline() && existing && existing->is_table()) {
       merge_override(*existing->as_table(), std::move(*v.as_table()), cx, path);
     } else if (v.is_table() && existing && !existing->is_table() && !existing->is_array()) {
       cx.add(&v, path, "cannot override: the study has a value, not a table, here");
@@ -785,6 +787,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     t.oscillation = s.number("oscillation", t.oscillation, positive());
     t.limit_fraction = s.number("limit_fraction", t.limit_fraction, between(0, 1));
     t.growth = s.number("growth", t.growth, positive());
+    t.lost = s.number("lost", t.lost, positive());
     st.feasible_torque = s.number("feasible_torque", 0.05, positive());
     st.feasible_speed = s.number("feasible_speed", 0.05, positive());
     st.base_config.diverge_error = t.diverge_error;

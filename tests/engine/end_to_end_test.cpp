@@ -46,7 +46,7 @@ const char* kStudy = R"(
 [study]
 name = "regenerating"
 [grid]
-speed = [0.05, 0.5]
+speed = [0.05, 0.1]
 torque = [-0.75, 0.5]
 [mc]
 samples = 2
@@ -58,6 +58,7 @@ k_c = 0.0
 [[observers]]
 label = "afo_robust"
 k_c = 6.0
+k_f = "sign_hat"
 filter = "s_omega"
 )";
 
@@ -114,9 +115,9 @@ TEST_F(EndToEnd, RobustAfoConvergesInTheRegeneratingCell) {
 
 TEST_F(EndToEnd, BothAreStableMotoring) {
   for (const char* obs : {"afo_classical", "afo_robust"}) {
-    const Row r = cell(obs, "0.5", "0.5");
+    const Row r = cell(obs, "0.1", "0.5");
     EXPECT_EQ(r.at("p_unstable"), "0") << obs;
-    EXPECT_NEAR(std::stod(r.at("speed_true")), 0.5, 1e-9) << obs;  // dynamometer: speed imposed
+    EXPECT_NEAR(std::stod(r.at("speed_true")), 0.1, 1e-9) << obs;  // dynamometer: speed imposed
   }
 }
 

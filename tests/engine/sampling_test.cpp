@@ -9,6 +9,7 @@
 namespace {
 
 using namespace imr::engine;
+using imr::InstanceSpec;
 
 Study uncertain_study(const std::vector<std::string>& extra = {}) {
   std::vector<std::string> sets = {"mc.samples=8", "uncertainty.Rs={ uniform = 0.5 }",
@@ -62,8 +63,8 @@ TEST(PairedSampling, DistributionsStayInsideTheirSupport) {
 }
 
 TEST(PairedSampling, TemperatureMovesRsAndRrTogether) {
-  const Study st = load_study("<built-in default.toml>",
-                              {"mc.samples=4", "uncertainty.temperature={ fixed = 100.0 }"}, default_study_text());
+  // An empty study: no other parameter errors than the temperature.
+  const Study st = load_study("t.toml", {"mc.samples=4", "uncertainty.temperature={ fixed = 100.0 }"}, std::string());
   const std::vector<Cell> cells = make_cells(st);
   const std::vector<SampleDraw> d = draw_samples(st);
   const InstanceSpec a = make_instance(st, cells[0], 0, d[0], 0, st.observers[0]);

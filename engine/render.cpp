@@ -1,0 +1,279 @@
+// Map images from map.csv (and trace images from trace.csv), drawn with
+// plots/. Reads only the result directory: `imrobust render DIR` and the
+// end of `imrobust run` go through the same function.
+#include "engine/render.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "plots/renderer.h"
+
+namespace imr::engine {
+
+namespace fs = std::filesystem;
+namespace plots = imrobust::plots;
+
+bool rendering_available() { return true; }
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct Table {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+  int column(const std::string& name) const {
+    const auto it = std::find(columns.begin(), columns.end(), name);
+    return it == columns.end() ? -1 : int(it - columns.begin());
+  }
+};
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> v;
+  std::string cell;
+  std::istringstream s(line);
+  while (std::getline(s, cell, ',')) v.push_back(cell);
+  if (!line.empty() && line.back() == ',') v.push_back("");
+  return v;
+}
+
+Table read_csv(const fs::path& p) {
+  std::ifstream in(p);
+  Table t;
+  std::string line;
+  if (std::getline(in, line)) t.columns = split(line);
+  while (std::getline(in, line))
+    if (!line.empty()) t.rows.push_back(split(line));
+  return t;
+}
+
+double to_number(const std::string& s) {
+  if (s.empty() || s == "nan") return kNaN;
+  try {
+    return std::stod(s);
+  } catch (...) {
+    return kNaN;
+  }
+}
+
+// Facts of the study the overlays need, from the manifest when there is one.
+struct Overlays {
+  double Rr = 0.032, flux_ref = 1.0, torque_limit = 0.9;
+  bool stator_frequency_axis = false;
+  std::string study = "study";
+};
+
+Overlays read_overlays(const fs::path& dir) {
+  Overlays o;
+  std::ifstream in(dir / "manifest.json");
+  if (!in) return o;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    const nlohmann::json& s = j.at("study");
+    o.Rr = s.at("machine").at("per_unit").at("Rr").get<double>();
+    o.flux_ref = s.at("control").at("flux_ref").get<double>();
+    o.torque_limit = s.at("control").at("torque_limit").get<double>();
+    o.stator_frequency_axis = s.at("grid").at("speed_axis") == "stator_frequency";
+    o.study = j.value("study_name", o.study);
+  } catch (const std::exception&) {
+    // An old or hand-made manifest: draw with the paper's values.
+  }
+  return o;
+}
+
+struct ObserverMap {
+  std::string label;
+  std::map<std::pair<double, double>, std::vector<std::string>> cells;  // (torque, speed) -> row
+};
+
+plots::GridField field_of(const Table& t, const ObserverMap& m, const std::vector<double>& xs,
+                          const std::vector<double>& ys, const std::string& column) {
+  plots::GridField f{xs, ys, std::vector<double>(xs.size() * ys.size(), kNaN)};
+  const int c = t.column(column);
+  if (c < 0) return f;
+  for (std::size_t iy = 0; iy < ys.size(); ++iy)
+    for (std::size_t ix = 0; ix < xs.size(); ++ix) {
+      const auto it = m.cells.find({ys[iy], xs[ix]});
+      if (it != m.cells.end() && std::size_t(c) < it->second.size())
+        f.values[iy * xs.size() + ix] = to_number(it->second[std::size_t(c)]);
+    }
+  return f;
+}
+
+std::string pretty_label(const std::string& label) {
+  if (label == "afo_classical") return "classical AFO";
+  if (label == "afo_robust") return "robust AFO";
+  if (label == "nafo") return "NAFO";
+  return label;
+}
+
+void add_overlays(plots::MapPanel& panel, const Overlays& o, const std::vector<double>& xs,
+                  const std::vector<double>& ys, const plots::GridField& feasible) {
+  const double x0 = xs.front() - 0.5 * (xs.size() > 1 ? xs[1] - xs[0] : 0.1);
+  const double x1 = xs.back() + 0.5 * (xs.size() > 1 ? xs.back() - xs[xs.size() - 2] : 0.1);
+  const double y_lo = ys.front() - 0.5 * (ys.size() > 1 ? ys[1] - ys[0] : 0.1);
+  const double y_hi = ys.back() + 0.5 * (ys.size() > 1 ? ys.back() - ys[ys.size() - 2] : 0.1);
+  // omega_s = omega + Rr*T/|psi|^2 = 0: T = -omega*|psi|^2/Rr in rotor-speed
+  // coordinates, the vertical axis itself in stator-frequency coordinates.
+  plots::PolylineOverlay sync;
+  sync.label = "\\omega_s = 0";
+  sync.style = {plots::colors::white, 2.5, plots::Dash::dashed, plots::colors::black.with_alpha(0.6f)};
+  if (o.stator_frequency_axis) {
+    sync.x = {0, 0};
+    sync.y = {y_lo, y_hi};
+  } else {
+    const double slope = -o.flux_ref / o.Rr;
+    const double wa = std::max(x0, std::min(x1, y_lo / slope)), wb = std::max(x0, std::min(x1, y_hi / slope));
+    sync.x = {wa, wb};
+    sync.y = {slope * wa, slope * wb};
+  }
+  panel.lines.push_back(sync);
+  for (double sign : {1.0, -1.0}) {
+    if (sign * o.torque_limit > y_hi || sign * o.torque_limit < y_lo) continue;
+    plots::PolylineOverlay lim;
+    lim.x = {x0, x1};
+    lim.y = {sign * o.torque_limit, sign * o.torque_limit};
+    lim.label = sign > 0 ? "torque limit" : "";
+    lim.style = {plots::colors::black, 1.5, plots::Dash::dotted, std::nullopt};
+    panel.lines.push_back(lim);
+  }
+  bool any_infeasible = false;
+  for (double v : feasible.values) any_infeasible |= v == 0;
+  if (any_infeasible && xs.size() > 1 && ys.size() > 1)
+    panel.contours.push_back({0.5, feasible.values, "sensored drive reaches the point", {}});
+}
+
+}  // namespace
+
+std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
+  std::vector<std::string> written;
+  const bool have_map = fs::exists(dir / "map.csv"), have_trace = fs::exists(dir / "trace.csv");
+  if (!have_map && !have_trace) return written;
+  plots::Renderer renderer;
+  const Overlays ov = read_overlays(dir);
+  const auto save = [&](const plots::RenderedFigure& r, const std::string& name) {
+    plots::write_png(dir / name, r.image);
+    written.push_back(name);
+  };
+
+  if (have_map) {
+    const Table t = read_csv(dir / "map.csv");
+    const int c_obs = t.column("observer"), c_speed = t.column("speed"), c_torque = t.column("torque");
+    if (c_speed < 0 || c_torque < 0) throw std::runtime_error((dir / "map.csv").string() + ": no speed/torque columns");
+    std::vector<ObserverMap> maps;
+    std::vector<double> xs, ys;
+    for (const auto& row : t.rows) {
+      const std::string label = c_obs >= 0 && std::size_t(c_obs) < row.size() ? row[std::size_t(c_obs)] : "observer";
+      auto it = std::find_if(maps.begin(), maps.end(), [&](const ObserverMap& m) { return m.label == label; });
+      if (it == maps.end()) it = maps.insert(maps.end(), ObserverMap{label, {}});
+      const double w = to_number(row[std::size_t(c_speed)]), tq = to_number(row[std::size_t(c_torque)]);
+      it->cells[{tq, w}] = row;
+      xs.push_back(w);
+      ys.push_back(tq);
+    }
+    for (auto* v : {&xs, &ys}) {
+      std::sort(v->begin(), v->end());
+      v->erase(std::unique(v->begin(), v->end()), v->end());
+    }
+    if (!maps.empty()) {
+      const std::string x_label = ov.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega (p.u.)";
+      const std::string y_label = "torque T (p.u.)";
+      // The main image: every observer side by side on one colour scale.
+      plots::MapFigure panels;
+      panels.title = "Probability of instability";
+      panels.subtitle = ov.study + ": " + std::to_string(maps.size()) + " observer(s) on the same samples";
+      panels.x_axis.label = x_label;
+      panels.y_axis.label = y_label;
+      panels.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
+      for (const ObserverMap& m : maps) {
+        plots::MapPanel p;
+        p.title = pretty_label(m.label);
+        p.field = field_of(t, m, xs, ys, "p_unstable");
+        add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
+        panels.panels.push_back(std::move(p));
+      }
+      const int width = std::min(2400, 420 + 460 * int(maps.size()));
+      save(renderer.render(panels, {.width = width, .height = 620, .scale = 1}), "map.png");
+
+      // One image per observer and quantity.
+      struct Quantity {
+        const char* column;
+        const char* title;
+        const char* bar;
+        plots::ColormapKind kind;
+        double lo, hi;
+      };
+      const Quantity quantities[] = {
+          {"p_unstable", "probability of instability", "p_{unstable}", plots::ColormapKind::viridis, 0, 1},
+          {"err_ss_mean", "mean steady-state speed error (max |\\hat{\\omega} \\minus \\omega| per sample)",
+           "|\\hat{\\omega} \\minus \\omega| (p.u.)", plots::ColormapKind::cividis, 0, plots::auto_limit},
+          {"err_signed_mean", "signed mean speed error", "\\hat{\\omega} \\minus \\omega (p.u.)",
+           plots::ColormapKind::diverging, plots::auto_limit, plots::auto_limit},
+      };
+      for (const ObserverMap& m : maps)
+        for (const Quantity& q : quantities) {
+          plots::MapFigure f;
+          f.title = pretty_label(m.label) + ": " + q.title;
+          f.subtitle = ov.study;
+          f.x_axis.label = x_label;
+          f.y_axis.label = y_label;
+          f.color_scale = {q.kind, q.bar, q.lo, q.hi, {}};
+          plots::MapPanel p;
+          p.field = field_of(t, m, xs, ys, q.column);
+          bool any = false;
+          for (double v : p.field.values) any |= !std::isnan(v);
+          if (!any) continue;
+          add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
+          f.panels.push_back(std::move(p));
+          save(renderer.render(f, {.width = 900, .height = 650, .scale = 1}),
+               "map_" + m.label + "_" + q.column + ".png");
+        }
+    }
+  }
+
+  if (have_trace) {
+    // One figure per (observer, sample) run, the first few only.
+    const Table t = read_csv(dir / "trace.csv");
+    const int c_obs = t.column("observer"), c_smp = t.column("sample"), c_t = t.column("t");
+    std::vector<std::string> runs;
+    std::map<std::string, std::vector<const std::vector<std::string>*>> rows_of;
+    for (const auto& row : t.rows) {
+      const std::string key = row[std::size_t(c_obs)] + "_" + row[std::size_t(c_smp)];
+      if (!rows_of.count(key)) runs.push_back(key);
+      rows_of[key].push_back(&row);
+    }
+    const std::size_t max_runs = 12;
+    for (std::size_t k = 0; k < runs.size() && k < max_runs; ++k) {
+      const auto& rows = rows_of[runs[k]];
+      auto series = [&](const char* col) {
+        std::vector<double> v;
+        const int c = t.column(col);
+        for (const auto* r : rows) v.push_back(to_number((*r)[std::size_t(c)]));
+        return v;
+      };
+      plots::TraceFigure f;
+      f.title = "trace: " + runs[k];
+      f.subtitle = ov.study;
+      f.time = series("t");
+      (void)c_t;
+      f.panels.push_back({{"speed (p.u.)"}, {{"\\omega", series("omega")}, {"\\hat{\\omega}", series("omega_hat")},
+                                             {"\\omega^*", series("omega_ref")}}});
+      f.panels.push_back({{"torque (p.u.)"}, {{"T_e", series("te")}, {"\\hat{T}_e", series("te_hat")}}});
+      f.panels.push_back({{"|\\psi|^2 (p.u.)"}, {{"|\\psi|^2", series("psi_sq")}, {"|\\hat{\\psi}|^2", series("psi_hat_sq")}}});
+      f.panels.push_back({{"s_\\omega"}, {{"s_\\omega", series("s_omega")}, {"s_{\\omega f}", series("s_filt")}}});
+      save(renderer.render(f, {.width = 1000, .height = 900, .scale = 1}), "trace_" + runs[k] + ".png");
+    }
+  }
+  if (!quiet)
+    std::cerr << "imrobust: drew " << written.size() << " image(s) in " << dir.string() << "\n";
+  return written;
+}
+
+}  // namespace imr::engine
