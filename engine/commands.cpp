@@ -74,10 +74,16 @@ int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
       return kExitInterrupted;
     }
     if (a.render && st.render) {
-      const std::vector<std::string> pngs = render_directory(dir, a.quiet);
-      if (!pngs.empty()) {
-        for (const std::string& p : pngs) manifest["files"].push_back(p);
-        write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+      // The CSVs are the result; an image that cannot be drawn (no GL, no
+      // font) is a warning, and `imrobust render DIR` can draw it later.
+      try {
+        const std::vector<std::string> pngs = render_directory(dir, a.quiet);
+        if (!pngs.empty()) {
+          for (const std::string& p : pngs) manifest["files"].push_back(p);
+          write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+        }
+      } catch (const std::exception& e) {
+        std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
       }
     }
     if (!a.quiet)

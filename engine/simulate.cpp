@@ -92,8 +92,12 @@ int simulate_command(const SimulateArgs& a) {
     manifest["build"]["lane_type"] = "double";  // traces run on the scalar reference lane
     write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
     if (a.render && st.render) {
-      for (const std::string& p : render_directory(dir, a.quiet)) manifest["files"].push_back(p);
-      write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+      try {
+        for (const std::string& p : render_directory(dir, a.quiet)) manifest["files"].push_back(p);
+        write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+      } catch (const std::exception& e) {
+        std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
+      }
     }
     if (!a.quiet) std::cerr << "imrobust: wrote " << (dir / "trace.csv").string() << "\n";
     return kExitOk;

@@ -4,6 +4,7 @@
 // the flux while the robust AFO (k_c = 6) converges.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -11,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
+#include "engine/render.h"
 
 namespace {
 
@@ -153,6 +155,35 @@ TEST(DefaultStudy, ValidatesAndEveryShippedStudyToo) {
       const auto r = run_imrobust({"validate", e.path().string()});
       EXPECT_EQ(r.status, 0) << e.path() << "\n" << r.err;
     }
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Render, RunDrawsThePanelAndRenderRedrawsItFromTheCsv) {
+  if (!imr::engine::rendering_available()) GTEST_SKIP() << "built without plots";
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "study.toml", kStudy);
+  const fs::path out = dir / "out";
+  const auto r = run_imrobust({"run", (dir / "study.toml").string(), "--out", out.string(), "--quiet", "--set",
+                               "run.duration=0.5", "--set", "grid.torque=[-0.75, 0.0, 0.5]"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  ASSERT_TRUE(fs::exists(out / "map.png"));
+  EXPECT_TRUE(fs::exists(out / "map_afo_classical_p_unstable.png"));
+  const auto manifest = nlohmann::json::parse(read_file(out / "manifest.json"));
+  EXPECT_NE(std::find(manifest["files"].begin(), manifest["files"].end(), "map.png"), manifest["files"].end());
+  for (const auto& e : fs::directory_iterator(out))
+    if (e.path().extension() == ".png") fs::remove(e.path());
+  const auto again = run_imrobust({"render", out.string()});
+  ASSERT_EQ(again.status, 0) << again.err;
+  EXPECT_TRUE(fs::exists(out / "map.png"));
+  EXPECT_TRUE(fs::exists(out / "map_afo_robust_p_unstable.png"));
+}
+
+TEST(Render, NoMapIsBadUsage) {
+  const fs::path dir = imr::test::scratch_dir();
+  EXPECT_EQ(run_imrobust({"render", dir.string()}).status, 2);
 }
 
 }  // namespace
