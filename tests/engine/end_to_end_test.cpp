@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <sstream>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -67,12 +68,17 @@ filter = "s_omega"
 class EndToEnd : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new fs::path(fs::temp_directory_path() / "imrobust_engine_test" / "EndToEnd");
+    // ctest runs each test in its own process, in parallel: one directory per process.
+    dir_ = new fs::path(fs::temp_directory_path() / "imrobust_engine_test" /
+                        ("EndToEnd." + std::to_string(::getpid())));
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
     imr::test::write_file(*dir_ / "study.toml", kStudy);
     result_ = new imr::test::CommandResult(
         run_imrobust({"run", (*dir_ / "study.toml").string(), "--out", (*dir_ / "out").string(), "--no-render"}));
+  }
+  static void TearDownTestSuite() {
+    if (!::testing::Test::HasFailure()) fs::remove_all(*dir_);
   }
   static fs::path* dir_;
   static imr::test::CommandResult* result_;
