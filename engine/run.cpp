@@ -37,16 +37,17 @@ RunResult run_study(const Study& st, const RunOptions& opt) {
   // sensored run per cell.
   std::vector<InstanceResult> results(n_sensorless + n_cells);
   WorkPlan plan;
+  // The sensored runs first: a cell's map row needs its feasibility, so an
+  // interrupted run still has whole rows for the cells it finished.
+  WorkGroup sensored{sensored_config(st), {}};
+  for (std::size_t c = 0; c < n_cells; ++c) sensored.slots.push_back(n_sensorless + c);
+  plan.groups.push_back(std::move(sensored));
   for (std::size_t o = 0; o < n_obs; ++o) {
     WorkGroup g{block_config(st, st.observers[o]), {}};
     g.slots.resize(n_cells * n_samples);
     for (std::size_t k = 0; k < g.slots.size(); ++k) g.slots[k] = o * n_cells * n_samples + k;
     plan.groups.push_back(std::move(g));
   }
-  WorkGroup sensored{sensored_config(st), {}};
-  for (std::size_t c = 0; c < n_cells; ++c) sensored.slots.push_back(n_sensorless + c);
-  plan.groups.push_back(std::move(sensored));
-
   plan.spec_of = [&](std::size_t slot) {
     if (slot >= n_sensorless) {
       const std::size_t c = slot - n_sensorless;
