@@ -19,7 +19,8 @@ option(IMROBUST_PLOTS "Build the off-screen renderer (OSMesa/EGL)" ON)
 # Bit-identity across lane widths needs: no implicit contraction, no fast-math.
 set(IMROBUST_FLAGS -march=${IMROBUST_MARCH} -ffp-contract=off -fno-fast-math)
 add_compile_options(${IMROBUST_FLAGS} -Wall -Wextra)
-string(JOIN " " IMROBUST_FLAGS_STRING ${IMROBUST_FLAGS} ${CMAKE_CXX_FLAGS_${CMAKE_BUILD_TYPE}})
+string(TOUPPER "${CMAKE_BUILD_TYPE}" IMROBUST_BUILD_TYPE_UPPER)
+string(JOIN " " IMROBUST_FLAGS_STRING ${IMROBUST_FLAGS} ${CMAKE_CXX_FLAGS_${IMROBUST_BUILD_TYPE_UPPER}})
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
