@@ -24,6 +24,7 @@ add_library(imrobust_engine STATIC
   output.cpp
   commands.cpp
   simulate.cpp
+  linearize.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp
 )
 target_include_directories(imrobust_engine PUBLIC ${PROJECT_SOURCE_DIR})
@@ -39,10 +40,10 @@ set_source_files_properties(
   PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 
 if(TARGET imrobust_plots)
-  target_sources(imrobust_engine PRIVATE render.cpp)
+  target_sources(imrobust_engine PRIVATE render.cpp linearize_render.cpp)
   target_link_libraries(imrobust_engine PRIVATE imrobust_plots)
 else()
-  target_sources(imrobust_engine PRIVATE render_none.cpp)
+  target_sources(imrobust_engine PRIVATE render_none.cpp linearize_render_none.cpp)
 endif()
 
 add_executable(imrobust main.cpp)

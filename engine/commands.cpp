@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "engine/linearize.h"
 #include "engine/map.h"
 #include "engine/output.h"
 #include "engine/render.h"
@@ -97,12 +98,14 @@ int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
 }
 
 int render_command(const std::string& dir) {
-  if (!fs::exists(fs::path(dir) / "map.csv")) {
-    std::cerr << dir << ": no map.csv to render\n";
+  const bool linear = fs::exists(fs::path(dir) / "linear_map.csv") || fs::exists(fs::path(dir) / "spectra.csv");
+  if (!fs::exists(fs::path(dir) / "map.csv") && !fs::exists(fs::path(dir) / "trace.csv") && !linear) {
+    std::cerr << dir << ": no map.csv, trace.csv or linear_map.csv to render\n";
     return kExitBadInput;
   }
   try {
     render_directory(dir, false);
+    if (linear) render_linear_directory(dir, false);
     return kExitOk;
   } catch (const std::exception& e) {
     std::cerr << "imrobust: error: " << e.what() << "\n";

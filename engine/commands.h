@@ -34,6 +34,18 @@ struct SimulateArgs {
 };
 int simulate_command(const SimulateArgs& a);
 
+// Linearized stability (engine/linearize.cpp): linear_map.csv over the grid
+// for every observer, spectra.csv for [linear.sweep], manifest.json, PNGs.
+struct LinearizeArgs {
+  std::string study;
+  std::string out;  // empty: out/<study name>
+  int threads = 0;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  bool render = true;
+};
+int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop);
+
 // Redraws every PNG of a result directory from its CSV files.
 int render_command(const std::string& dir);
 

@@ -53,6 +53,16 @@ int main(int argc, char** argv) {
   bool sim_no_render = false;
   sim_cmd->add_flag("--no-render", sim_no_render, "do not draw the trace images");
 
+  LinearizeArgs lin;
+  CLI::App* lin_cmd = app.add_subcommand("linearize", "linearized stability: linear_map.csv, spectra.csv of sweeps");
+  lin_cmd->add_option("study", lin.study, "study file (TOML)")->required();
+  lin_cmd->add_option("--out", lin.out, "output directory (default out/<study name>)");
+  lin_cmd->add_option("--threads", lin.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 4096));
+  lin_cmd->add_option("--set", lin.sets, "override a study key: KEY=VALUE with a TOML value")->take_all();
+  lin_cmd->add_flag("--quiet", lin.quiet, "no messages on stderr");
+  bool lin_no_render = false;
+  lin_cmd->add_flag("--no-render", lin_no_render, "do not draw the PNG images");
+
   std::string render_dir;
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
   render_cmd->add_option("dir", render_dir, "result directory")->required();
@@ -75,6 +85,10 @@ int main(int argc, char** argv) {
     if (sample >= 0) sim.sample = sample;
     sim.render = !sim_no_render;
     return simulate_command(sim);
+  }
+  if (*lin_cmd) {
+    lin.render = !lin_no_render;
+    return linearize_command(lin, &g_stop);
   }
   if (*render_cmd) return render_command(render_dir);
   return kExitBadInput;

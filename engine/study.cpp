@@ -801,6 +801,72 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     st.trace_every = int(s.integer("trace_every", 10, 1, 1000000));
     s.finish();
   }
+
+  {  // [linear]: imrobust linearize (the analysis, and [linear.sweep] / [[linear.sweep]])
+    Section s = top.sub("linear");
+    st.linear.closed_loop = s.choice("analysis", "estimator", {"estimator", "closed_loop"}) == "closed_loop";
+    st.linear.tolerance = s.number("tolerance", 1e-3, positive());
+    const toml::node* sw = s.node("sweep");
+    const auto read_sweep = [&](const toml::table* t, const std::string& path, json& o) {
+      Section e(cx, t, path, o);
+      LinearSweep w;
+      static const char* names[] = {"speed", "torque", "k_c", "c_alpha", "c_psi", "gamma", "gamma1", "filter_bw",
+                                    "Rs_ratio", "Rr_ratio", "Lm_ratio", "Lsigma_ratio"};
+      const toml::node* pn = e.node("param");
+      const auto take = [&](const toml::node& n) {
+        const std::optional<std::string> v = n.value<std::string>();
+        if (!v) return cx.add(&n, path + ".param", "expected a parameter name (a string), got " + type_name(n));
+        if (std::find_if(std::begin(names), std::end(names), [&](const char* x) { return *v == x; }) == std::end(names)) {
+          std::string list;
+          for (const char* x : names) list += std::string(list.empty() ? "" : ", ") + '"' + x + '"';
+          return cx.add(&n, path + ".param", "must be one of " + list + " (got \"" + *v + "\")");
+        }
+        w.params.push_back(*v);
+      };
+      if (!pn)
+        e.issue("param", "missing: a sweep needs param (a name, or a list of names moved together) and values");
+      else if (const toml::array* a = pn->as_array())
+        for (const toml::node& n : *a) take(n);
+      else
+        take(*pn);
+      if (pn && pn->is_array() && pn->as_array()->empty()) cx.add(pn, path + ".param", "empty list of parameters");
+      o["param"] = w.params;
+      if (!e.has("values")) e.issue("values", "missing: a sweep needs values (a list, or { from, to, steps })");
+      w.values = read_axis(e, "values", {});
+      for (const std::string& p : w.params) {
+        const bool any_sign = p == "speed" || p == "torque" || p == "c_psi";
+        const bool strictly = p == "gamma" || p == "filter_bw" || p.find("_ratio") != std::string::npos;
+        for (double v : w.values)
+          if (!any_sign && (strictly ? !(v > 0) : !(v >= 0))) {
+            e.issue("values", p + (strictly ? " must be > 0" : " must be >= 0") + " (got " + format_number(v) + ")");
+            break;
+          }
+      }
+      w.speed = e.number("speed", 0, between(-2, 2));
+      w.torque = e.number("torque", 0, between(-2, 2));
+      w.observer = e.string("observer", "");
+      if (!w.observer.empty() &&
+          std::none_of(st.observers.begin(), st.observers.end(), [&](const ObserverChoice& c) { return c.label == w.observer; }))
+        e.issue("observer", "no observer labelled '" + w.observer + "' in the study");
+      e.finish();
+      st.linear.sweeps.push_back(std::move(w));
+    };
+    if (sw) {
+      json& out = s.out()["sweep"];
+      if (const toml::array* a = sw->as_array(); a && a->is_array_of_tables() && !a->empty()) {
+        out = json::array();
+        for (std::size_t k = 0; k < a->size(); ++k) {
+          out.push_back(json::object());
+          read_sweep((*a)[k].as_table(), "linear.sweep[" + std::to_string(k) + "]", out.back());
+        }
+      } else if (const toml::table* t = sw->as_table()) {
+        read_sweep(t, "linear.sweep", out);
+      } else {
+        cx.add(sw, "linear.sweep", "expected a table [linear.sweep] or an array of tables [[linear.sweep]], got " + type_name(*sw));
+      }
+    }
+    s.finish();
+  }
   top.finish();
 
   // Cross-key checks, once every key has a value.

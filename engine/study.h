@@ -65,6 +65,20 @@ enum class SpeedAxis { rotor, stator_frequency };
 enum class Precision { f64, f32 };
 enum class Sampling { random, lhs };
 
+// `imrobust linearize`: [linear] and its sweeps (one parameter, or several
+// moved together, along a list of values at one operating point).
+struct LinearSweep {
+  std::vector<std::string> params;  // SweepParam names: speed, torque, k_c, c_alpha, ...
+  std::vector<double> values;
+  double speed = 0, torque = 0;     // the operating point of the sweep
+  std::string observer;             // label of the observer it applies to; empty: every observer
+};
+struct LinearStudy {
+  bool closed_loop = false;  // linear.analysis: "estimator" (default) or "closed_loop"
+  double tolerance = 1e-3;   // classification band on max Re(s), 1/(p.u. time)
+  std::vector<LinearSweep> sweeps;
+};
+
 struct Study {
   std::string name;
   std::string description;
@@ -107,6 +121,8 @@ struct Study {
   bool write_instances = true;
   bool render = true;
   int trace_every = 10;
+
+  LinearStudy linear;
 
   nlohmann::json resolved;   // the study with every default filled in, presets expanded
   nlohmann::json overrides;  // the --set strings as given

@@ -1,0 +1,20 @@
+// imrobust linearize: the linearized stability map (linear_map.csv) over the
+// study's grid and the spectra of its sweeps (spectra.csv), from
+// kernels/linear.h, one cell per task, written in a fixed order.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace imr::engine {
+
+// The columns of linear_map.csv and spectra.csv (the first ones are the contract's).
+const std::vector<std::string>& linear_map_columns();
+const std::vector<std::string>& spectra_columns();
+
+// Draws linear_map*.png and spectra*.png from the CSVs of `dir` (nothing when
+// neither file is there or the plots library is not built); returns the names.
+std::vector<std::string> render_linear_directory(const std::filesystem::path& dir, bool quiet);
+
+}  // namespace imr::engine

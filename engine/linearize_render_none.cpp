@@ -1,0 +1,13 @@
+// Built when the plots library is off: no linearization images.
+#include <iostream>
+
+#include "engine/linearize.h"
+
+namespace imr::engine {
+
+std::vector<std::string> render_linear_directory(const std::filesystem::path&, bool quiet) {
+  if (!quiet) std::cerr << "imrobust: built without plots (IMROBUST_PLOTS=OFF); no images drawn\n";
+  return {};
+}
+
+}  // namespace imr::engine
