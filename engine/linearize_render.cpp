@@ -241,7 +241,8 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   if (have_spectra) {
     const Csv t = read(dir / "spectra.csv");
     const int cw = t.col("sweep"), co = t.col("observer"), cp = t.col("param"), cv = t.col("value"),
-              cr = t.col("re_s"), ci = t.col("im_s"), csp = t.col("speed"), ctq = t.col("torque");
+              cr = t.col("re_s"), ci = t.col("im_s"), csp = t.col("speed"), ctq = t.col("torque"),
+              cmr = t.col("max_real");
     // (sweep, observer) in file order.
     std::vector<std::pair<std::string, std::string>> keys;
     std::map<std::pair<std::string, std::string>, std::vector<const std::vector<std::string>*>> rows;
@@ -273,14 +274,21 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
         f.color_scale = {plots::ColormapKind::viridis, param_label(param), vmin, vmax > vmin ? vmax : vmin + 1, {}};
         plots::SpectrumSeries z = s;
         if (zoom) {
-          double re_hi = 0.05, im = 0.1;
+          // The window: three times the spread of each point's rightmost
+          // eigenvalue (max Re(s)) about the imaginary axis, at least 0.02.
+          double w = 0.02;
+          for (const auto* r : rs) {
+            const double m = num(*r, cmr);
+            if (std::isfinite(m)) w = std::max(w, std::min(1.0, 3 * std::fabs(m)));
+          }
+          double re_hi = 0.25 * w, im = 0.02;
           for (std::size_t i = 0; i < s.real.size(); ++i)
-            if (s.real[i] > -1.0) re_hi = std::max(re_hi, 1.2 * s.real[i]), im = std::max(im, 1.1 * std::fabs(s.imag[i]));
-          f.real_axis.min = -1.0, f.real_axis.max = re_hi;
+            if (s.real[i] >= -w) re_hi = std::max(re_hi, 1.2 * s.real[i]), im = std::max(im, 1.1 * std::fabs(s.imag[i]));
+          f.real_axis.min = -w, f.real_axis.max = re_hi;
           f.imag_axis.min = -im, f.imag_axis.max = im;
           z = {};
           for (std::size_t i = 0; i < s.real.size(); ++i)
-            if (s.real[i] >= -1.0) z.real.push_back(s.real[i]), z.imag.push_back(s.imag[i]), z.parameter.push_back(s.parameter[i]);
+            if (s.real[i] >= -w) z.real.push_back(s.real[i]), z.imag.push_back(s.imag[i]), z.parameter.push_back(s.parameter[i]);
         }
         f.series.push_back(z);
         return f;
