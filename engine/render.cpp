@@ -68,7 +68,51 @@ struct Overlays {
   double Rr = 0.032, flux_ref = 1.0, torque_limit = 0.9;
   bool stator_frequency_axis = false;
   std::string study = "study";
+  std::map<std::string, std::string> gains;  // observer label -> its gains, for panel titles
+  std::string error_set = "";                 // the sampled errors, samples and horizon
 };
+
+// "k_c = 6, k_f = sgn(w^)" and the like: what distinguishes one observer's panel.
+std::string gains_text(const nlohmann::json& o) {
+  std::ostringstream t;
+  t << "\\gamma = " << o.value("gamma", 0.8);
+  if (o.value("gamma1", 0.0) != 0.0) t << ", \\gamma_1 = " << o.value("gamma1", 0.0);
+  const double kc = o.value("k_c", 0.0);
+  if (kc != 0.0) {
+    static const std::map<std::string, std::string> kf = {
+        {"const", ""}, {"omega_hat", " \\hat{\\omega}"}, {"sign_ref", " sgn \\omega_{ref}"},
+        {"sign_hat", " sgn \\hat{\\omega}"}, {"eq49", " k_f(49)"}, {"eq50", " k_f(50)"}};
+    const auto it = kf.find(o.value("k_f", "const"));
+    t << ", k_c = " << kc << (it != kf.end() ? it->second : "");
+  }
+  if (o.value("filter", "none") != "none") t << ", filter " << o.value("filter", "");
+  return t.str();
+}
+
+// "model errors: Rs ±10 %, Rr ±10 %, Lm ±3 % · 32 samples · 2 s" from the resolved study.
+std::string error_set_text(const nlohmann::json& s) {
+  std::ostringstream t;
+  std::vector<std::string> parts;
+  const nlohmann::json& u = s.at("uncertainty");
+  for (const char* key : {"Rs", "Rr", "Lm", "Lsigma_s", "Lsigma_r", "J", "temperature"}) {
+    if (!u.contains(key) || !u.at(key).is_object()) continue;
+    const nlohmann::json& d = u.at(key);
+    std::ostringstream p;
+    const std::string name = std::string(key) == "Lsigma_s" ? "L_{\\sigma s}" : std::string(key) == "Lsigma_r" ? "L_{\\sigma r}"
+                             : std::string(key) == "Rs" ? "R_s" : std::string(key) == "Rr" ? "R_r" : std::string(key) == "Lm" ? "L_m" : key;
+    const std::string kind = d.value("kind", "");
+    if (kind == "uniform") p << name << " \u00b1" << 100 * d.value("uniform", 0.0) << " %";
+    else if (kind == "normal") p << name << " \u03c3 " << 100 * d.value("normal", 0.0) << " %";
+    else p << name << " " << kind;
+    parts.push_back(p.str());
+  }
+  const nlohmann::json& o = s.at("observer");
+  t << "c_\\alpha = " << o.value("c_alpha", 1.0) << ", c_\\psi = " << o.value("c_psi", 0.2) << " \u00b7 ";
+  t << (parts.empty() ? "exact model" : "model errors: ");
+  for (std::size_t k = 0; k < parts.size(); ++k) t << (k ? ", " : "") << parts[k];
+  t << " \u00b7 " << s.at("mc").value("samples", 0) << " samples \u00b7 " << s.at("run").value("duration", 0.0) << " s";
+  return t.str();
+}
 
 Overlays read_overlays(const fs::path& dir) {
   Overlays o;
@@ -82,6 +126,9 @@ Overlays read_overlays(const fs::path& dir) {
     o.torque_limit = s.at("control").at("torque_limit").get<double>();
     o.stator_frequency_axis = s.at("grid").at("speed_axis") == "stator_frequency";
     o.study = j.value("study_name", o.study);
+    if (s.contains("observers"))
+      for (const nlohmann::json& ob : s.at("observers")) o.gains[ob.value("label", "")] = gains_text(ob);
+    o.error_set = error_set_text(s);
   } catch (const std::exception&) {
     // An old or hand-made manifest: draw with the paper's values.
   }
@@ -188,13 +235,15 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       // The main image: every observer side by side on one colour scale.
       plots::MapFigure panels;
       panels.title = "Probability of instability";
-      panels.subtitle = ov.study + ": " + std::to_string(maps.size()) + " observer(s) on the same samples";
+      panels.subtitle = ov.study + ": " + std::to_string(maps.size()) + " observer(s) on the same samples" +
+                        (ov.error_set.empty() ? "" : " \u00b7 " + ov.error_set);
       panels.x_axis.label = x_label;
       panels.y_axis.label = y_label;
       panels.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
       for (const ObserverMap& m : maps) {
         plots::MapPanel p;
         p.title = pretty_label(m.label);
+        if (const auto g = ov.gains.find(m.label); g != ov.gains.end()) p.title += " (" + g->second + ")";
         p.field = field_of(t, m, xs, ys, "p_unstable");
         add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
         panels.panels.push_back(std::move(p));
