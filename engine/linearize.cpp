@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <iostream>
 
 #include <tbb/blocked_range.h>
@@ -186,6 +187,19 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
         finished.fetch_add(1, std::memory_order_relaxed);
       }
     });
+    // The headline number per observer (kernels/linear.h): the smallest
+    // |omega_s| at which rated regenerating torque (-0.74 p.u.) is held
+    // linearly stable for every model error of the tolerance set (Rs, Rr
+    // +-10 %, Lm +-5 %: 9 corners with the nominal point), speeds scanned from
+    // 0.6 p.u. down to -0.1 in steps of 0.0025.
+    std::vector<Headline> headlines(n_obs);
+    const std::vector<ModelError> box = tolerance_box(0.1, 0.1, 0.05, 0);
+    std::vector<double> scan;
+    for (int k = 0; k <= 280; ++k) scan.push_back(0.6 - 0.0025 * k);
+    if (!(stop && stop->load()))
+      tbb::parallel_for(std::size_t(0), n_obs, [&](std::size_t o) {
+        headlines[o] = headline_min_omega_s(specs[o], cfgs[o], -0.74, scan, box, opt);
+      });
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const bool interrupted = stop && stop->load();
 
@@ -231,6 +245,22 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
                              "and [mc] are not used; model errors enter through the *_ratio sweeps"},
                    {"max_real_units", "1/(p.u. time) = ln(spectral_radius)/Ts"},
                    {"omega_s_units", "rad per p.u. time"}};
+    nlohmann::json head = nlohmann::json::object();
+    for (std::size_t o = 0; o < n_obs; ++o) {
+      const Headline& h = headlines[o];
+      head[st.observers[o].label] = {{"found", h.found},
+                                     {"min_abs_omega_s", h.found ? nlohmann::json(std::fabs(h.omega_s)) : nlohmann::json()},
+                                     {"speed", h.speed},
+                                     {"first_failure_speed", h.first_failure},
+                                     {"cells", h.cells}};
+    }
+    j["linear"]["headline"] = {
+        {"what", "smallest |omega_s| (rad per p.u. time) at which T = -0.74 p.u. is held linearly stable for every "
+                 "model error of the set; speeds scanned from 0.6 down to -0.1 p.u., step 0.0025; 'speed' is the "
+                 "lowest stable speed, 'first_failure_speed' the one below where some error is not stable"},
+        {"torque", -0.74},
+        {"tolerance_set", "Rs, Rr of the model +-10 %, Lm +-5 % (8 corners and the nominal point)"},
+        {"observers", head}};
     j["counts"] = {{"cells", n_cells}, {"observers", n_obs}, {"map_cells", n_map}, {"sweep_points", tasks.size()}};
     j["build"] = build_info(st);
     j["files"] = files;
@@ -257,6 +287,11 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
         std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
       }
     }
+    if (!a.quiet)
+      for (std::size_t o = 0; o < n_obs; ++o)
+        std::cerr << "imrobust: " << st.observers[o].label << ": headline min |omega_s| at T = -0.74 over the tolerance set: "
+                  << (headlines[o].found ? number_text(std::fabs(headlines[o].omega_s)) : std::string("none (unstable at 0.6)"))
+                  << " (speed " << headlines[o].speed << ")\n";
     if (!a.quiet)
       std::cerr << "imrobust: wrote " << (dir / "linear_map.csv").string() << " (" << n_map << " cells, "
                 << tasks.size() << " sweep points, " << wall << " s, " << threads << " threads)\n";

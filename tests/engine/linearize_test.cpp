@@ -91,6 +91,13 @@ TEST(Linearize, ClassicalAfoUnstableOnlyInLowSpeedRegenerationInsideTheZeroSynch
   EXPECT_EQ(unstable, 4);  // +-0.03 and +-0.1 in regeneration; +-0.02 is outside omega_s = 0
   const std::string manifest = read_file(dir / "o" / "manifest.json");
   EXPECT_NE(manifest.find("\"command\": \"linearize\""), std::string::npos);
+  // The headline number (smallest |omega_s| holding -0.74 p.u. over the
+  // tolerance set): the classical AFO's is far from zero (about 0.16).
+  const auto h = manifest.find("\"min_abs_omega_s\": ");
+  ASSERT_NE(h, std::string::npos);
+  const double head = std::stod(manifest.substr(h + 19, 30));
+  EXPECT_GT(head, 0.1);
+  EXPECT_LT(head, 0.25);
 }
 
 TEST(Linearize, FilesAreByteIdenticalForOneAndTwoThreads) {
