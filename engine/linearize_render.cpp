@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/csv_table.h"
 #include "engine/linearize.h"
 #include "plots/renderer.h"
 
@@ -25,43 +26,6 @@ namespace plots = imrobust::plots;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-struct Csv {
-  std::vector<std::string> columns;
-  std::vector<std::vector<std::string>> rows;
-  int col(const std::string& n) const {
-    const auto it = std::find(columns.begin(), columns.end(), n);
-    return it == columns.end() ? -1 : int(it - columns.begin());
-  }
-};
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> v;
-  std::string cell;
-  std::istringstream s(line);
-  while (std::getline(s, cell, ',')) v.push_back(cell);
-  if (!line.empty() && line.back() == ',') v.push_back("");
-  return v;
-}
-
-Csv read(const fs::path& p) {
-  std::ifstream in(p);
-  Csv t;
-  std::string line;
-  if (std::getline(in, line)) t.columns = split(line);
-  while (std::getline(in, line))
-    if (!line.empty()) t.rows.push_back(split(line));
-  return t;
-}
-
-double num(const std::vector<std::string>& row, int c) {
-  if (c < 0 || std::size_t(c) >= row.size() || row[c].empty() || row[c] == "nan") return kNaN;
-  try {
-    return std::stod(row[c]);
-  } catch (...) {
-    return kNaN;
-  }
-}
 
 struct Facts {
   double Rr = 0.032, flux_ref = 1.0, torque_limit = 0.9;
@@ -166,18 +130,18 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   const std::string analysis = facts.analysis == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)";
 
   if (have_map) {
-    const Csv t = read(dir / "linear_map.csv");
-    const int cs = t.col("speed"), ct = t.col("torque"), cm = t.col("max_real"), co = t.col("observer"),
-              cc = t.col("class");
+    const CsvTable t = read_csv_table(dir / "linear_map.csv");
+    const int cs = t.column("speed"), ct = t.column("torque"), cm = t.column("max_real"), co = t.column("observer"),
+              cc = t.column("class");
     std::vector<std::string> labels;
     std::set<double> xs_set, ys_set;
     std::map<std::string, std::map<std::pair<double, double>, double>> value;
     for (const auto& row : t.rows) {
       const std::string lab = co >= 0 ? row[co] : "observer";
       if (std::find(labels.begin(), labels.end(), lab) == labels.end()) labels.push_back(lab);
-      const double x = num(row, cs), y = num(row, ct);
+      const double x = cell_number(row, cs), y = cell_number(row, ct);
       xs_set.insert(x), ys_set.insert(y);
-      double v = num(row, cm);
+      double v = cell_number(row, cm);
       const std::string cls = cc >= 0 ? row[cc] : "";
       // No equilibrium, on a discontinuity, beyond the limits: no eigenvalue to show (grey).
       if (cls == "no_equilibrium" || cls == "discontinuity" || cls == "out_of_range") v = kNaN;
@@ -239,10 +203,10 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   }
 
   if (have_spectra) {
-    const Csv t = read(dir / "spectra.csv");
-    const int cw = t.col("sweep"), co = t.col("observer"), cp = t.col("param"), cv = t.col("value"),
-              cr = t.col("re_s"), ci = t.col("im_s"), csp = t.col("speed"), ctq = t.col("torque"),
-              cmr = t.col("max_real");
+    const CsvTable t = read_csv_table(dir / "spectra.csv");
+    const int cw = t.column("sweep"), co = t.column("observer"), cp = t.column("param"), cv = t.column("value"),
+              cr = t.column("re_s"), ci = t.column("im_s"), csp = t.column("speed"), ctq = t.column("torque"),
+              cmr = t.column("max_real");
     // (sweep, observer) in file order.
     std::vector<std::pair<std::string, std::string>> keys;
     std::map<std::pair<std::string, std::string>, std::vector<const std::vector<std::string>*>> rows;
@@ -257,9 +221,9 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
       plots::SpectrumSeries s;
       double vmin = 1e300, vmax = -1e300;
       for (const auto* r : rs) {
-        s.real.push_back(num(*r, cr));
-        s.imag.push_back(num(*r, ci));
-        s.parameter.push_back(num(*r, cv));
+        s.real.push_back(cell_number(*r, cr));
+        s.imag.push_back(cell_number(*r, ci));
+        s.parameter.push_back(cell_number(*r, cv));
         vmin = std::min(vmin, s.parameter.back()), vmax = std::max(vmax, s.parameter.back());
       }
       std::string where;
@@ -278,7 +242,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
           // eigenvalue (max Re(s)) about the imaginary axis, at least 0.02.
           double w = 0.02;
           for (const auto* r : rs) {
-            const double m = num(*r, cmr);
+            const double m = cell_number(*r, cmr);
             if (std::isfinite(m)) w = std::max(w, std::min(1.0, 3 * std::fabs(m)));
           }
           double re_hi = 0.25 * w, im = 0.02;

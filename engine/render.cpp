@@ -2,6 +2,7 @@
 // plots/. Reads only the result directory: `imrobust render DIR` and the
 // end of `imrobust run` go through the same function.
 #include "engine/render.h"
+#include "engine/csv_table.h"
 
 #include <algorithm>
 #include <cmath>
@@ -26,42 +27,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-struct Table {
-  std::vector<std::string> columns;
-  std::vector<std::vector<std::string>> rows;
-  int column(const std::string& name) const {
-    const auto it = std::find(columns.begin(), columns.end(), name);
-    return it == columns.end() ? -1 : int(it - columns.begin());
-  }
-};
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> v;
-  std::string cell;
-  std::istringstream s(line);
-  while (std::getline(s, cell, ',')) v.push_back(cell);
-  if (!line.empty() && line.back() == ',') v.push_back("");
-  return v;
-}
-
-Table read_csv(const fs::path& p) {
-  std::ifstream in(p);
-  Table t;
-  std::string line;
-  if (std::getline(in, line)) t.columns = split(line);
-  while (std::getline(in, line))
-    if (!line.empty()) t.rows.push_back(split(line));
-  return t;
-}
-
-double to_number(const std::string& s) {
-  if (s.empty() || s == "nan") return kNaN;
-  try {
-    return std::stod(s);
-  } catch (...) {
-    return kNaN;
-  }
-}
+using Table = CsvTable;
 
 // Facts of the study the overlays need, from the manifest when there is one.
 struct Overlays {
@@ -211,7 +177,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
   };
 
   if (have_map) {
-    const Table t = read_csv(dir / "map.csv");
+    const Table t = read_csv_table(dir / "map.csv");
     const int c_obs = t.column("observer"), c_speed = t.column("speed"), c_torque = t.column("torque");
     if (c_speed < 0 || c_torque < 0) throw std::runtime_error((dir / "map.csv").string() + ": no speed/torque columns");
     std::vector<ObserverMap> maps;
@@ -289,7 +255,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
 
   if (have_trace) {
     // One figure per (observer, sample) run, the first few only.
-    const Table t = read_csv(dir / "trace.csv");
+    const Table t = read_csv_table(dir / "trace.csv");
     const int c_obs = t.column("observer"), c_smp = t.column("sample"), c_t = t.column("t");
     std::vector<std::string> runs;
     std::map<std::string, std::vector<const std::vector<std::string>*>> rows_of;
