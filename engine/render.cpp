@@ -274,7 +274,10 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         return v;
       };
       plots::TraceFigure f;
-      f.title = "trace: " + runs[k];
+      // Run names are label_sample; '_' would start a subscript in the markup.
+      std::string run_name = runs[k];
+      std::replace(run_name.begin(), run_name.end(), '_', ' ');
+      f.title = "trace: " + run_name;
       f.subtitle = ov.study;
       f.time = series("t");
       (void)c_t;
