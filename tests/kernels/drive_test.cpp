@@ -98,12 +98,10 @@ INSTANTIATE_TEST_SUITE_P(
                       Variant{"nafo_eq49", ObserverKind::nafo, KfMode::eq49, 6, 0}),
     [](const auto& info) { return std::string(info.param.name); });
 
-// The printed sign of (44)/(48) is positive feedback: with exact parameters
-// the literal NAFO leaves the true speed in motoring.
-TEST(SensorlessMotoring, LiteralNafoSignDiverges) {
-  DriveConfig cfg;
+// The NAFO (gamma = 1, k_c = 6, exact parameters) at (0.5, 0.5) for 2 s
+// under the observer options `cfg` carries.
+Outcome nafo_motoring_outcome(DriveConfig cfg) {
   cfg.observer.kind = ObserverKind::nafo;
-  cfg.observer.nafo_sign = +1;
   InstanceSpec s = paper_instance();
   s.p.gains.gamma = 1.0;
   s.p.gains.k_c = 6;
@@ -113,26 +111,26 @@ TEST(SensorlessMotoring, LiteralNafoSignDiverges) {
   const long steps = long(2.0 * kSecond / cfg.Ts);
   set_window(cfg, steps, 0.2);
   run_block(b, cfg, 0, steps);
-  EXPECT_EQ(lane_metrics(b, 0, cfg, steps, OutcomeThresholds{}).outcome, Outcome::diverged);
+  return lane_metrics(b, 0, cfg, steps, OutcomeThresholds{}).outcome;
+}
+
+// The printed sign of (44)/(48) is positive feedback: with exact parameters
+// the literal NAFO leaves the true speed in motoring.
+TEST(SensorlessMotoring, LiteralNafoSignDiverges) {
+  DriveConfig cfg;
+  cfg.observer.nafo_sign = +1;
+  EXPECT_EQ(nafo_motoring_outcome(cfg), Outcome::diverged);
 }
 
 // The printed rule (49) (k_f = +1 when i^ x u < 0) turns the robust term
 // against the speed in motoring: the working reading is k_f = sgn(i^ x u).
 TEST(SensorlessMotoring, LiteralEq49SignLosesTheNafo) {
   DriveConfig cfg;
-  cfg.observer.kind = ObserverKind::nafo;
   cfg.observer.kf = KfMode::eq49;
   cfg.observer.kf_rule_sign = -1;
-  InstanceSpec s = paper_instance();
-  s.p.gains.gamma = 1.0;
-  s.p.gains.k_c = 6;
-  start_at_operating_point(s, 0.5, 0.5, 0.02, 0.02);
-  prepare(s, cfg.Ts);
-  Block<double> b = make_block<double>({s});
-  const long steps = long(2.0 * kSecond / cfg.Ts);
-  set_window(cfg, steps, 0.2);
-  run_block(b, cfg, 0, steps);
-  EXPECT_TRUE(is_unstable(lane_metrics(b, 0, cfg, steps, OutcomeThresholds{}).outcome));
+  EXPECT_TRUE(is_unstable(nafo_motoring_outcome(cfg)));
+  cfg.observer.kf_rule_sign = +1;  // the working reading holds the same point
+  EXPECT_EQ(nafo_motoring_outcome(cfg), Outcome::converged);
 }
 
 }  // namespace
