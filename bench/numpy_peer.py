@@ -244,7 +244,7 @@ class Drive:
         m["speed_err_min"] = np.where(live, lmin(m["speed_err_min"], speed_err), m["speed_err_min"])
         m["speed_err_max"] = np.where(live, lmax(m["speed_err_max"], speed_err), m["speed_err_max"])
         m["torque_err_sum"] = m["torque_err_sum"] + w * np.abs(te_hat - te)
-        qa, qb, ra, rb = x["obs.psi.a"], x["obs.psi.b"], x["plant.psi.a"], x["plant.psi.b"]
+        qa, qb, ra, rb = opa, opb, ppa, ppb  # at the sample instant, like the other metrics
         m["flux_cross_sum"] = m["flux_cross_sum"] + w * (qa * rb - qb * ra)
         m["flux_dot_sum"] = m["flux_dot_sum"] + w * (qa * ra + qb * rb)
         m["te_sum"] = m["te_sum"] + w * te

@@ -115,6 +115,7 @@ inline void step(const Params& p, State& s, long k, double Ts, int substeps) {
 
   const double te = p.plant.lm_lr * cross(s.psi, s.i);
   const double te_hat = mc.lm_lr * cross(s.psih, s.ih);
+  const double flux_cross = cross(s.psih, s.psi), flux_dot = dot(s.psih, s.psi);  // at the sample instant
   const double speed_err = w_hat - s.omega;
   const double err_sq = norm2(s.ih - s.i) + norm2(s.psih - s.psi) + speed_err * speed_err;
 
@@ -198,8 +199,8 @@ inline void step(const Params& p, State& s, long k, double Ts, int substeps) {
   s.speed_err_min = std::min(s.speed_err_min, speed_err);
   s.speed_err_max = std::max(s.speed_err_max, speed_err);
   s.torque_err_sum += std::fabs(te_hat - te);
-  s.flux_cross_sum += cross(s.psih, s.psi);
-  s.flux_dot_sum += dot(s.psih, s.psi);
+  s.flux_cross_sum += flux_cross;
+  s.flux_dot_sum += flux_dot;
   s.te_sum += te;
   s.te_sq_sum += te * te;
   if (sat_speed || over) ++s.limit_steps;
