@@ -3,6 +3,7 @@
 // end of `imrobust run` go through the same function.
 #include "engine/render.h"
 #include "engine/csv_table.h"
+#include "engine/drive_lines.h"
 
 #include <algorithm>
 #include <cmath>
@@ -129,34 +130,8 @@ std::string pretty_label(const std::string& label) {
 
 void add_overlays(plots::MapPanel& panel, const Overlays& o, const std::vector<double>& xs,
                   const std::vector<double>& ys, const plots::GridField& feasible) {
-  const double x0 = xs.front() - 0.5 * (xs.size() > 1 ? xs[1] - xs[0] : 0.1);
-  const double x1 = xs.back() + 0.5 * (xs.size() > 1 ? xs.back() - xs[xs.size() - 2] : 0.1);
-  const double y_lo = ys.front() - 0.5 * (ys.size() > 1 ? ys[1] - ys[0] : 0.1);
-  const double y_hi = ys.back() + 0.5 * (ys.size() > 1 ? ys.back() - ys[ys.size() - 2] : 0.1);
-  // omega_s = omega + Rr*T/|psi|^2 = 0: T = -omega*|psi|^2/Rr in rotor-speed
-  // coordinates, the vertical axis itself in stator-frequency coordinates.
-  plots::PolylineOverlay sync;
-  sync.label = "\\omega_s = 0";
-  sync.style = {plots::colors::white, 2.5, plots::Dash::dashed, plots::colors::black.with_alpha(0.6f)};
-  if (o.stator_frequency_axis) {
-    sync.x = {0, 0};
-    sync.y = {y_lo, y_hi};
-  } else {
-    const double slope = -o.flux_ref / o.Rr;
-    const double wa = std::max(x0, std::min(x1, y_lo / slope)), wb = std::max(x0, std::min(x1, y_hi / slope));
-    sync.x = {wa, wb};
-    sync.y = {slope * wa, slope * wb};
-  }
-  panel.lines.push_back(sync);
-  for (double sign : {1.0, -1.0}) {
-    if (sign * o.torque_limit > y_hi || sign * o.torque_limit < y_lo) continue;
-    plots::PolylineOverlay lim;
-    lim.x = {x0, x1};
-    lim.y = {sign * o.torque_limit, sign * o.torque_limit};
-    lim.label = sign > 0 ? "torque limit" : "";
-    lim.style = {plots::colors::black, 1.5, plots::Dash::dotted, std::nullopt};
-    panel.lines.push_back(lim);
-  }
+  add_drive_lines(panel, {o.Rr, o.flux_ref, o.torque_limit, o.stator_frequency_axis}, xs, ys,
+                  {plots::colors::white, 2.5, plots::Dash::dashed, plots::colors::black.with_alpha(0.6f)});
   bool any_infeasible = false;
   for (double v : feasible.values) any_infeasible |= v == 0;
   if (any_infeasible && xs.size() > 1 && ys.size() > 1)
