@@ -40,6 +40,9 @@ inline ObserverGains<double> paper_gains() {
   g.pole_factor = 1.5;  // Kubota et al. ask for k > 1; 1.5 is this project's choice
   g.lambda_s = {0, 0};
   g.lambda_r = {0, 0};
+  g.lambda0 = 1.0;       // hinkkanen_luomi: this project's choice (the paper's values were not retrieved)
+  g.omega_lambda = 0.5;  // p.u.; likewise this project's choice
+  g.kappa = 6.0;         // sangwongwanich reconstruction: this project's choice (>= 5 for the sensorless loop)
   return g;
 }
 

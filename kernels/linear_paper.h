@@ -61,12 +61,20 @@ inline Eigen::Matrix2d complex_gain_matrix(const Vec2<double>& k) {
   return m;
 }
 
-// d(gain)/d(w^) of each design of kernels/observer.h (zero for the sign in
-// inverse_gamma: it is piecewise constant).
-inline ComplexGain<double> designed_gain_slope(GainDesign d, const Coeffs<double>& a, const ObserverGains<double>& g) {
+// d(gain)/d(w^) of each design of kernels/observer.h at w^ (the signs in
+// inverse_gamma and hinkkanen_luomi are piecewise constant: zero slope).
+inline ComplexGain<double> designed_gain_slope(GainDesign d, const Coeffs<double>& a, const ObserverGains<double>& g,
+                                               double wh) {
   switch (d) {
     case GainDesign::paper: return {{0, 0}, {0, g.c_psi}};
     case GainDesign::kubota: return {{0, -(g.pole_factor - 1)}, {0, (g.pole_factor - 1) / a.a3}};
+    case GainDesign::hinkkanen_luomi: {
+      if (std::fabs(wh) <= g.omega_lambda) break;  // lambda' = lambda0, constant
+      const double dlp = -g.lambda0 * g.omega_lambda / (wh * std::fabs(wh));  // d(lambda0 omega_lambda/|w^|)/dw^
+      const double sg = wh < 0 ? -1 : 1;
+      return {{2 * a.a4 * dlp, 0}, {-dlp / a.lm_lr, sg * dlp / a.lm_lr}};
+    }
+    case GainDesign::sangwongwanich: return {{0, g.kappa * a.a4}, {0, 0}};
     case GainDesign::zero:
     case GainDesign::inverse_gamma: break;
   }
@@ -84,7 +92,7 @@ inline EstimatorBlocks estimator_blocks(const Coeffs<double>& a, const ObserverG
   const Eigen::Vector2d e(ev.a, ev.b);
   const double wh = p.omega_hat, ws = p.omega_s;
   const ComplexGain<double> kg = designed_gain(design, a, g, wh);
-  const ComplexGain<double> dk = designed_gain_slope(design, a, g);
+  const ComplexGain<double> dk = designed_gain_slope(design, a, g, wh);
   const Eigen::Matrix2d dki = complex_gain_matrix(dk.k_i), dkpsi = complex_gain_matrix(dk.k_psi);
   r.Aee.block<2, 2>(0, 0) = a.a1 * I - complex_gain_matrix(kg.k_i) - ws * J2;
   r.Aee.block<2, 2>(0, 2) = a.a2 * I - (a.a3 * wh) * J2;

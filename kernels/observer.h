@@ -19,8 +19,8 @@ enum class ObserverMethod { rk4, euler, exact_hold };
 enum class SpeedLawInputs { held, per_stage };
 // How the observer gain is made, as a function of the speed the model uses
 // (kernels/README.md, "Gain designs"): the paper's (19)-(20), none, or a
-// design from the literature.
-enum class GainDesign { paper, zero, kubota, inverse_gamma };
+// design from the literature (the last two are reconstructions, see README).
+enum class GainDesign { paper, zero, kubota, inverse_gamma, hinkkanen_luomi, sangwongwanich };
 
 struct ObserverConfig {
   ObserverKind kind = ObserverKind::afo;
@@ -52,6 +52,8 @@ struct ObserverGains {
   L hysteresis;             // band around zero of the sign rules
   L pole_factor;            // GainDesign::kubota: observer poles = pole_factor x machine poles
   Vec2<L> lambda_s, lambda_r;  // GainDesign::inverse_gamma: (real, imaginary x sgn w^) of lambda_s, lambda_R
+  L lambda0, omega_lambda;     // GainDesign::hinkkanen_luomi: lambda' = lambda0 below |w^| = omega_lambda, ~1/|w^| above
+  L kappa;                     // GainDesign::sangwongwanich: lambda_s = -Rs + kappa (alpha + j w^)
 };
 
 template <class L>
@@ -150,6 +152,19 @@ template <class L>
       const L sg = select(omega < zero, -one, one);
       const Vec2<L> ls{g.lambda_s.a, g.lambda_s.b * sg}, lr{g.lambda_r.a, g.lambda_r.b * sg};
       return {c.a4 * (ls - lr), (one / c.lm_lr) * lr};
+    }
+    case GainDesign::hinkkanen_luomi: {
+      // lambda_s = lambda' (1 + j sgn w^), lambda_R = lambda' (-1 + j sgn w^):
+      // the imaginary parts cancel in k_i. One division: lambda'/(Lm/Lr).
+      const L sg = select(omega < zero, -one, one);
+      const L kpsi = (g.lambda0 * g.omega_lambda) / (c.lm_lr * lane_max(lane_abs(omega), g.omega_lambda));
+      const L lp = kpsi * c.lm_lr;
+      return {{(c.a4 + c.a4) * lp, zero}, {-kpsi, kpsi * sg}};
+    }
+    case GainDesign::sangwongwanich: {
+      // a4 lambda_s with a4 Rs = -(a1 + a3 a6) and alpha = -a5; lambda_R = 0.
+      const L ka = g.kappa * c.a4;
+      return {{c.a1 + c.a3 * c.a6 - ka * c.a5, ka * omega}, {zero, zero}};
     }
   }
   return {{zero, zero}, {zero, zero}};

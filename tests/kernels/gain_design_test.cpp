@@ -146,18 +146,177 @@ TEST(GainDesign, InverseGammaRotorGainIsStableInRegeneration) {
   for (double w : {0.3, 0.6, 1.0}) EXPECT_LT(max_real(GainDesign::inverse_gamma, w), -1e-3) << w;
 }
 
+// The kernel's estimator (sensored drive, linearized one-sample map) at an
+// operating point; k_c > 0 adds the speed law's k_c sgn(w^) s_omega term.
+double estimator_max_real(GainDesign d, double speed, double torque, double k_c = 0) {
+  InstanceSpec spec = paper_instance();
+  spec.p.gains.k_c = k_c;
+  DriveConfig cfg;
+  cfg.observer.gain = d;
+  cfg.observer.kf = KfMode::sign_hat;
+  const LinearResult r = linearize(spec, cfg, {speed, torque});
+  EXPECT_TRUE(r.equilibrium) << int(d) << " at " << speed << ", " << torque;
+  return r.max_real;
+}
+
+// The rotor speed at which the stator frequency is `ws` under this torque (|psi| = 1).
+double speed_at_stator_frequency(double ws, double torque) {
+  return ws - steady_state(paper_instance().plant_machine, 0.0, torque, 1.0).omega_s;
+}
+
+struct SimEnd {
+  double speed_error;  // |w^ - w| at the end
+  bool active;         // not frozen by the divergence guard
+  Outcome outcome;
+};
+
+// The nonlinear drive started at its steady state with the speed estimate off
+// by `speed_error`: sensored (the observer is the estimator) or sensorless.
+SimEnd simulate(GainDesign d, double speed, double torque, double speed_error, double seconds, bool sensored) {
+  InstanceSpec s = paper_instance();
+  s.p.sensored = sensored ? 1 : 0;
+  start_at_operating_point(s, speed, torque, 0, speed_error);
+  DriveConfig cfg;
+  cfg.observer.gain = d;
+  prepare(s, cfg.Ts);
+  const long steps = long(seconds * 314.159 / cfg.Ts);
+  set_window(cfg, steps, 0.25);
+  Block<double> b = make_block<double>({s});
+  run_block(b, cfg, 0, steps);
+  return {std::fabs(b.x.obs.omega - b.x.plant.omega), lane_get(b.active, 0) != 0,
+          lane_metrics(b, 0, cfg, steps, OutcomeThresholds{}).outcome};
+}
+
+// Hinkkanen and Luomi (2004): regenerating-mode operation stable with exact
+// parameters. The reconstructed gain (kernels/README.md) with the classical
+// law (21) is stable on the kernel's estimator across the low-speed
+// regenerating range where the paper's gains are unstable, and at rated
+// speed, except a narrow band just above the omega_s = 0 line (stator
+// frequency below 0.009 p.u. at rated regenerating torque). Their paper's
+// remedy, the current error's component parallel to the flux in the speed
+// law, closes that band: here k_c s_omega with k_f = sgn(w^), a constant
+// shift angle atan(0.2) = 11 degrees.
+TEST(GainDesign, HinkkanenLuomiGainStabilizesLowSpeedRegeneration) {
+  const double T = -0.74;
+  for (double w : {0.04, 0.05, 0.07, 0.1, 0.15}) {
+    EXPECT_GT(estimator_max_real(GainDesign::paper, w, T), 1e-3) << w;
+    EXPECT_LT(estimator_max_real(GainDesign::hinkkanen_luomi, w, T), -1e-3) << w;
+  }
+  for (double w : {0.3, 0.6, 1.0}) EXPECT_LT(estimator_max_real(GainDesign::hinkkanen_luomi, w, T), -1e-3) << w;
+  for (double ws : {0.002, 0.005}) {
+    const double w = speed_at_stator_frequency(ws, T);
+    EXPECT_GT(estimator_max_real(GainDesign::hinkkanen_luomi, w, T), 2e-4) << "the band, omega_s = " << ws;
+    EXPECT_LT(estimator_max_real(GainDesign::hinkkanen_luomi, w, T, 0.2), 0.0) << "closed by k_c, omega_s = " << ws;
+  }
+  EXPECT_LT(estimator_max_real(GainDesign::hinkkanen_luomi, speed_at_stator_frequency(0.01, T), T), 0.0);
+}
+
+// The same claim on the nonlinear drive: from a 0.01 p.u. speed-estimate
+// error in low-speed regeneration, the paper's gains lose the estimate
+// (at 0.15 p.u., where their growth is slower, they settle 0.02 off) while
+// both literature designs converge, as estimators (sensored) and in the
+// sensorless closed loop.
+TEST(GainDesign, LiteratureGainsHoldLowSpeedRegenerationInSimulation) {
+  for (double w : {0.05, 0.1}) {
+    const SimEnd paper = simulate(GainDesign::paper, w, -0.74, 0.01, 3.0, true);
+    EXPECT_TRUE(!paper.active || paper.speed_error > 0.1) << w << ": " << paper.speed_error;
+    EXPECT_NE(simulate(GainDesign::paper, w, -0.74, 0.01, 3.0, false).outcome, Outcome::converged) << w;
+  }
+  for (double w : {0.05, 0.1, 0.15}) {
+    for (GainDesign d : {GainDesign::hinkkanen_luomi, GainDesign::sangwongwanich}) {
+      const SimEnd est = simulate(d, w, -0.74, 0.01, 3.0, true);
+      EXPECT_TRUE(est.active) << int(d) << " at " << w;
+      EXPECT_LT(est.speed_error, 1e-3) << int(d) << " at " << w;
+      EXPECT_EQ(simulate(d, w, -0.74, 0.01, 3.0, false).outcome, Outcome::converged) << int(d) << " at " << w;
+    }
+  }
+}
+
+// The reconstructed Routh-Hurwitz design (kernels/README.md): with exact
+// parameters the adaptation loop's DC gain G(0) (linear_paper.h), whose sign
+// is that of the characteristic polynomial's constant term, is positive at
+// every operating point off the omega_s = 0 line, both torque signs, both
+// speed signs; the paper's gains turn it negative in low-speed regeneration.
+TEST(GainDesign, SangwongwanichKeepsTheAdaptationDcGainPositive) {
+  InstanceSpec spec = paper_instance();
+  prepare(spec, DriveConfig{}.Ts);
+  int points = 0;
+  for (double T = -0.85; T <= 0.851; T += 0.05) {
+    for (double w = -1.0; w <= 1.001; w += 0.01) {
+      const EstimatorPoint p = exact_estimator_point(spec.plant_machine, w, T, 1.0, 1.0);
+      if (std::fabs(p.omega_s) < 1e-3) continue;
+      const double g = adaptation_tf(spec.p.model, spec.p.gains, true, p, {0, 0}, GainDesign::sangwongwanich).real();
+      EXPECT_GT(g, 0.0) << "w = " << w << ", T = " << T << ", omega_s = " << p.omega_s;
+      ++points;
+    }
+  }
+  EXPECT_GT(points, 6000);
+  const EstimatorPoint regen = exact_estimator_point(spec.plant_machine, 0.1, -0.74, 1.0, 1.0);
+  EXPECT_LT(adaptation_tf(spec.p.model, spec.p.gains, true, regen, {0, 0}, GainDesign::paper).real(), 0.0);
+}
+
+// ... and so the regenerating mode stays stable including near zero stator
+// frequency, on both sides of the line, where the paper's gains and the
+// Hinkkanen-Luomi reconstruction are not; the nonlinear estimator converges
+// there too, slowly (the DC gain grows with omega_s^2), where the
+// reconstructed Hinkkanen-Luomi gain's error grows at its +4e-4.
+TEST(GainDesign, SangwongwanichIsStableNearZeroStatorFrequency) {
+  for (double T : {-0.74, -0.3}) {
+    for (double ws : {-0.01, -0.005, -0.002, 0.002, 0.005, 0.01}) {
+      const double w = speed_at_stator_frequency(ws, T);
+      EXPECT_LT(estimator_max_real(GainDesign::sangwongwanich, w, T), 0.0) << "omega_s = " << ws << ", T = " << T;
+    }
+  }
+  const double w = speed_at_stator_frequency(0.005, -0.74);
+  EXPECT_GT(estimator_max_real(GainDesign::paper, w, -0.74), 1e-3);
+  EXPECT_GT(estimator_max_real(GainDesign::hinkkanen_luomi, w, -0.74), 2e-4);
+  const SimEnd sw = simulate(GainDesign::sangwongwanich, w, -0.74, 0.002, 40.0, true);
+  const SimEnd hl = simulate(GainDesign::hinkkanen_luomi, w, -0.74, 0.002, 40.0, true);
+  EXPECT_LT(sw.speed_error, 2e-4);
+  EXPECT_GT(hl.speed_error, 0.01);
+}
+
+// designed_gain_slope is the derivative of designed_gain in w^ (central
+// differences; both branches of hinkkanen_luomi's schedule, both signs).
+TEST(GainDesign, GainSlopeIsTheDerivativeOfTheGain) {
+  InstanceSpec spec = paper_instance();
+  prepare(spec, DriveConfig{}.Ts);
+  const Coeffs<double>& a = spec.p.model;
+  const ObserverGains<double>& g = spec.p.gains;
+  for (GainDesign d : {GainDesign::paper, GainDesign::kubota, GainDesign::hinkkanen_luomi, GainDesign::sangwongwanich}) {
+    for (double w : {-1.2, -0.3, 0.05, 0.3, 0.9}) {
+      const double h = 1e-6;
+      const ComplexGain<double> p = designed_gain(d, a, g, w + h), m = designed_gain(d, a, g, w - h);
+      const ComplexGain<double> dk = designed_gain_slope(d, a, g, w);
+      EXPECT_NEAR(dk.k_i.a, (p.k_i.a - m.k_i.a) / (2 * h), 1e-6) << int(d) << " at " << w;
+      EXPECT_NEAR(dk.k_i.b, (p.k_i.b - m.k_i.b) / (2 * h), 1e-6) << int(d) << " at " << w;
+      EXPECT_NEAR(dk.k_psi.a, (p.k_psi.a - m.k_psi.a) / (2 * h), 1e-6) << int(d) << " at " << w;
+      EXPECT_NEAR(dk.k_psi.b, (p.k_psi.b - m.k_psi.b) / (2 * h), 1e-6) << int(d) << " at " << w;
+    }
+  }
+  // The schedule really falls above omega_lambda (0.5 p.u.): lambda' halves from 0.5 to 1 p.u.
+  EXPECT_NEAR(designed_gain(GainDesign::hinkkanen_luomi, a, g, 1.0).k_i.a,
+              0.5 * designed_gain(GainDesign::hinkkanen_luomi, a, g, 0.5).k_i.a, 1e-12);
+  EXPECT_EQ(designed_gain(GainDesign::hinkkanen_luomi, a, g, 0.1).k_i.a,
+            designed_gain(GainDesign::hinkkanen_luomi, a, g, 0.4).k_i.a);
+}
+
 // The designs' dual-number Jacobians equal central differences of the
-// double kernel (the sign in inverse_gamma is constant away from w^ = 0).
+// double kernel (the signs are constant away from w^ = 0, and hinkkanen_luomi's
+// schedule is smooth away from |w^| = omega_lambda).
 TEST(GainDesign, DualJacobianEqualsFiniteDifferences) {
-  for (GainDesign d : {GainDesign::kubota, GainDesign::inverse_gamma, GainDesign::zero}) {
+  for (GainDesign d : {GainDesign::kubota, GainDesign::inverse_gamma, GainDesign::zero, GainDesign::hinkkanen_luomi,
+                       GainDesign::sangwongwanich}) {
     InstanceSpec spec = paper_instance();
     spec.p.gains.lambda_s = {0.2, 0.3};
     spec.p.gains.lambda_r = {-0.5, 0.1};
     DriveConfig cfg;
     cfg.observer.gain = d;
-    for (ObserverMethod m : {ObserverMethod::rk4, ObserverMethod::exact_hold}) {
+    // 0.8 p.u.: above omega_lambda, where hinkkanen_luomi's gain falls as 1/|w^|.
+    for (const auto& [m, speed] : {std::pair{ObserverMethod::rk4, 0.2}, std::pair{ObserverMethod::exact_hold, 0.2},
+                                   std::pair{ObserverMethod::rk4, -0.8}}) {
       cfg.observer.method = m;
-      const CellMap c = make_cell_map(spec, cfg, {0.2, -0.5}, Analysis::estimator);
+      const CellMap c = make_cell_map(spec, cfg, {speed, -0.5}, Analysis::estimator);
       const MapJacobian jd = map_jacobian(c, c.z0, c.omega_s0);
       const int n = c.lay.n;
       for (int k = 0; k < n; ++k) {
@@ -174,17 +333,25 @@ TEST(GainDesign, DualJacobianEqualsFiniteDifferences) {
 
 // The continuous first-principles estimator matrix (kernels/linear_paper.h)
 // carries the designed gains: its exponential is the kernel's sampled
-// Jacobian to the same order as for the paper's gains.
+// Jacobian, to the sampled-data effect at Table I's 150 us for the older
+// designs, and within 0.01 for every design at Ts/8 (the large gains of the
+// literature designs make the effect larger at 150 us: sangwongwanich at
+// -0.8 p.u. moves a slow pair by 0.02, kernels/README.md). With a model
+// error the current error is not zero at the equilibrium, so the gains' own
+// slope in w^ (designed_gain_slope) enters; -0.8 p.u. is on the 1/|w^|
+// branch of hinkkanen_luomi's schedule.
 TEST(GainDesign, ContinuousEstimatorMatrixMatchesTheKernel) {
-  for (GainDesign d : {GainDesign::kubota, GainDesign::inverse_gamma}) {
+  const auto worst_distance = [](GainDesign d, double speed, double rs_error, double ts_divisor) {
     InstanceSpec spec = paper_instance();
     spec.p.gains.lambda_s = {-0.5, 1};
     spec.p.gains.lambda_r = {-1, 0};
+    spec.model_machine.Rs *= rs_error;
     DriveConfig cfg;
     cfg.observer.gain = d;
-    const OperatingPoint op{0.3, -0.5};
+    cfg.Ts /= ts_divisor;
+    const OperatingPoint op{speed, -0.5};
     const LinearResult r = linearize(spec, cfg, op);
-    ASSERT_TRUE(r.equilibrium);
+    EXPECT_TRUE(r.equilibrium);
     const CellMap c = make_cell_map(spec, cfg, op, Analysis::estimator);
     const EstimatorPoint ep = estimator_point(c, r);
     const Eigen::MatrixXd A = estimator_matrix(c.spec.p.model, c.spec.p.gains, cfg.observer, ep);
@@ -195,8 +362,14 @@ TEST(GainDesign, ContinuousEstimatorMatrixMatchesTheKernel) {
       for (int m = 0; m < int(A.rows()); ++m) nearest = std::min(nearest, std::abs(es.eigenvalues()[m] - r.s[k]));
       worst = std::max(worst, nearest);
     }
-    EXPECT_LT(worst, 0.02) << "design " << int(d);
-  }
+    return worst;
+  };
+  for (GainDesign d : {GainDesign::kubota, GainDesign::inverse_gamma})
+    EXPECT_LT(worst_distance(d, 0.3, 1.0, 1), 0.02) << "design " << int(d);
+  for (GainDesign d : {GainDesign::kubota, GainDesign::inverse_gamma, GainDesign::hinkkanen_luomi,
+                       GainDesign::sangwongwanich})
+    for (const auto& [speed, rs_error] : {std::pair{0.3, 1.0}, std::pair{0.3, 1.2}, std::pair{-0.8, 1.2}})
+      EXPECT_LT(worst_distance(d, speed, rs_error, 8), 0.01) << "design " << int(d) << " at " << speed << ", Rs x " << rs_error;
 }
 
 }  // namespace

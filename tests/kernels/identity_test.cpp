@@ -105,6 +105,16 @@ TEST(BitIdentity, FloatX16AndX32EqualScalarFloat) {
   expect_bit_identical<Simd<float, 32>, float>(cfg, 1500);
 }
 
+// The literature's gain designs use selects, |w^| and a division: still the
+// scalar run, lane for lane (the population spans both sides of omega_lambda).
+TEST(BitIdentity, DoubleX16EqualsScalarLiteratureGains) {
+  for (GainDesign d : {GainDesign::hinkkanen_luomi, GainDesign::sangwongwanich}) {
+    DriveConfig cfg = config(ObserverKind::afo, true);
+    cfg.observer.gain = d;
+    expect_bit_identical<Simd<double, 16>, double>(cfg, 1500);
+  }
+}
+
 // A diverging lane is frozen and reported; its neighbours equal their runs
 // alone (the scalar runs above are runs alone; here the state is checked).
 TEST(Divergence, LaneIsFrozenAndReported) {
