@@ -29,6 +29,9 @@ inline std::string gains_text(const nlohmann::json& o) {
   if (kind != "afo" && kind != "nafo") return "";
   const std::string gain = o.value("gain", "paper");
   if (gain == "kubota") t << "k = " << o.value("pole_factor", 1.5) << ", ";
+  if (gain == "hinkkanen_luomi")
+    t << "\\lambda'_0 = " << o.value("lambda0", 1.0) << ", \\omega_\\lambda = " << o.value("omega_lambda", 0.5) << ", ";
+  if (gain == "sangwongwanich") t << "\\kappa = " << o.value("kappa", 6.0) << ", ";
   if (gain == "inverse_gamma")
     for (const auto& [key, name] : {std::pair{"lambda_s", "\\lambda_s"}, std::pair{"lambda_s_im", "\\lambda_{s,j}"},
                                     std::pair{"lambda_r", "\\lambda_R"}, std::pair{"lambda_r_im", "\\lambda_{R,j}"}})

@@ -518,8 +518,9 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
   g.c_psi = s.number("c_psi", g.c_psi, any_finite());
   g.c_psi1 = s.number("c_psi1", g.c_psi1, any_finite());
   g.k_c = s.number("k_c", g.k_c, nonnegative());
-  static const char* gain_names[] = {"paper", "zero", "kubota", "inverse_gamma"};
-  const std::string gain = s.choice("gain", gain_names[int(c.gain)], {"paper", "zero", "kubota", "inverse_gamma"});
+  static const char* gain_names[] = {"paper", "zero", "kubota", "inverse_gamma", "hinkkanen_luomi", "sangwongwanich"};
+  const std::string gain = s.choice("gain", gain_names[int(c.gain)],
+                                    {"paper", "zero", "kubota", "inverse_gamma", "hinkkanen_luomi", "sangwongwanich"});
   c.gain = GainDesign(std::find_if(std::begin(gain_names), std::end(gain_names), [&](const char* x) { return gain == x; }) -
                       std::begin(gain_names));
   g.pole_factor = s.number("pole_factor", g.pole_factor, Range{1, kInf, false, false});
@@ -527,6 +528,9 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
   g.lambda_s.b = s.number("lambda_s_im", g.lambda_s.b, any_finite());
   g.lambda_r.a = s.number("lambda_r", g.lambda_r.a, any_finite());
   g.lambda_r.b = s.number("lambda_r_im", g.lambda_r.b, any_finite());
+  g.lambda0 = s.number("lambda0", g.lambda0, nonnegative());
+  g.omega_lambda = s.number("omega_lambda", g.omega_lambda, positive());  // divides the gain above it
+  g.kappa = s.number("kappa", g.kappa, nonnegative());
   // A design's own keys next to another design would be silently ignored.
   const auto only_with = [&](GainDesign d, std::initializer_list<const char*> keys) {
     for (const char* k : keys)
@@ -536,6 +540,8 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
   only_with(GainDesign::paper, {"c_alpha", "c_psi", "c_psi1"});
   only_with(GainDesign::kubota, {"pole_factor"});
   only_with(GainDesign::inverse_gamma, {"lambda_s", "lambda_s_im", "lambda_r", "lambda_r_im"});
+  only_with(GainDesign::hinkkanen_luomi, {"lambda0", "omega_lambda"});
+  only_with(GainDesign::sangwongwanich, {"kappa"});
   static const char* kf_names[] = {"const", "omega_hat", "sign_ref", "sign_hat", "eq49", "eq50"};
   const std::string kf =
       s.choice("k_f", kf_names[int(c.kf)], {"const", "omega_hat", "sign_ref", "sign_hat", "eq49", "eq50"});

@@ -130,6 +130,14 @@ const BadInput kBadInputs[] = {
      nullptr, "applies to gain = \"paper\" only"},
     {"pole_factor_below_one", "[observer]\ngain = \"kubota\"\npole_factor = 0.5\n", {}, "observer.pole_factor", 3,
      nullptr, "must be >= 1"},
+    {"omega_lambda_zero", "[observer]\ngain = \"hinkkanen_luomi\"\nomega_lambda = 0\n", {}, "observer.omega_lambda", 3,
+     nullptr, "must be > 0"},
+    {"lambda0_negative", "[[observers]]\ngain = \"hinkkanen_luomi\"\nlambda0 = -1\n", {}, "observers[0].lambda0", 3,
+     nullptr, "must be >= 0"},
+    {"kappa_with_other_gain", "[[observers]]\ngain = \"hinkkanen_luomi\"\nkappa = 6\n", {}, "observers[0].kappa", 3,
+     nullptr, "applies to gain = \"sangwongwanich\" only"},
+    {"lambda0_with_other_gain", "[observer]\nlambda0 = 1\n", {}, "observer.lambda0", 2, nullptr,
+     "applies to gain = \"hinkkanen_luomi\" only"},
 };
 
 INSTANTIATE_TEST_SUITE_P(Inputs, BadStudy, ::testing::ValuesIn(kBadInputs),
