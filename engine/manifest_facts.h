@@ -93,6 +93,12 @@ inline std::string observer_title(const std::string& label) {
   if (label == "afo_classical") return "classical AFO";
   if (label == "afo_robust") return "robust AFO";
   if (label == "nafo") return "NAFO";
+  // studies/baselines.toml's gain designs; "rec." marks the reconstructions, H-L is Hinkkanen-Luomi (kernels/README.md).
+  if (label == "afo_zero") return "AFO, no correction";
+  if (label == "afo_kubota") return "AFO, Kubota";
+  if (label == "afo_inverse_gamma") return "AFO, inverse-\\Gamma";
+  if (label == "afo_hinkkanen_luomi" || label == "afo_hinkkanen_luomi_kc") return "AFO, H-L rec.";
+  if (label == "afo_sangwongwanich") return "AFO, Sangwongwanich rec.";
   return escaped_markup(label);
 }
 

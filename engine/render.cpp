@@ -114,7 +114,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
         panels.panels.push_back(std::move(p));
       }
-      const int width = std::min(2400, 420 + 460 * int(maps.size()));
+      const int width = std::min(4800, 420 + 460 * int(maps.size()));  // a panel's title needs its 460 px
       save(renderer.render(panels, {.width = width, .height = 620, .scale = 1}), "map.png");
 
       // One image per observer and quantity.

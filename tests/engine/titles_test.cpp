@@ -30,6 +30,7 @@ TEST(Titles, StudyNamesAndLabelsPrintLiterally) {
   bool normal = false;
   EXPECT_EQ(plain(imr::engine::observer_title("my_obs"), normal), U"my_obs");
   EXPECT_EQ(imr::engine::observer_title("afo_robust"), "robust AFO");
+  EXPECT_EQ(imr::engine::observer_title("afo_sangwongwanich"), "AFO, Sangwongwanich rec.");
   // Unescaped, the same name would have been set with a subscript.
   EXPECT_FALSE((plain("deadtime_offset", normal), normal));
 }
