@@ -18,6 +18,17 @@
 
 namespace imr::engine {
 
+// Free text in a plots label: '_' and '^' would start a subscript or
+// superscript (a study named deadtime_offset would print "deadtime" + "o").
+inline std::string escaped_markup(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '_' || c == '^' || c == '{' || c == '}' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o;
+}
+
 namespace manifest_detail {
 
 // "k_c = 6, k_f = sgn(w^)" and the like: what distinguishes one paper
@@ -46,7 +57,11 @@ inline std::string gains_text(const nlohmann::json& o) {
     const auto it = kf.find(o.value("k_f", "const"));
     t << ", k_c = " << kc << (it != kf.end() ? it->second : "");
   }
-  if (o.value("filter", "none") != "none") t << ", filter " << o.value("filter", "");
+  // The key's values are identifiers: raw, "s_omega" would set "omega" as a subscript.
+  const std::string filter = o.value("filter", "none");
+  if (filter == "s_omega") t << ", filter s_\\omega";
+  else if (filter == "speed") t << ", filter \\hat{\\omega}";
+  else if (filter != "none") t << ", filter " << escaped_markup(filter);
   return t.str();
 }
 
@@ -76,17 +91,6 @@ inline std::string error_set_text(const nlohmann::json& s) {
 }
 
 }  // namespace manifest_detail
-
-// Free text in a plots label: '_' and '^' would start a subscript or
-// superscript (a study named deadtime_offset would print "deadtime" + "o").
-inline std::string escaped_markup(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '_' || c == '^' || c == '{' || c == '}' || c == '\\') o += '\\';
-    o += c;
-  }
-  return o;
-}
 
 // An observer's panel title: the shipped labels spelled out, others as given.
 inline std::string observer_title(const std::string& label) {

@@ -44,3 +44,14 @@ TEST(Titles, OtherObserversShowNoPaperGains) {
 }
 
 }  // namespace
+
+// The filter key's values are identifiers: "s_omega" is s with a subscript
+// omega in the title, not s with a subscript o followed by "mega".
+TEST(Titles, FilterNamesPrintAsSymbols) {
+  bool normal = true;
+  const std::string s = imr::engine::manifest_detail::gains_text({{"kind", "afo"}, {"filter", "s_omega"}});
+  EXPECT_EQ(plain(s, normal), U"\u03b3 = 0.8, filter s\u03c9") << s;
+  const std::string w = imr::engine::manifest_detail::gains_text({{"kind", "nafo"}, {"filter", "speed"}});
+  EXPECT_EQ(plain(w, normal), U"\u03b3 = 0.8, filter \u03c9") << w;
+  EXPECT_EQ(imr::engine::manifest_detail::gains_text({{"kind", "afo"}, {"filter", "none"}}), "\\gamma = 0.8");
+}
