@@ -178,6 +178,67 @@ TEST(Simulate, WritesATrace) {
   EXPECT_TRUE(fs::exists(dir / "sim" / "manifest.json"));
 }
 
+// studies/deadtime_offset.toml's finding: 0.2 % current-sensor noise alone
+// makes the unfiltered k_c s_omega term of the robust AFO and the NAFO jitter
+// the speed estimate beyond the oscillation band (peak-to-peak 0.05) at a
+// motoring cell both hold without noise; the jitter is zero-mean (the mean
+// error is that of the noise-free run) and Remark 4's s_omega filter removes it.
+TEST(SensorNoise, UnfilteredRobustTermsJitterPastTheOscillationBandAndTheFilterRemovesIt) {
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "study.toml", R"(
+[study]
+name = "sensor_noise"
+[sensors]
+noise = 0.002
+[grid]
+speed = [0.1]
+torque = [0.5]
+[mc]
+samples = 4
+[[observers]]
+label = "afo_robust"
+k_c = 6.0
+k_f = "sign_hat"
+[[observers]]
+label = "afo_robust_filt"
+k_c = 6.0
+k_f = "sign_hat"
+filter = "s_omega"
+[[observers]]
+label = "nafo"
+kind = "nafo"
+gamma = 1.0
+k_c = 6.0
+k_f = "sign_hat"
+[[observers]]
+label = "nafo_filt"
+kind = "nafo"
+gamma = 1.0
+k_c = 6.0
+k_f = "sign_hat"
+filter = "s_omega"
+)");
+  std::map<std::string, Row> noisy, quiet;
+  for (const auto& [out, noise] : {std::pair{&noisy, "0.002"}, std::pair{&quiet, "0.0"}}) {
+    const fs::path o = dir / (std::string("out_") + noise);
+    const auto r = run_imrobust({"run", (dir / "study.toml").string(), "--out", o.string(), "--quiet", "--no-render",
+                                 "--set", std::string("sensors.noise=") + noise});
+    ASSERT_EQ(r.status, 0) << r.err;
+    for (const Row& row : read_csv(o / "map.csv")) (*out)[row.at("observer")] = row;
+  }
+  for (const char* obs : {"afo_robust", "nafo"}) {
+    EXPECT_EQ(quiet.at(obs).at("converged"), "4") << obs;
+    EXPECT_EQ(noisy.at(obs).at("oscillating"), "4") << obs;
+    EXPECT_EQ(noisy.at(obs).at("diverged"), "0") << obs;
+    EXPECT_NEAR(std::stod(noisy.at(obs).at("err_signed_mean")), std::stod(quiet.at(obs).at("err_signed_mean")), 1e-3)
+        << obs;
+  }
+  for (const char* obs : {"afo_robust_filt", "nafo_filt"}) {
+    EXPECT_EQ(noisy.at(obs).at("converged"), "4") << obs;
+    EXPECT_LT(std::stod(noisy.at(obs).at("err_ss_max")), 0.025) << obs;
+  }
+}
+
 TEST(DefaultStudy, ValidatesAndEveryShippedStudyToo) {
   EXPECT_EQ(run_imrobust({"validate", std::string(IMROBUST_STUDIES) + "/default.toml"}).status, 0);
   for (const auto& e : fs::directory_iterator(IMROBUST_STUDIES))
