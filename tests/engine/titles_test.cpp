@@ -43,8 +43,6 @@ TEST(Titles, OtherObserversShowNoPaperGains) {
   EXPECT_EQ(imr::engine::manifest_detail::gains_text({{"label", "nafo"}, {"kind", "nafo"}, {"gamma", 1.0}}), "\\gamma = 1");
 }
 
-}  // namespace
-
 // The filter key's values are identifiers: "s_omega" is s with a subscript
 // omega in the title, not s with a subscript o followed by "mega".
 TEST(Titles, FilterNamesPrintAsSymbols) {
@@ -55,3 +53,5 @@ TEST(Titles, FilterNamesPrintAsSymbols) {
   EXPECT_EQ(plain(w, normal), U"\u03b3 = 0.8, filter \u03c9") << w;
   EXPECT_EQ(imr::engine::manifest_detail::gains_text({{"kind", "afo"}, {"filter", "none"}}), "\\gamma = 0.8");
 }
+
+}  // namespace
