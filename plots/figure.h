@@ -85,7 +85,7 @@ struct MapPanel {
 };
 
 // One panel is a map; several are drawn side by side on one colour scale with
-// one colour bar and a shared y axis.
+// one colour bar and a shared y axis, in rows of `columns` panels (0: one row).
 struct MapFigure {
   std::string title;
   std::string subtitle;
@@ -93,6 +93,7 @@ struct MapFigure {
   Axis y_axis;
   ColorScale color_scale;
   std::vector<MapPanel> panels;
+  int columns = 0;
 };
 
 struct SpectrumSeries {

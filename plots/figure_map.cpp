@@ -90,9 +90,12 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
     throw PlotError("categorical map needs ColorScale::categories");
 
   const int panel_count = static_cast<int>(figure.panels.size());
+  if (figure.columns < 0) throw PlotError("map figure: columns must be >= 0 (0: one row)");
+  const int columns = figure.columns == 0 ? panel_count : std::min(figure.columns, panel_count);
+  const int rows = (panel_count + columns - 1) / columns;
   const double scale = options.scale > 0 ? options.scale : 1;
-  const int logical_width = options.width > 0 ? options.width : (panel_count == 1 ? 980 : 150 + 440 * panel_count);
-  const int logical_height = options.height > 0 ? options.height : (panel_count == 1 ? 700 : 620);
+  const int logical_width = options.width > 0 ? options.width : (panel_count == 1 ? 980 : 150 + 440 * columns);
+  const int logical_height = options.height > 0 ? options.height : (panel_count == 1 ? 700 : 620 + 520 * (rows - 1));
   const int width = static_cast<int>(std::lround(logical_width * scale));
   const int height = static_cast<int>(std::lround(logical_height * scale));
 
@@ -151,8 +154,8 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
   const bool has_panel_titles =
       std::any_of(figure.panels.begin(), figure.panels.end(), [](const MapPanel& p) { return !p.title.empty(); });
 
-  const double top = pad + d.header_height(figure.title, figure.subtitle) + d.px(14) +
-                     (has_panel_titles ? d.text_height("Ag", Sizes::panel_title) + d.px(6) : 0);
+  const double title_band = has_panel_titles ? d.text_height("Ag", Sizes::panel_title) + d.px(6) : 0;
+  const double top = pad + d.header_height(figure.title, figure.subtitle) + d.px(14) + title_band;
 
   Ticks bar_ticks;
   double right_column = 0;
@@ -170,16 +173,20 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
   const double y_label_height = figure.y_axis.label.empty() ? 0 : d.text_height(figure.y_axis.label, Sizes::axis_label);
   const double span_estimate = width - 2 * pad - right_column - d.px(80);
   const double legend_height = legend.empty() ? 0 : d.px(12) + d.legend_row_height(legend, span_estimate);
-  const double bottom = height - pad - legend_height - (x_label_height > 0 ? x_label_height + d.px(6) : 0) -
-                        tick_label_height - d.px(2) - tick - frame;
-  if (bottom - top < d.px(60)) throw PlotError("map image is too small for its labels");
+  // Below each row of panels: its tick labels and x label; above the next
+  // row: a gap and that row's panel titles.
+  const double below_band = (x_label_height > 0 ? x_label_height + d.px(6) : 0) + tick_label_height + d.px(2) + tick + frame;
+  const double row_step_extra = below_band + d.px(18) + title_band;
+  const double bottom = height - pad - legend_height - below_band;
+  const double panel_height = (bottom - top - row_step_extra * (rows - 1)) / rows;
+  if (panel_height < d.px(60)) throw PlotError("map image is too small for its labels");
 
-  const Ticks y_ticks = detail::ticks_for(y_min, y_max, bottom - top, d.px(55));
+  const Ticks y_ticks = detail::ticks_for(y_min, y_max, panel_height, d.px(55));
   const double left = pad + (y_label_height > 0 ? y_label_height + d.px(10) : 0) + d.max_tick_label_width(y_ticks) +
                       d.px(3) + tick + frame;
   const double right = width - pad - right_column;
   const double panel_gap = d.px(26);
-  const double panel_width = (right - left - panel_gap * (panel_count - 1)) / panel_count;
+  const double panel_width = (right - left - panel_gap * (columns - 1)) / columns;
   if (panel_width < d.px(60)) throw PlotError("map image is too narrow for its panels");
   const Ticks x_ticks = detail::ticks_for(x_min, x_max, panel_width, d.px(85));
 
@@ -188,9 +195,11 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
 
   for (int p = 0; p < panel_count; ++p) {
     const MapPanel& panel = figure.panels[static_cast<std::size_t>(p)];
+    const int column = p % columns, row = p / columns;
+    const double row_top = top + row * (panel_height + row_step_extra);
     PlotArea area;
-    area.rect = {std::round(left + p * (panel_width + panel_gap)), std::round(top),
-                 std::round(left + p * (panel_width + panel_gap) + panel_width), std::round(bottom)};
+    area.rect = {std::round(left + column * (panel_width + panel_gap)), std::round(row_top),
+                 std::round(left + column * (panel_width + panel_gap) + panel_width), std::round(row_top + panel_height)};
     area.x = {x_min, x_max, area.rect.x0, area.rect.x1};
     area.y = {y_min, y_max, area.rect.y1, area.rect.y0};
     result.layout.plots.push_back(area);
@@ -225,7 +234,7 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
 
     d.draw_frame(area.rect);
     d.draw_x_ticks(area, x_ticks, true);
-    d.draw_y_ticks(area, y_ticks, p == 0);
+    d.draw_y_ticks(area, y_ticks, column == 0);
     if (!panel.title.empty())
       d.text(panel.title, Sizes::panel_title, colors::text,
              {{area.rect.centre().x, area.rect.y0 - frame - d.px(6)}, HorizontalAlign::centre, VerticalAlign::bottom});
@@ -235,22 +244,25 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
               HorizontalAlign::centre, VerticalAlign::top});
   }
 
+  // The colour bar and legend span the grid: from the first row's top to the
+  // last row's bottom, right of the widest row.
   const PlotArea& first = result.layout.plots.front();
-  const PlotArea& last = result.layout.plots.back();
+  const Rect grid{first.rect.x0, first.rect.y0, result.layout.plots[std::size_t(columns - 1)].rect.x1,
+                  result.layout.plots.back().rect.y1};
   if (!figure.y_axis.label.empty())
     d.text(figure.y_axis.label, Sizes::axis_label, colors::text,
-           {{pad, first.rect.centre().y}, HorizontalAlign::left, VerticalAlign::middle, TextDirection::vertical_up});
+           {{pad, grid.centre().y}, HorizontalAlign::left, VerticalAlign::middle, TextDirection::vertical_up});
 
   if (color_scale.kind == ColormapKind::categorical) {
-    double y = first.rect.y0;
-    const double x = last.rect.x1 + frame + d.px(18);
+    double y = grid.y0;
+    const double x = grid.x1 + frame + d.px(18);
     if (!color_scale.label.empty())
       y = d.text(color_scale.label, Sizes::legend, colors::text, {{x, y}, HorizontalAlign::left, VerticalAlign::top}).y1 +
           d.px(6);
     d.draw_legend_column(class_legend, x - d.px(8), y);
   } else {
-    const Rect bar{std::round(last.rect.x1 + frame + d.px(20)), first.rect.y0,
-                   std::round(last.rect.x1 + frame + d.px(20) + bar_width), first.rect.y1};
+    const Rect bar{std::round(grid.x1 + frame + d.px(20)), grid.y0, std::round(grid.x1 + frame + d.px(20) + bar_width),
+                   grid.y1};
     result.layout.color_bar = bar;
     const Colormap& map = color_scale.kind == ColormapKind::viridis   ? Colormap::viridis()
                           : color_scale.kind == ColormapKind::cividis ? Colormap::cividis()
@@ -284,7 +296,7 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
 
   if (!legend.empty()) {
     const double legend_top = height - pad - legend_height + d.px(12);
-    d.draw_legend_row(legend, (first.rect.x0 + last.rect.x1) / 2, legend_top, last.rect.x1 - first.rect.x0);
+    d.draw_legend_row(legend, (grid.x0 + grid.x1) / 2, legend_top, grid.x1 - grid.x0);
   }
 
   result.image = canvas.finish();

@@ -140,6 +140,53 @@ TEST_F(MapTest, PanelsShareOneColourScaleAndOneColourBar) {
   EXPECT_LT(rendered.layout.plots[0].rect.x1, rendered.layout.plots[1].rect.x0);
 }
 
+TEST_F(MapTest, PanelsWrapIntoRowsOfColumnsWithOneColourBarAndNoOverlappingText) {
+  MapFigure figure;
+  figure.title = "title";
+  figure.x_axis.label = "speed \\omega (p.u.)";
+  figure.y_axis.label = "torque T (p.u.)";
+  figure.color_scale.label = "p";
+  figure.columns = 3;
+  for (int k = 0; k < 5; ++k) {
+    figure.panels.push_back(ramp_panel({0, 1, 2}, {0, 1}));
+    figure.panels.back().title = "a fairly long panel title " + std::to_string(k);
+  }
+  const RenderedFigure rendered = renderer.render(figure, {1100, 800, 1});
+  const auto& plots = rendered.layout.plots;
+  ASSERT_EQ(plots.size(), 5u);
+  for (std::size_t k = 0; k < 5; ++k) {
+    expect_cell_colours(figure, rendered, k);
+    EXPECT_NEAR(plots[k].rect.width(), plots[0].rect.width(), 1) << k;  // edges rounded to pixels
+    EXPECT_NEAR(plots[k].rect.height(), plots[0].rect.height(), 1) << k;
+    EXPECT_DOUBLE_EQ(plots[k].rect.x0, plots[k % 3].rect.x0) << k;
+    EXPECT_DOUBLE_EQ(plots[k].rect.y0, plots[k < 3 ? 0 : 3].rect.y0) << k;
+  }
+  EXPECT_LT(plots[0].rect.x1, plots[1].rect.x0);
+  EXPECT_LT(plots[0].rect.y1, plots[3].rect.y0);
+  // One bar from the first row's top to the last row's bottom, right of every panel.
+  ASSERT_TRUE(rendered.layout.color_bar.has_value());
+  EXPECT_DOUBLE_EQ(rendered.layout.color_bar->y0, plots[0].rect.y0);
+  EXPECT_DOUBLE_EQ(rendered.layout.color_bar->y1, plots[4].rect.y1);
+  EXPECT_GT(rendered.layout.color_bar->x0, plots[2].rect.x1);
+  // Titles, tick labels and axis labels of the two rows stay apart and off the panels.
+  const auto& labels = rendered.layout.labels;
+  int titles = 0;
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    titles += labels[i].text.rfind("a fairly long", 0) == 0;
+    for (const PlotArea& area : plots) EXPECT_TRUE(labels[i].box.intersected(area.rect).empty()) << labels[i].text;
+    for (std::size_t j = i + 1; j < labels.size(); ++j)
+      EXPECT_TRUE(labels[i].box.intersected(labels[j].box).empty()) << labels[i].text << " / " << labels[j].text;
+  }
+  EXPECT_EQ(titles, 5);
+}
+
+TEST_F(MapTest, NegativeColumnsAreAClearError) {
+  MapFigure figure;
+  figure.panels.push_back(ramp_panel({0, 1}, {0, 1}));
+  figure.columns = -1;
+  EXPECT_THROW(renderer.render(figure), PlotError);
+}
+
 TEST_F(MapTest, TitleInkStaysInsideItsLabelBox) {
   MapFigure figure;
   figure.title = "NAFO: \\hat{\\omega}_r error, T_L = \u22120.5";
