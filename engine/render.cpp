@@ -114,8 +114,12 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
         panels.panels.push_back(std::move(p));
       }
-      const int width = std::min(4800, 420 + 460 * int(maps.size()));  // a panel's title needs its 460 px
-      save(renderer.render(panels, {.width = width, .height = 620, .scale = 1}), "map.png");
+      // A panel's title needs its 460 px; more than six panels wrap into rows
+      // of equal length (studies/baselines.toml has twelve).
+      const int count = int(maps.size()), rows = (count + 5) / 6;
+      panels.columns = (count + rows - 1) / rows;
+      const int width = 420 + 460 * panels.columns, height = 620 + 540 * (rows - 1);
+      save(renderer.render(panels, {.width = width, .height = height, .scale = 1}), "map.png");
 
       // One image per observer and quantity.
       struct Quantity {
