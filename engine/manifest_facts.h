@@ -137,4 +137,10 @@ inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
   return f;
 }
 
+// The subtitle of imrobust run's map.png: the study, its observers and what was sampled.
+inline std::string run_map_subtitle(const ManifestFacts& f, std::size_t observers) {
+  return escaped_markup(f.study) + ": " + std::to_string(observers) + " observer(s) on the same samples" +
+         (f.error_set.empty() ? "" : " \u00b7 " + f.error_set);
+}
+
 }  // namespace imr::engine

@@ -100,8 +100,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       // The main image: every observer side by side on one colour scale.
       plots::MapFigure panels;
       panels.title = "Probability of instability";
-      panels.subtitle = escaped_markup(ov.study) + ": " + std::to_string(maps.size()) + " observer(s) on the same samples" +
-                        (ov.error_set.empty() ? "" : " \u00b7 " + ov.error_set);
+      panels.subtitle = run_map_subtitle(ov, maps.size());
       panels.x_axis.label = x_label;
       panels.y_axis.label = y_label;
       panels.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
