@@ -5,6 +5,7 @@
 // A missing or hand-made manifest gives the paper's values.
 #pragma once
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -65,6 +66,77 @@ inline std::string gains_text(const nlohmann::json& o) {
   return t.str();
 }
 
+// One inverter or sensor quantity as the resolved study sets it: its nominal
+// value and how the samples spread it ("90 ± 10 %"), "" when it is 0 and not
+// sampled. scale 100 prints a p.u. or relative value as a percentage.
+inline std::string setting_text(const nlohmann::json& nominal, const nlohmann::json& spread, const char* key,
+                                double scale, const char* unit) {
+  const auto number = [&](double v) {
+    std::ostringstream t;
+    t << scale * v;
+    return t.str();
+  };
+  const double n = nominal.is_object() ? nominal.value(key, 0.0) : 0.0;
+  const nlohmann::json d = spread.is_object() && spread.contains(key) ? spread.at(key) : nlohmann::json("none");
+  const std::string kind = d.is_object() ? d.value("kind", "none") : "none";
+  const std::string centre = n != 0 ? number(n) : "";
+  if (kind == "uniform") return (n != 0 ? centre + " \u00b1 " : "\u00b1") + number(d.value("uniform", 0.0)) + unit;
+  if (kind == "normal") return (n != 0 ? centre + ", " : "") + "\u03c3 " + number(d.value("normal", 0.0)) + unit;
+  if (kind == "fixed") return d.value("fixed", 0.0) != 0 ? number(d.value("fixed", 0.0)) + unit : "";
+  if (kind == "list" && d.contains("list") && d.at("list").is_array() && !d.at("list").empty()) {
+    const std::vector<double> v = d.at("list").get<std::vector<double>>();
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    return number(*lo) + "\u2026" + number(*hi) + unit;
+  }
+  return n != 0 ? centre + unit : "";
+}
+
+// A pair of per-phase settings: one text when the phases agree.
+inline void add_phases(std::vector<std::string>& parts, const std::string& plural, const std::string& singular,
+                       const std::string& a, const std::string& b) {
+  if (a == b && !a.empty()) parts.push_back(plural + " " + a);
+  else {
+    if (!a.empty()) parts.push_back(singular + " a " + a);
+    if (!b.empty()) parts.push_back(singular + " b " + b);
+  }
+}
+
+// The inverter's and the current sensors' departures from ideal, one line
+// each ("inverter: dead time 0.0092 p.u. (90 ± 10 % compensated), ..."); ""
+// for an ideal inverter with ideal sensors.
+inline std::string drive_errors_text(const nlohmann::json& s) {
+  const nlohmann::json none = nlohmann::json::object();
+  const nlohmann::json& inv = s.contains("inverter") ? s.at("inverter") : none;
+  const nlohmann::json& sen = s.contains("sensors") ? s.at("sensors") : none;
+  const nlohmann::json& u = s.contains("uncertainty") ? s.at("uncertainty") : none;
+  const nlohmann::json& u_inv = u.contains("inverter") ? u.at("inverter") : none;
+  const nlohmann::json& u_sen = u.contains("sensors") ? u.at("sensors") : none;
+  std::vector<std::string> i, c;
+  if (const std::string dead = setting_text(inv, u_inv, "dead_voltage", 1, " p.u."); !dead.empty()) {
+    const std::string comp = setting_text(inv, u_inv, "compensation", 100, " %");
+    i.push_back("dead time " + dead + " (" + (comp.empty() ? "uncompensated" : comp + " compensated") + ")");
+  }
+  if (const std::string t = setting_text(inv, u_inv, "threshold", 1, " p.u."); !t.empty()) i.push_back("threshold " + t);
+  if (const std::string t = setting_text(inv, u_inv, "r_on", 1, " p.u."); !t.empty()) i.push_back("R_{on} " + t);
+  if (const std::string t = setting_text(inv, u_inv, "dc_gain_error", 100, " %"); !t.empty())
+    i.push_back("DC-link gain error " + t);
+  add_phases(c, "offsets", "offset", setting_text(sen, u_sen, "offset_a", 100, " %"),
+             setting_text(sen, u_sen, "offset_b", 100, " %"));
+  add_phases(c, "gain errors", "gain error", setting_text(sen, u_sen, "gain_a", 100, " %"),
+             setting_text(sen, u_sen, "gain_b", 100, " %"));
+  if (const std::string t = setting_text(sen, none, "noise", 100, " %"); !t.empty()) c.push_back("noise \u03c3 " + t);
+  if (const std::string t = setting_text(sen, none, "quantum", 100, " %"); !t.empty()) c.push_back("ADC step " + t);
+  const auto joined = [](const char* head, const std::vector<std::string>& parts) {
+    std::string t = head;
+    for (std::size_t k = 0; k < parts.size(); ++k) t += (k ? ", " : "") + parts[k];
+    return t;
+  };
+  std::string t;
+  if (!i.empty()) t = joined("inverter: ", i);
+  if (!c.empty()) t += (t.empty() ? "" : "\n") + joined("current sensors: ", c);
+  return t;
+}
+
 // "model errors: Rs ±10 %, Rr ±10 %, Lm ±3 % · 32 samples · 2 s" from the resolved study.
 inline std::string error_set_text(const nlohmann::json& s) {
   std::ostringstream t;
@@ -84,7 +156,8 @@ inline std::string error_set_text(const nlohmann::json& s) {
   }
   const nlohmann::json& o = s.at("observer");
   t << "c_\\alpha = " << o.value("c_alpha", 1.0) << ", c_\\psi = " << o.value("c_psi", 0.2) << " \u00b7 ";
-  t << (parts.empty() ? "exact model" : "model errors: ");
+  // The machine model can be exact in a drive whose inverter and sensors are not.
+  t << (!parts.empty() ? "model errors: " : drive_errors_text(s).empty() ? "exact model" : "exact machine parameters");
   for (std::size_t k = 0; k < parts.size(); ++k) t << (k ? ", " : "") << parts[k];
   t << " \u00b7 " << s.at("mc").value("samples", 0) << " samples \u00b7 " << s.at("run").value("duration", 0.0) << " s";
   return t.str();
@@ -112,6 +185,7 @@ struct ManifestFacts {
   std::string analysis = "estimator";         // imrobust linearize's linear.analysis
   std::map<std::string, std::string> gains;   // observer label -> its gains, for panel titles
   std::string error_set;                      // the sampled errors, samples and horizon
+  std::string drive_errors;                   // the inverter's and current sensors', "" when ideal
 };
 
 inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
@@ -131,16 +205,19 @@ inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
       for (const nlohmann::json& ob : s.at("observers"))
         f.gains[ob.value("label", "")] = manifest_detail::gains_text(ob);
     f.error_set = manifest_detail::error_set_text(s);
+    f.drive_errors = manifest_detail::drive_errors_text(s);
   } catch (const std::exception&) {
     // An old or hand-made manifest: draw with the paper's values.
   }
   return f;
 }
 
-// The subtitle of imrobust run's map.png: the study, its observers and what was sampled.
+// The subtitle of imrobust run's map.png: the study, its observers and what
+// was sampled; a non-ideal inverter and sensors on lines of their own (one
+// line would run past a narrow image's edge).
 inline std::string run_map_subtitle(const ManifestFacts& f, std::size_t observers) {
   return escaped_markup(f.study) + ": " + std::to_string(observers) + " observer(s) on the same samples" +
-         (f.error_set.empty() ? "" : " \u00b7 " + f.error_set);
+         (f.error_set.empty() ? "" : " \u00b7 " + f.error_set) + (f.drive_errors.empty() ? "" : "\n" + f.drive_errors);
 }
 
 }  // namespace imr::engine

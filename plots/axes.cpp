@@ -119,10 +119,27 @@ double FigureDrawer::max_tick_label_width(const Ticks& ticks) {
   return width;
 }
 
+namespace {
+
+// A subtitle's lines: a study's conditions can be longer than the image is
+// wide, and one text line is never wrapped.
+std::vector<std::string_view> subtitle_lines(std::string_view subtitle) {
+  std::vector<std::string_view> lines;
+  while (!subtitle.empty()) {
+    const std::size_t end = subtitle.find('\n');
+    if (end != 0) lines.push_back(subtitle.substr(0, end));
+    if (end == std::string_view::npos) break;
+    subtitle.remove_prefix(end + 1);
+  }
+  return lines;
+}
+
+}  // namespace
+
 double FigureDrawer::header_height(const std::string& title, const std::string& subtitle) {
   double height = 0;
   if (!title.empty()) height += text_height(title, Sizes::title);
-  if (!subtitle.empty()) height += px(2) + text_height(subtitle, Sizes::subtitle);
+  for (std::string_view line : subtitle_lines(subtitle)) height += px(2) + text_height(line, Sizes::subtitle);
   return height;
 }
 
@@ -131,9 +148,8 @@ double FigureDrawer::draw_header(const std::string& title, const std::string& su
   double y = top;
   if (!title.empty())
     y = text(title, Sizes::title, colors::text, {{left, y}, HorizontalAlign::left, VerticalAlign::top}).y1;
-  if (!subtitle.empty())
-    y = text(subtitle, Sizes::subtitle, colors::muted_text,
-             {{left, y + px(2)}, HorizontalAlign::left, VerticalAlign::top})
+  for (std::string_view line : subtitle_lines(subtitle))
+    y = text(line, Sizes::subtitle, colors::muted_text, {{left, y + px(2)}, HorizontalAlign::left, VerticalAlign::top})
             .y1;
   return y;
 }

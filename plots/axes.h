@@ -54,7 +54,7 @@ class FigureDrawer {
   void draw_grid_lines(const PlotArea& area, const Ticks& x_ticks, const Ticks& y_ticks);
   double max_tick_label_width(const Ticks& ticks);
 
-  // Title and subtitle from the top-left; returns the y below them.
+  // Title and subtitle (one line per '\n') from the top-left; returns the y below them.
   double draw_header(const std::string& title, const std::string& subtitle, double left, double top);
   double header_height(const std::string& title, const std::string& subtitle);
 

@@ -88,7 +88,7 @@ struct MapPanel {
 // one colour bar and a shared y axis, in rows of `columns` panels (0: one row).
 struct MapFigure {
   std::string title;
-  std::string subtitle;
+  std::string subtitle;  // '\n' starts another line
   Axis x_axis;
   Axis y_axis;
   ColorScale color_scale;
@@ -107,7 +107,7 @@ struct SpectrumSeries {
 // the imaginary axis drawn and the right half-plane tinted.
 struct SpectrumFigure {
   std::string title;
-  std::string subtitle;
+  std::string subtitle;  // '\n' starts another line
   Axis real_axis{"Re(\\lambda)"};
   Axis imag_axis{"Im(\\lambda)"};
   ColorScale color_scale;  // label names the swept parameter
@@ -134,7 +134,7 @@ struct TracePanel {
 // Stacked time series sharing one time axis, the time labels at the bottom only.
 struct TraceFigure {
   std::string title;
-  std::string subtitle;
+  std::string subtitle;  // '\n' starts another line
   Axis time_axis{"t (s)"};
   std::vector<double> time;
   std::vector<TracePanel> panels;

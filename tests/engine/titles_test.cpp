@@ -2,8 +2,20 @@
 // underscore must print as an underscore, not start a subscript.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
 #include "engine/manifest_facts.h"
+#include "engine/study.h"
+#include "plots/renderer.h"
 #include "plots/text.h"
+#include "tests/plots/test_support.h"
 
 namespace {
 
@@ -52,6 +64,105 @@ TEST(Titles, FilterNamesPrintAsSymbols) {
   const std::string w = imr::engine::manifest_detail::gains_text({{"kind", "nafo"}, {"filter", "speed"}});
   EXPECT_EQ(plain(w, normal), U"\u03b3 = 0.8, filter \u03c9") << w;
   EXPECT_EQ(imr::engine::manifest_detail::gains_text({{"kind", "afo"}, {"filter", "none"}}), "\\gamma = 0.8");
+}
+
+// The map subtitle of a study, through the manifest as imrobust run writes
+// it (the resolved study) and engine/render.cpp reads it.
+std::string map_subtitle(const std::string& file, const std::optional<std::string>& text = std::nullopt,
+                         std::size_t observers = 0) {
+  const imr::engine::Study st = imr::engine::load_study(file, {}, text);
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("imrobust_titles_" + std::to_string(::getpid()) + "_" + st.name);
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "manifest.json") << nlohmann::json{{"study_name", st.name}, {"study", st.resolved}}.dump();
+  const imr::engine::ManifestFacts facts = imr::engine::read_manifest_facts(dir);
+  std::filesystem::remove_all(dir);
+  return imr::engine::run_map_subtitle(facts, observers ? observers : st.observers.size());
+}
+
+const std::string kStudies = IMROBUST_STUDIES;
+
+// A map of a drive with dead time, threshold voltage and current-sensor
+// errors must not read as an ideal drive's: the inverter and the sensors
+// are named on a second line, with their nominal values and spreads.
+TEST(Titles, MapSubtitleNamesTheInverterAndSensorErrors) {
+  const std::string s = map_subtitle(kStudies + "/deadtime_offset.toml");
+  EXPECT_EQ(s,
+            "deadtime\\_offset: 5 observer(s) on the same samples \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 "
+            "exact machine parameters \u00b7 16 samples \u00b7 2 s\n"
+            "inverter: dead time 0.0092 p.u. (90 \u00b1 10 % compensated), threshold 0.0025 p.u., "
+            "DC-link gain error \u00b11 %\ncurrent sensors: offsets \u00b10.5 %, gain errors \u00b11 %, "
+            "noise \u03c3 0.2 %, ADC step 0.1 %");
+  EXPECT_EQ(s.find("exact model"), std::string::npos) << s;
+  bool normal = false;
+  EXPECT_NO_THROW(plain(s, normal));
+}
+
+// Ideal inverter and sensors: the text is what it was; "exact model" only
+// when nothing at all is off.
+TEST(Titles, IdealDriveSubtitlesAreUnchanged) {
+  EXPECT_EQ(map_subtitle(kStudies + "/default.toml"),
+            "default: 3 observer(s) on the same samples \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 "
+            "model errors: R_s \u00b110 %, R_r \u00b110 %, L_m \u00b13 % \u00b7 32 samples \u00b7 2 s");
+  EXPECT_EQ(map_subtitle("exact.toml", "[study]\nname = \"exact\"\n"),
+            "exact: 1 observer(s) on the same samples \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 exact model "
+            "\u00b7 16 samples \u00b7 2 s");
+  // Uncompensated dead time, one sensor's offset drawn normally, a DC-link error without spread.
+  EXPECT_EQ(map_subtitle("dead.toml", "[study]\nname = \"dead\"\n[inverter]\ndead_voltage = 0.01\ndc_gain_error = 0.02\n"
+                                      "[uncertainty.sensors]\noffset_b = { normal = 0.003 }\n"),
+            "dead: 1 observer(s) on the same samples \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 exact machine "
+            "parameters \u00b7 16 samples \u00b7 2 s\n"
+            "inverter: dead time 0.01 p.u. (uncompensated), DC-link gain error 2 %\ncurrent sensors: "
+            "offset b \u03c3 0.3 %");
+}
+
+// The subtitle's lines are drawn one below the other, clear of the panel
+// titles and the panels, at the widths engine/render.cpp gives five
+// observers and one; the inverter and sensor lines fit even one panel's.
+TEST(Titles, SubtitleLinesAreDrawnApart) {
+  namespace plots = imrobust::plots;
+  for (int observers : {5, 1}) {
+    plots::MapFigure f;
+    f.title = "Probability of instability";
+    f.subtitle = map_subtitle(kStudies + "/deadtime_offset.toml", std::nullopt, std::size_t(observers));
+    std::vector<std::string> lines;
+    for (std::size_t from = 0, to = 0; from <= f.subtitle.size(); from = to + 1) {
+      to = std::min(f.subtitle.find('\n', from), f.subtitle.size());
+      lines.push_back(f.subtitle.substr(from, to - from));
+    }
+    ASSERT_EQ(lines.size(), 3u) << f.subtitle;
+    f.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
+    for (int k = 0; k < observers; ++k) {
+      plots::MapPanel p;
+      p.title = "NAFO (\\gamma = 1)";
+      p.field = {{-0.1, 0.0, 0.1}, {-0.5, 0.5}, {0, 0.5, 1, 0.2, 0.4, 0.6}};
+      f.panels.push_back(p);
+    }
+    plots::Renderer renderer;
+    const plots::RenderedFigure r =
+        renderer.render(f, {.width = std::min(4800, 420 + 460 * observers), .height = 620, .scale = 1});
+    std::vector<plots::Rect> boxes;
+    for (const std::string& line : lines)
+      for (const plots::LabelBox& l : r.layout.labels)
+        if (l.text == line) boxes.push_back(l.box);
+    ASSERT_EQ(boxes.size(), lines.size()) << observers;
+    for (std::size_t k = 0; k < boxes.size(); ++k) {
+      EXPECT_GT(plots::testing::count_ink(r.image, boxes[k]), 100) << lines[k];
+      if (k > 0) {
+        EXPECT_GE(boxes[k].y0, boxes[k - 1].y1) << lines[k];
+      }
+      // The first line is the study's and its model errors', as before.
+      if (k > 0 || observers == 5) {
+        EXPECT_LE(boxes[k].x1, r.image.width) << observers << ": " << lines[k];
+      }
+    }
+    for (const plots::LabelBox& l : r.layout.labels) {
+      if (l.text == f.panels[0].title) {
+        EXPECT_GE(l.box.y0, boxes.back().y1);
+      }
+    }
+    for (const plots::PlotArea& p : r.layout.plots) EXPECT_GE(p.rect.y0, boxes.back().y1);
+  }
 }
 
 }  // namespace
