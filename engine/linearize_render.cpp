@@ -17,8 +17,10 @@
 
 #include "engine/csv_table.h"
 #include "engine/drive_lines.h"
+#include "engine/linear_figures.h"
 #include "engine/linearize.h"
 #include "engine/manifest_facts.h"
+#include "engine/panels.h"
 #include "plots/renderer.h"
 
 namespace imr::engine {
@@ -76,23 +78,18 @@ void add_overlays(plots::MapPanel& panel, const ManifestFacts& o, const std::vec
                   {plots::colors::black, 2.0, plots::Dash::dashed, plots::colors::white.with_alpha(0.8f)});
 }
 
+std::string analysis_text(const ManifestFacts& facts) {
+  return facts.analysis == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)";
+}
+
 }  // namespace
 
-std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet) {
-  std::vector<std::string> written;
-  const bool have_map = fs::exists(dir / "linear_map.csv"), have_spectra = fs::exists(dir / "spectra.csv");
-  if (!have_map && !have_spectra && !fs::exists(dir / "adaptation_tf.csv") && !fs::exists(dir / "estimation_error.csv"))
-    return written;
+std::vector<LinearFigure> linear_map_figures(const fs::path& dir) {
+  std::vector<LinearFigure> figures;
+  if (!fs::exists(dir / "linear_map.csv")) return figures;
   const ManifestFacts facts = read_manifest_facts(dir);
-  plots::Renderer renderer;
-  const auto save = [&](const plots::RenderedFigure& r, const std::string& name) {
-    plots::write_png(dir / name, r.image);
-    written.push_back(name);
-    if (!quiet) std::cerr << "imrobust: drew " << (dir / name).string() << "\n";
-  };
-  const std::string analysis = facts.analysis == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)";
-
-  if (have_map) {
+  const std::string analysis = analysis_text(facts);
+  {
     const CsvTable t = read_csv_table(dir / "linear_map.csv");
     const int cs = t.column("speed"), ct = t.column("torque"), cm = t.column("max_real"), co = t.column("observer"),
               cc = t.column("class");
@@ -137,7 +134,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
       };
       const auto panel_of = [&](const std::string& lab) {
         plots::MapPanel p;
-        p.title = observer_title(lab);
+        p.title = panel_title(facts, lab);
         p.field = field(value, lab);
         p.contours.push_back({0.0, {}, "max Re(s) = 0", {}});
         add_overlays(p, facts, xs, ys);
@@ -155,7 +152,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
         f.color_scale = {plots::ColormapKind::categorical, "class", kNaN, kNaN, class_categories()};
         for (const std::string& lab : labs) {
           plots::MapPanel p;
-          p.title = labs.size() > 1 ? observer_title(lab) : "";
+          p.title = labs.size() > 1 ? panel_title(facts, lab) : "";
           p.field = field(klass, lab);
           add_overlays(p, facts, xs, ys);
           f.panels.push_back(std::move(p));
@@ -173,7 +170,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
         f.color_scale = {plots::ColormapKind::viridis, "fraction of samples not stable", 0.0, 1.0, {}};
         for (const std::string& lab : labs) {
           plots::MapPanel p;
-          p.title = labs.size() > 1 ? observer_title(lab) : "";
+          p.title = labs.size() > 1 ? panel_title(facts, lab) : "";
           p.field = field(mc, lab);
           p.contours.push_back({0.5, {}, "half the samples", {plots::colors::white, 2.0, plots::Dash::solid, {}}});
           add_overlays(p, facts, xs, ys);
@@ -181,14 +178,14 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
         }
         return f;
       };
-      const int wide = int(360 * labels.size() + 220);
-      save(renderer.render(class_figure("Linearized stability: class of each cell", labels),
-                           {.width = labels.size() > 1 ? wide : 900, .height = 640, .scale = 1}),
-           "linear_class.png");
-      if (!mc.empty())
-        save(renderer.render(mc_figure("Linearized stability under parameter Monte Carlo", labels),
-                             {.width = labels.size() > 1 ? wide : 900, .height = 640, .scale = 1}),
-             "linear_mc.png");
+      // One observer fills a figure of its own size; several share the run map's grid of panels.
+      const auto add = [&](plots::MapFigure f, const std::string& file) {
+        const plots::ImageOptions size =
+            f.panels.size() > 1 ? wrap_panels(f) : plots::ImageOptions{.width = 900, .height = 640, .scale = 1};
+        figures.push_back({file, std::move(f), size});
+      };
+      add(class_figure("Linearized stability: class of each cell", labels), "linear_class.png");
+      if (!mc.empty()) add(mc_figure("Linearized stability under parameter Monte Carlo", labels), "linear_mc.png");
       const auto base = [&](const std::string& title) {
         plots::MapFigure f;
         f.title = title;
@@ -202,18 +199,34 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
       if (labels.size() > 1) {
         plots::MapFigure f = base("Linearized stability: max Re(s) of the spectrum");
         for (const std::string& lab : labels) f.panels.push_back(panel_of(lab));
-        save(renderer.render(f, {.width = int(360 * labels.size() + 220), .height = 640, .scale = 1}),
-             "linear_map.png");
+        add(std::move(f), "linear_map.png");
       }
       for (const std::string& lab : labels) {
         plots::MapFigure f = base(observer_title(lab) + ": linearized stability, max Re(s)");
         f.panels.push_back(panel_of(lab));
         f.panels.back().title.clear();
-        save(renderer.render(f, {.width = 900, .height = 640, .scale = 1}),
-             labels.size() > 1 ? "linear_map_" + lab + ".png" : "linear_map.png");
+        add(std::move(f), labels.size() > 1 ? "linear_map_" + lab + ".png" : "linear_map.png");
       }
     }
   }
+  return figures;
+}
+
+std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet) {
+  std::vector<std::string> written;
+  const bool have_map = fs::exists(dir / "linear_map.csv"), have_spectra = fs::exists(dir / "spectra.csv");
+  if (!have_map && !have_spectra && !fs::exists(dir / "adaptation_tf.csv") && !fs::exists(dir / "estimation_error.csv"))
+    return written;
+  const ManifestFacts facts = read_manifest_facts(dir);
+  plots::Renderer renderer;
+  const auto save = [&](const plots::RenderedFigure& r, const std::string& name) {
+    plots::write_png(dir / name, r.image);
+    written.push_back(name);
+    if (!quiet) std::cerr << "imrobust: drew " << (dir / name).string() << "\n";
+  };
+  const std::string analysis = analysis_text(facts);
+
+  for (const LinearFigure& f : linear_map_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
 
   if (have_spectra) {
     const CsvTable t = read_csv_table(dir / "spectra.csv");

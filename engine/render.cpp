@@ -5,6 +5,7 @@
 #include "engine/csv_table.h"
 #include "engine/drive_lines.h"
 #include "engine/manifest_facts.h"
+#include "engine/panels.h"
 
 #include <algorithm>
 #include <cmath>
@@ -106,19 +107,13 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       panels.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
       for (const ObserverMap& m : maps) {
         plots::MapPanel p;
-        p.title = observer_title(m.label);
-        if (const auto g = ov.gains.find(m.label); g != ov.gains.end() && !g->second.empty())
-          p.title += " (" + g->second + ")";
+        p.title = panel_title(ov, m.label);
         p.field = field_of(t, m, xs, ys, "p_unstable");
         add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
         panels.panels.push_back(std::move(p));
       }
-      // A panel's title needs its 460 px; more than six panels wrap into rows
-      // of equal length (studies/baselines.toml has twelve).
-      const int count = int(maps.size()), rows = (count + 5) / 6;
-      panels.columns = (count + rows - 1) / rows;
-      const int width = 420 + 460 * panels.columns, height = 620 + 540 * (rows - 1);
-      save(renderer.render(panels, {.width = width, .height = height, .scale = 1}), "map.png");
+      const plots::ImageOptions size = wrap_panels(panels);
+      save(renderer.render(panels, size), "map.png");
 
       // One image per observer and quantity.
       struct Quantity {

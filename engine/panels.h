@@ -1,0 +1,32 @@
+// Several observers side by side in one map figure: each panel's title and
+// the grid of panels, the same for imrobust run's map.png (engine/render.cpp)
+// and imrobust linearize's linear_*.png (engine/linearize_render.cpp).
+#pragma once
+
+#include <string>
+
+#include "engine/manifest_facts.h"
+#include "plots/figure.h"
+
+namespace imr::engine {
+
+// The observer's name and, for the paper's kinds, its gains: two designs of
+// one name (afo_hinkkanen_luomi and afo_hinkkanen_luomi_kc, which differ in
+// k_c only) are told apart by them.
+inline std::string panel_title(const ManifestFacts& facts, const std::string& label) {
+  std::string title = observer_title(label);
+  if (const auto g = facts.gains.find(label); g != facts.gains.end() && !g->second.empty())
+    title += " (" + g->second + ")";
+  return title;
+}
+
+// A panel's title needs its 460 px: more than six panels wrap into rows of
+// equal length (studies/baselines.toml has twelve). Sets the figure's
+// columns and returns the image size for its panels.
+inline imrobust::plots::ImageOptions wrap_panels(imrobust::plots::MapFigure& figure) {
+  const int count = int(figure.panels.size()), rows = count > 6 ? (count + 5) / 6 : 1;
+  figure.columns = (count + rows - 1) / rows;
+  return {.width = 420 + 460 * figure.columns, .height = 620 + 540 * (rows - 1), .scale = 1};
+}
+
+}  // namespace imr::engine

@@ -1,0 +1,76 @@
+// imrobust linearize's map figures for studies/baselines.toml (twelve
+// observers): every panel is titled apart, two gain designs that differ in
+// k_c only included, and the panels wrap into rows whose text stays apart.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+#include <string>
+
+#include "cli_support.h"
+#include "engine/linear_figures.h"
+#include "engine/panels.h"
+#include "plots/renderer.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using imr::test::run_imrobust;
+using imr::test::scratch_dir;
+
+// The two Hinkkanen-Luomi panels share a name and differ in k_c only.
+TEST(LinearFigureTitles, GainDesignsDifferingInKcAloneAreTitledApart) {
+  imr::engine::ManifestFacts facts;
+  facts.gains["afo_hinkkanen_luomi"] = imr::engine::manifest_detail::gains_text(
+      {{"kind", "afo"}, {"gain", "hinkkanen_luomi"}, {"lambda0", 1.0}, {"omega_lambda", 0.5}});
+  facts.gains["afo_hinkkanen_luomi_kc"] = imr::engine::manifest_detail::gains_text(
+      {{"kind", "afo"}, {"gain", "hinkkanen_luomi"}, {"lambda0", 1.0}, {"omega_lambda", 0.5}, {"k_c", 0.2}, {"k_f", "sign_hat"}});
+  const std::string a = imr::engine::panel_title(facts, "afo_hinkkanen_luomi");
+  const std::string b = imr::engine::panel_title(facts, "afo_hinkkanen_luomi_kc");
+  EXPECT_EQ(imr::engine::observer_title("afo_hinkkanen_luomi"), imr::engine::observer_title("afo_hinkkanen_luomi_kc"));
+  EXPECT_NE(a, b);
+  EXPECT_EQ(b, a.substr(0, a.size() - 1) + ", k_c = 0.2 sgn \\hat{\\omega})") << a << " / " << b;
+  // Without gains (another observer kind), the name alone.
+  EXPECT_EQ(imr::engine::panel_title(facts, "reduced_order_rs"), "reduced\\_order\\_rs");
+}
+
+// studies/baselines.toml as it is, through the command line (its headline
+// scan, not the grid, takes most of the time: one run for the one test).
+// Every panel is titled apart, and the twelve wrap into two rows of six as
+// imrobust run's map.png: no text box overlaps another or a panel, and
+// every one is inside the image.
+TEST(BaselinesLinearFigures, TwelvePanelsTitledApartInTwoRowsWithoutOverlappingText) {
+  const fs::path dir = scratch_dir();
+  const auto r = run_imrobust({"linearize", std::string(IMROBUST_STUDIES) + "/baselines.toml", "--out",
+                               (dir / "o").string(), "--quiet", "--no-render"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::vector<imr::engine::LinearFigure> figures = imr::engine::linear_map_figures(dir / "o");
+  imrobust::plots::Renderer renderer;
+  for (const char* file : {"linear_map.png", "linear_class.png"}) {
+    const auto f = std::find_if(figures.begin(), figures.end(), [&](const auto& g) { return g.file == file; });
+    ASSERT_NE(f, figures.end()) << file;
+    ASSERT_EQ(f->figure.panels.size(), 12u) << file;
+    std::set<std::string> titles;
+    for (const auto& p : f->figure.panels) titles.insert(p.title);
+    EXPECT_EQ(titles.size(), 12u) << file;
+    EXPECT_EQ(f->figure.columns, 6) << file;
+    const imrobust::plots::RenderedFigure image = renderer.render(f->figure, f->options);
+    const auto& plots = image.layout.plots;
+    ASSERT_EQ(plots.size(), 12u);
+    EXPECT_LT(plots[0].rect.y1, plots[6].rect.y0) << file;
+    EXPECT_DOUBLE_EQ(plots[0].rect.x0, plots[6].rect.x0) << file;
+    const auto& labels = image.layout.labels;
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      EXPECT_GE(labels[i].box.x0, 0) << file << ": " << labels[i].text;
+      EXPECT_LE(labels[i].box.x1, image.image.width) << file << ": " << labels[i].text;
+      for (const auto& area : plots)
+        EXPECT_TRUE(labels[i].box.intersected(area.rect).empty()) << file << ": " << labels[i].text;
+      for (std::size_t j = i + 1; j < labels.size(); ++j)
+        EXPECT_TRUE(labels[i].box.intersected(labels[j].box).empty())
+            << file << ": " << labels[i].text << " / " << labels[j].text;
+    }
+  }
+}
+
+}  // namespace
