@@ -137,6 +137,50 @@ zeta = 0.4
   EXPECT_NEAR(max_real["ro_fast@0.1"], -(0.5 * 0.032 / 2.04 + 0.4 * 0.1), 4e-4);
 }
 
+// reduced_order_rs's slowest mode away from omega_s = 0 is its Rs
+// adaptation, at the quasi-static loop gain of kernels/README.md,
+// 2 k_rs (Rr/Lr)(Lr/Lm) i_q^2 (to 10 %: the mode is 3 % slower at k_rs = 0.3
+// and 7 % at 0.6, T = 0.35, as it nears the others): nothing at no load (Rs
+// leaves no trace there), and within the classifier's 1e-3 below |T| ~ 0.3
+// at k_rs = 0.3, the band of marginal cells in studies/baselines.toml's
+// linear map.
+TEST(Linearize, ReducedOrderRsSlowestModeIsTheRsAdaptationAtItsLoopGain) {
+  const fs::path dir = scratch_dir();
+  write_file(dir / "study.toml", R"(
+[study]
+name = "lin_rors"
+[grid]
+speed = [0.1, 0.3]
+torque = [-0.35, -0.25, 0.0, 0.25, 0.35]
+[[observers]]
+label = "rors"
+kind = "reduced_order_rs"
+k_rs = 0.3
+[[observers]]
+label = "rors_fast"
+kind = "reduced_order_rs"
+k_rs = 0.6
+)");
+  const auto r = run_imrobust({"linearize", (dir / "study.toml").string(), "--out", (dir / "o").string(), "--quiet",
+                               "--no-render"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Rows t = parse_csv(read_file(dir / "o" / "linear_map.csv"));
+  ASSERT_EQ(t.rows.size(), 20u);
+  const double Rr = 0.032, Lr = 2.04, Lm = 1.95;  // Table I; |psi| = 1
+  for (const auto& row : t.rows) {
+    const double k_rs = row[t.col("observer")] == "rors" ? 0.3 : 0.6, T = std::stod(row[t.col("torque")]);
+    const double iq = T * Lr / Lm, rate = 2 * k_rs * (Rr / Lr) * (Lr / Lm) * iq * iq;
+    const double s = std::stod(row[t.col("max_real")]);
+    const std::string where = row[t.col("observer")] + " at " + row[t.col("speed")] + ", " + row[t.col("torque")];
+    if (T == 0) {
+      EXPECT_LT(std::fabs(s), 1e-6) << where;
+    } else {
+      EXPECT_NEAR(s, -rate, 0.1 * rate) << where;
+    }
+    EXPECT_EQ(row[t.col("class")], rate < 1e-3 ? "marginal" : "stable") << where;
+  }
+}
+
 TEST(Linearize, FilesAreByteIdenticalForOneAndTwoThreads) {
   const fs::path dir = scratch_dir();
   write_file(dir / "study.toml", std::string(kMapStudy) + R"(
