@@ -66,7 +66,7 @@ struct FullOrder {
     if (oc.kf == KfMode::eq49 || oc.kf == KfMode::eq50) {
       // (49): u_beta*i^_alpha - u_alpha*i^_beta = i^ x u with the applied voltage;
       // (50): the bracket of (44). Printed: k_f = +1 when negative.
-      const L bracket = oc.kf == KfMode::eq49 ? cross(o.i, in.u_prev) : ex0;
+      const L bracket = oc.kf == KfMode::eq49 ? cross(o.i, in.u_last_cmd) : ex0;
       o.k_f = sign_hysteresis(splat<L>(double(oc.kf_rule_sign)) * bracket, o.k_f, g.hysteresis, oc.sgn_zero);
     }
     const bool filt_s = oc.filter == FilterPlace::s_omega;

@@ -37,7 +37,12 @@ template <class L>
 struct ObserverInputs {
   Vec2<L> i_meas;  // measured stator current at the sample instant
   Vec2<L> u;       // commanded stator voltage, held over the sample (zero in sample())
-  Vec2<L> u_prev;  // the voltage of the previous sample (what was applied up to now)
+  // The controller's previous command u[k-1]. It was in force over the last
+  // sample only when control.delay = 0; under delay = 1 that was u[k-2]. An
+  // observer that needs the voltage it integrated over the last sample keeps
+  // `u` from its own previous step (reduced_order.h does): the drive's state
+  // does not hold u[k-2], and the paper's rule (49) reads the command.
+  Vec2<L> u_last_cmd;
   L omega_ref;     // speed reference (speed mode) or imposed speed (dynamometer)
   L h;             // sample period, p.u. time
 };
