@@ -146,7 +146,10 @@ std::string map_csv_text(const Study& st, const std::vector<Cell>& cells, const 
       if (!mc.empty()) {
         const McCell& m = mc[slot];
         const double k = m.samples > 0 ? 1.0 / m.samples : 0.0;
-        s += "," + std::to_string(m.samples) + "," + n(m.unstable * k) + "," + n(m.not_stable * k) + "," +
+        // The comma apart: GCC 12 warns (-Wrestrict, a false positive) on
+        // "literal" + std::string&&.
+        s += ',';
+        s += std::to_string(m.samples) + "," + n(m.unstable * k) + "," + n(m.not_stable * k) + "," +
              n(m.no_equilibrium * k) + "," + maybe(std::isfinite(m.max_real), m.max_real);
       }
       s += "\n";
