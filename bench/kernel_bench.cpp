@@ -166,6 +166,8 @@ int main(int argc, char** argv) {
   // for every variant here; bench/count_ops prints the whole table).
   const std::vector<PlantChoice> cand = plant_candidates(Variant::afo, kBudgetSteps);
   const PlantChoice cheap = cheapest_plant(cand, kPlantErrorBudget);
+  benchmark::AddCustomContext("peak_isa", peak_isa());
+  benchmark::AddCustomContext("peak_flops_per_cycle", std::to_string(peak_flops_per_cycle()));
   benchmark::AddCustomContext("plant_budget", std::to_string(kPlantErrorBudget));
   benchmark::AddCustomContext("plant_cheapest", cheap.setting.name());
   benchmark::AddCustomContext("plant_cheapest_error", std::to_string(cheap.error));

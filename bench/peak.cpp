@@ -146,4 +146,15 @@ double muladd_chains_f64(long iters) {
 }
 #endif
 
+#if defined(__AVX512F__)
+const char* peak_isa() { return "zmm (AVX-512)"; }
+double peak_flops_per_cycle() { return 32; }
+#elif defined(__AVX2__) && defined(__FMA__)
+const char* peak_isa() { return "ymm (AVX2 + FMA)"; }
+double peak_flops_per_cycle() { return 16; }
+#else
+const char* peak_isa() { return "scalar doubles"; }
+double peak_flops_per_cycle() { return 4; }
+#endif
+
 }  // namespace imr::bench
