@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -137,6 +138,31 @@ inline std::string drive_errors_text(const nlohmann::json& s) {
   return t;
 }
 
+// One machine error as the resolved study samples it: ratios (every key but
+// the temperature) as the percentage they are off ("+5 %", "{−10, 0, 10} %"),
+// the temperature error in kelvin.
+inline std::string machine_error_text(const nlohmann::json& d, bool ratio) {
+  // A spread is relative already; a value is a ratio, off by (ratio - 1).
+  const auto number = [&](double v, bool value, bool sign) {
+    std::ostringstream t;
+    const double x = ratio ? 100 * (value ? v - 1 : v) : v;
+    t << (x < 0 ? "\u2212" : sign && x > 0 ? "+" : "") << std::abs(x);
+    return t.str();
+  };
+  const std::string unit = ratio ? " %" : " K";
+  const std::string kind = d.value("kind", "");
+  if (kind == "uniform") return "\u00b1" + number(d.value("uniform", 0.0), false, false) + unit;
+  if (kind == "normal") return "\u03c3 " + number(d.value("normal", 0.0), false, false) + unit;
+  if (kind == "fixed") return number(d.value("fixed", ratio ? 1.0 : 0.0), true, true) + unit;
+  if (kind == "list" && d.contains("list") && d.at("list").is_array()) {
+    std::string t = "\\{";
+    for (std::size_t k = 0; k < d.at("list").size(); ++k)
+      t += (k ? ", " : "") + number(d.at("list").at(k).get<double>(), true, false);
+    return t + "\\}" + unit;
+  }
+  return kind;
+}
+
 // "model errors: Rs ±10 %, Rr ±10 %, Lm ±3 % · 32 samples · 2 s" from the resolved study.
 inline std::string error_set_text(const nlohmann::json& s) {
   std::ostringstream t;
@@ -144,23 +170,37 @@ inline std::string error_set_text(const nlohmann::json& s) {
   const nlohmann::json& u = s.at("uncertainty");
   for (const char* key : {"Rs", "Rr", "Lm", "Lsigma_s", "Lsigma_r", "J", "temperature"}) {
     if (!u.contains(key) || !u.at(key).is_object()) continue;
-    const nlohmann::json& d = u.at(key);
-    std::ostringstream p;
     const std::string name = std::string(key) == "Lsigma_s" ? "L_{\\sigma s}" : std::string(key) == "Lsigma_r" ? "L_{\\sigma r}"
                              : std::string(key) == "Rs" ? "R_s" : std::string(key) == "Rr" ? "R_r" : std::string(key) == "Lm" ? "L_m" : key;
-    const std::string kind = d.value("kind", "");
-    if (kind == "uniform") p << name << " \u00b1" << 100 * d.value("uniform", 0.0) << " %";
-    else if (kind == "normal") p << name << " \u03c3 " << 100 * d.value("normal", 0.0) << " %";
-    else p << name << " " << kind;
-    parts.push_back(p.str());
+    parts.push_back(name + " " + machine_error_text(u.at(key), std::string(key) != "temperature"));
   }
   const nlohmann::json& o = s.at("observer");
   t << "c_\\alpha = " << o.value("c_alpha", 1.0) << ", c_\\psi = " << o.value("c_psi", 0.2) << " \u00b7 ";
   // The machine model can be exact in a drive whose inverter and sensors are not.
-  t << (!parts.empty() ? "model errors: " : drive_errors_text(s).empty() ? "exact model" : "exact machine parameters");
+  const bool plant = u.value("side", "model") == "plant";
+  t << (!parts.empty() ? (plant ? "plant errors: " : "model errors: ")
+        : drive_errors_text(s).empty() ? "exact model" : "exact machine parameters");
   for (std::size_t k = 0; k < parts.size(); ++k) t << (k ? ", " : "") << parts[k];
   t << " \u00b7 " << s.at("mc").value("samples", 0) << " samples \u00b7 " << s.at("run").value("duration", 0.0) << " s";
   return t.str();
+}
+
+// A paper observer's name from its kind and keys, whatever its label: the
+// robust AFO is the AFO with the speed law's k_c term, each gain design of
+// studies/baselines.toml has its own ("rec." marks the reconstructions, H-L
+// is Hinkkanen-Luomi, kernels/README.md). Another kind: its label.
+inline std::string observer_name(const nlohmann::json& o) {
+  const std::string kind = o.value("kind", "afo");
+  if (kind == "nafo") return "NAFO";
+  if (kind != "afo") return escaped_markup(o.value("label", kind));
+  static const std::map<std::string, std::string> designs = {
+      {"zero", "AFO, no correction"},
+      {"kubota", "AFO, Kubota"},
+      {"inverse_gamma", "AFO, inverse-\\Gamma"},
+      {"hinkkanen_luomi", "AFO, H-L rec."},
+      {"sangwongwanich", "AFO, Sangwongwanich rec."}};
+  if (const auto it = designs.find(o.value("gain", "paper")); it != designs.end()) return it->second;
+  return o.value("k_c", 0.0) != 0.0 ? "robust AFO" : "classical AFO";
 }
 
 }  // namespace manifest_detail
@@ -184,6 +224,7 @@ struct ManifestFacts {
   std::string study = "study";
   std::string analysis = "estimator";         // imrobust linearize's linear.analysis
   std::map<std::string, std::string> gains;   // observer label -> its gains, for panel titles
+  std::map<std::string, std::string> names;   // observer label -> its name from kind and keys
   std::string error_set;                      // the sampled errors, samples and horizon
   std::string drive_errors;                   // the inverter's and current sensors', "" when ideal
 };
@@ -203,7 +244,10 @@ inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
     f.lines.stator_frequency_axis = s.at("grid").at("speed_axis") == "stator_frequency";
     if (s.contains("observers"))
       for (const nlohmann::json& ob : s.at("observers"))
+      {
         f.gains[ob.value("label", "")] = manifest_detail::gains_text(ob);
+        f.names[ob.value("label", "")] = manifest_detail::observer_name(ob);
+      }
     f.error_set = manifest_detail::error_set_text(s);
     f.drive_errors = manifest_detail::drive_errors_text(s);
   } catch (const std::exception&) {
@@ -212,12 +256,27 @@ inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
   return f;
 }
 
+namespace manifest_detail {
+
+// What was sampled; a non-ideal inverter and sensors on lines of their own
+// (one line would run past a narrow image's edge).
+inline std::string run_facts(const ManifestFacts& f) {
+  return (f.error_set.empty() ? "" : " \u00b7 " + f.error_set) + (f.drive_errors.empty() ? "" : "\n" + f.drive_errors);
+}
+
+}  // namespace manifest_detail
+
 // The subtitle of imrobust run's map.png: the study, its observers and what
-// was sampled; a non-ideal inverter and sensors on lines of their own (one
-// line would run past a narrow image's edge).
+// was sampled.
 inline std::string run_map_subtitle(const ManifestFacts& f, std::size_t observers) {
   return escaped_markup(f.study) + ": " + std::to_string(observers) + " observer(s) on the same samples" +
-         (f.error_set.empty() ? "" : " \u00b7 " + f.error_set) + (f.drive_errors.empty() ? "" : "\n" + f.drive_errors);
+         manifest_detail::run_facts(f);
+}
+
+// The subtitle of one observer's images (map_<label>_<quantity>.png): the
+// study and the same facts as map.png's.
+inline std::string run_observer_subtitle(const ManifestFacts& f) {
+  return escaped_markup(f.study) + manifest_detail::run_facts(f);
 }
 
 }  // namespace imr::engine

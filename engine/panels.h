@@ -13,11 +13,24 @@ namespace imr::engine {
 // The observer's name and, for the paper's kinds, its gains: two designs of
 // one name (afo_hinkkanen_luomi and afo_hinkkanen_luomi_kc, which differ in
 // k_c only) are told apart by them.
-inline std::string panel_title(const ManifestFacts& facts, const std::string& label) {
-  std::string title = observer_title(label);
+inline std::string panel_title(const ManifestFacts& facts, const std::string& label, const std::string& name) {
+  std::string title = name;
   if (const auto g = facts.gains.find(label); g != facts.gains.end() && !g->second.empty())
     title += " (" + g->second + ")";
   return title;
+}
+inline std::string panel_title(const ManifestFacts& facts, const std::string& label) {
+  return panel_title(facts, label, observer_title(label));
+}
+
+// imrobust run's panels (map.png and map_<label>_<quantity>.png) name the
+// observer from its kind and keys (manifest_detail::observer_name), so a
+// study's own labels (deadtime_offset's afo_robust_filt) read as what they
+// are; a manifest without the observer gives observer_title(label).
+// linearize's figures keep their labels' names (fig3a is the paper's panel).
+inline std::string run_panel_title(const ManifestFacts& facts, const std::string& label) {
+  const auto n = facts.names.find(label);
+  return panel_title(facts, label, n != facts.names.end() ? n->second : observer_title(label));
 }
 
 // A panel's title needs its 460 px: more than six panels wrap into rows of

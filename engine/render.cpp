@@ -107,7 +107,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       panels.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
       for (const ObserverMap& m : maps) {
         plots::MapPanel p;
-        p.title = panel_title(ov, m.label);
+        p.title = run_panel_title(ov, m.label);
         p.field = field_of(t, m, xs, ys, "p_unstable");
         add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
         panels.panels.push_back(std::move(p));
@@ -133,8 +133,8 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       for (const ObserverMap& m : maps)
         for (const Quantity& q : quantities) {
           plots::MapFigure f;
-          f.title = observer_title(m.label) + ": " + q.title;
-          f.subtitle = escaped_markup(ov.study);
+          f.title = run_panel_title(ov, m.label) + ": " + q.title;
+          f.subtitle = run_observer_subtitle(ov);
           f.x_axis.label = x_label;
           f.y_axis.label = y_label;
           f.color_scale = {q.kind, q.bar, q.lo, q.hi, {}};

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "engine/manifest_facts.h"
+#include "engine/panels.h"
 #include "engine/study.h"
 #include "plots/renderer.h"
 #include "plots/text.h"
@@ -68,16 +69,20 @@ TEST(Titles, FilterNamesPrintAsSymbols) {
 
 // The map subtitle of a study, through the manifest as imrobust run writes
 // it (the resolved study) and engine/render.cpp reads it.
-std::string map_subtitle(const std::string& file, const std::optional<std::string>& text = std::nullopt,
-                         std::size_t observers = 0) {
-  const imr::engine::Study st = imr::engine::load_study(file, {}, text);
+imr::engine::ManifestFacts facts_of(const imr::engine::Study& st) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("imrobust_titles_" + std::to_string(::getpid()) + "_" + st.name);
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "manifest.json") << nlohmann::json{{"study_name", st.name}, {"study", st.resolved}}.dump();
   const imr::engine::ManifestFacts facts = imr::engine::read_manifest_facts(dir);
   std::filesystem::remove_all(dir);
-  return imr::engine::run_map_subtitle(facts, observers ? observers : st.observers.size());
+  return facts;
+}
+
+std::string map_subtitle(const std::string& file, const std::optional<std::string>& text = std::nullopt,
+                         std::size_t observers = 0) {
+  const imr::engine::Study st = imr::engine::load_study(file, {}, text);
+  return imr::engine::run_map_subtitle(facts_of(st), observers ? observers : st.observers.size());
 }
 
 const std::string kStudies = IMROBUST_STUDIES;
@@ -114,6 +119,70 @@ TEST(Titles, IdealDriveSubtitlesAreUnchanged) {
             "parameters \u00b7 16 samples \u00b7 2 s\n"
             "inverter: dead time 0.01 p.u. (uncompensated), DC-link gain error 2 %\ncurrent sensors: "
             "offset b \u03c3 0.3 %");
+}
+
+// A study's per-observer images (map_<label>_<quantity>.png) carry the same
+// facts as its map.png: the sampled errors, the inverter and the sensors.
+TEST(Titles, ObserverImageSubtitleHasTheMapFacts) {
+  const imr::engine::ManifestFacts facts = facts_of(imr::engine::load_study(kStudies + "/deadtime_offset.toml", {}, {}));
+  EXPECT_EQ(imr::engine::run_observer_subtitle(facts),
+            "deadtime\\_offset \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 exact machine parameters \u00b7 16 samples "
+            "\u00b7 2 s\n"
+            "inverter: dead time 0.0092 p.u. (90 \u00b1 10 % compensated), threshold 0.0025 p.u., "
+            "DC-link gain error \u00b11 %\ncurrent sensors: offsets \u00b10.5 %, gain errors \u00b11 %, "
+            "noise \u03c3 0.2 %, ADC step 0.1 %");
+}
+
+// A fixed or listed machine error prints its value(s): ratios as the
+// percentage they are off, the temperature in kelvin.
+TEST(Titles, FixedAndListedErrorsPrintTheirValues) {
+  EXPECT_EQ(map_subtitle("fixed.toml", "[study]\nname = \"fixed\"\n[uncertainty]\nRs = 1.05\nRr = { fixed = 0.9 }\n"
+                                       "Lm = { list = [0.9, 1.0, 1.1] }\ntemperature = { uniform = 20 }\n"
+                                       "J = { list = [1.5] }\n"),
+            "fixed: 1 observer(s) on the same samples \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 model errors: "
+            "R_s +5 %, R_r \u221210 %, L_m \\{\u221210, 0, 10\\} %, J \\{50\\} %, temperature \u00b120 K "
+            "\u00b7 16 samples \u00b7 2 s");
+  EXPECT_EQ(map_subtitle("temp.toml", "[study]\nname = \"temp\"\n[uncertainty]\ntemperature = { list = [0, 40] }\n"
+                                      "Rr = { normal = 0.05 }\n"),
+            "temp: 1 observer(s) on the same samples \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 model errors: "
+            "R_r \u03c3 5 %, temperature \\{0, 40\\} K \u00b7 16 samples \u00b7 2 s");
+  bool normal = false;
+  EXPECT_EQ(plain(map_subtitle("list.toml", "[study]\nname = \"list\"\n[uncertainty]\nRs = { list = [0.9, 1.1] }\n"),
+                  normal),
+            U"list: 1 observer(s) on the same samples \u00b7 c\u03b1 = 1, c\u03c8 = 0.2 \u00b7 model errors: "
+            U"Rs {\u221210, 10} % \u00b7 16 samples \u00b7 2 s");
+}
+
+// Errors on the plant side are the machine's, not the drive model's.
+TEST(Titles, PlantSideErrorsSayThePlantIsOff) {
+  const std::string s = map_subtitle("plant.toml", "[study]\nname = \"plant\"\n[uncertainty]\nside = \"plant\"\n"
+                                                   "Rs = { fixed = 2.85 }\n");
+  EXPECT_EQ(s, "plant: 1 observer(s) on the same samples \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 plant errors: "
+               "R_s +185 % \u00b7 16 samples \u00b7 2 s");
+  EXPECT_EQ(s.find("model"), std::string::npos) << s;
+}
+
+// Panel titles come from the observer's kind and keys, whatever its label:
+// studies/deadtime_offset.toml's filtered observers are a robust AFO and a
+// NAFO like the unfiltered ones.
+TEST(Titles, PanelTitlesFollowKindAndKeys) {
+  const imr::engine::ManifestFacts f = facts_of(imr::engine::load_study(kStudies + "/deadtime_offset.toml", {}, {}));
+  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_classical"), "classical AFO (\\gamma = 0.8)");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust"), "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega})");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust_filt"),
+            "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega}, filter s_\\omega)");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "nafo_filt"),
+            "NAFO (\\gamma = 1, k_c = 6 sgn \\hat{\\omega}, filter s_\\omega)");
+  // The gain designs of studies/baselines.toml and other kinds.
+  using imr::engine::manifest_detail::observer_name;
+  EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "kubota"}}), "AFO, Kubota");
+  EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "zero"}}), "AFO, no correction");
+  EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "inverse_gamma"}}), "AFO, inverse-\\Gamma");
+  EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "hinkkanen_luomi"}, {"k_c", 0.2}}), "AFO, H-L rec.");
+  EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "sangwongwanich"}}), "AFO, Sangwongwanich rec.");
+  EXPECT_EQ(observer_name({{"label", "my_ro"}, {"kind", "reduced_order"}}), "my\\_ro");
+  // A hand-made manifest without observers: the label list.
+  EXPECT_EQ(imr::engine::run_panel_title(imr::engine::ManifestFacts{}, "afo_robust"), "robust AFO");
 }
 
 // The subtitle's lines are drawn one below the other, clear of the panel
