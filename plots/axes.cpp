@@ -121,8 +121,7 @@ double FigureDrawer::max_tick_label_width(const Ticks& ticks) {
 
 namespace {
 
-// A subtitle's lines: a study's conditions can be longer than the image is
-// wide, and one text line is never wrapped.
+// A subtitle's lines as given, one per '\n'.
 std::vector<std::string_view> subtitle_lines(std::string_view subtitle) {
   std::vector<std::string_view> lines;
   while (!subtitle.empty()) {
@@ -134,21 +133,79 @@ std::vector<std::string_view> subtitle_lines(std::string_view subtitle) {
   return lines;
 }
 
+// Where a line may break: at each separator outside a markup group (a space
+// inside "L_{\\sigma s}" is part of a subscript), an escaped brace no group.
+std::vector<std::string_view> split_outside_groups(std::string_view line, std::string_view separator) {
+  std::vector<std::string_view> parts;
+  int depth = 0;
+  std::size_t from = 0;
+  for (std::size_t k = 0; k < line.size(); ++k) {
+    if (line[k] == '\\') ++k;
+    else if (line[k] == '{') ++depth;
+    else if (line[k] == '}') --depth;
+    else if (depth == 0 && line.compare(k, separator.size(), separator) == 0) {
+      parts.push_back(line.substr(from, k - from));
+      from = k + separator.size();
+      k = from - 1;
+    }
+  }
+  parts.push_back(line.substr(from));
+  return parts;
+}
+
 }  // namespace
 
-double FigureDrawer::header_height(const std::string& title, const std::string& subtitle) {
+// A header line wider than max_width breaks between its " \u00b7 "-separated
+// facts, a fact still too wide between words; a line that fits is drawn as
+// given. max_width <= 0: never broken.
+std::vector<std::string> FigureDrawer::header_lines(std::string_view markup, double logical_size, double max_width) {
+  std::vector<std::string> out;
+  const auto fits = [&](const std::string& t) { return max_width <= 0 || text_width(t, logical_size) <= max_width; };
+  // Greedy: as many parts as fit on a line, a part that fits nowhere on its own.
+  const auto fill = [&](const std::vector<std::string_view>& parts, std::string_view separator, auto&& too_wide) {
+    std::string line;
+    for (std::string_view part : parts) {
+      std::string longer = line.empty() ? std::string(part) : line + std::string(separator) + std::string(part);
+      if (fits(longer)) {
+        line = std::move(longer);
+        continue;
+      }
+      if (!line.empty()) out.push_back(line);
+      line = std::string(part);
+      if (!fits(line)) {
+        too_wide(line);
+        line.clear();
+      }
+    }
+    if (!line.empty()) out.push_back(line);
+  };
+  const std::string dot = " \u00b7 ";
+  for (std::string_view given : subtitle_lines(markup)) {
+    if (fits(std::string(given))) {
+      out.emplace_back(given);
+      continue;
+    }
+    fill(split_outside_groups(given, dot), dot, [&](const std::string& fact) {
+      fill(split_outside_groups(fact, " "), " ", [&](const std::string& word) { out.push_back(word); });
+    });
+  }
+  return out;
+}
+
+double FigureDrawer::header_height(const std::string& title, const std::string& subtitle, double max_width) {
   double height = 0;
-  if (!title.empty()) height += text_height(title, Sizes::title);
-  for (std::string_view line : subtitle_lines(subtitle)) height += px(2) + text_height(line, Sizes::subtitle);
+  for (const std::string& line : header_lines(title, Sizes::title, max_width)) height += text_height(line, Sizes::title);
+  for (const std::string& line : header_lines(subtitle, Sizes::subtitle, max_width))
+    height += px(2) + text_height(line, Sizes::subtitle);
   return height;
 }
 
-double FigureDrawer::draw_header(const std::string& title, const std::string& subtitle, double left,
-                                 double top) {
+double FigureDrawer::draw_header(const std::string& title, const std::string& subtitle, double left, double top,
+                                 double max_width) {
   double y = top;
-  if (!title.empty())
-    y = text(title, Sizes::title, colors::text, {{left, y}, HorizontalAlign::left, VerticalAlign::top}).y1;
-  for (std::string_view line : subtitle_lines(subtitle))
+  for (const std::string& line : header_lines(title, Sizes::title, max_width))
+    y = text(line, Sizes::title, colors::text, {{left, y}, HorizontalAlign::left, VerticalAlign::top}).y1;
+  for (const std::string& line : header_lines(subtitle, Sizes::subtitle, max_width))
     y = text(line, Sizes::subtitle, colors::muted_text, {{left, y + px(2)}, HorizontalAlign::left, VerticalAlign::top})
             .y1;
   return y;

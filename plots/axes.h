@@ -54,9 +54,12 @@ class FigureDrawer {
   void draw_grid_lines(const PlotArea& area, const Ticks& x_ticks, const Ticks& y_ticks);
   double max_tick_label_width(const Ticks& ticks);
 
-  // Title and subtitle (one line per '\n') from the top-left; returns the y below them.
-  double draw_header(const std::string& title, const std::string& subtitle, double left, double top);
-  double header_height(const std::string& title, const std::string& subtitle);
+  // Title and subtitle (one line per '\n') from the top-left; returns the y
+  // below them. A line wider than max_width (pixels; <= 0: any) is broken.
+  double draw_header(const std::string& title, const std::string& subtitle, double left, double top,
+                     double max_width = 0);
+  double header_height(const std::string& title, const std::string& subtitle, double max_width = 0);
+  std::vector<std::string> header_lines(std::string_view markup, double logical_size, double max_width);
 
   struct LegendEntry {
     std::string label;

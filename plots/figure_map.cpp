@@ -155,7 +155,7 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
       std::any_of(figure.panels.begin(), figure.panels.end(), [](const MapPanel& p) { return !p.title.empty(); });
 
   const double title_band = has_panel_titles ? d.text_height("Ag", Sizes::panel_title) + d.px(6) : 0;
-  const double top = pad + d.header_height(figure.title, figure.subtitle) + d.px(14) + title_band;
+  const double top = pad + d.header_height(figure.title, figure.subtitle, width - 2 * pad) + d.px(14) + title_band;
 
   Ticks bar_ticks;
   double right_column = 0;
@@ -191,7 +191,7 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
   const Ticks x_ticks = detail::ticks_for(x_min, x_max, panel_width, d.px(85));
 
   // ---- Drawing. ----
-  d.draw_header(figure.title, figure.subtitle, pad, pad);
+  d.draw_header(figure.title, figure.subtitle, pad, pad, width - 2 * pad);
 
   for (int p = 0; p < panel_count; ++p) {
     const MapPanel& panel = figure.panels[static_cast<std::size_t>(p)];

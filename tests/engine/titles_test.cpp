@@ -185,21 +185,55 @@ TEST(Titles, PanelTitlesFollowKindAndKeys) {
   EXPECT_EQ(imr::engine::run_panel_title(imr::engine::ManifestFacts{}, "afo_robust"), "robust AFO");
 }
 
-// The subtitle's lines are drawn one below the other, clear of the panel
-// titles and the panels, at the widths engine/render.cpp gives five
-// observers and one; the inverter and sensor lines fit even one panel's.
+// The header's lines of a rendered map: every label above the panel titles
+// (or above the plots, without them) but the title, top to bottom.
+std::vector<imrobust::plots::LabelBox> header_labels(const imrobust::plots::RenderedFigure& r,
+                                                     const imrobust::plots::MapFigure& f) {
+  double below = r.layout.plots.front().rect.y0;
+  for (const imrobust::plots::LabelBox& l : r.layout.labels)
+    if (!f.panels.front().title.empty() && l.text == f.panels.front().title) below = std::min(below, l.box.y0);
+  std::vector<imrobust::plots::LabelBox> out;
+  for (const imrobust::plots::LabelBox& l : r.layout.labels)
+    if (l.box.y1 <= below) out.push_back(l);
+  std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.box.y0 < y.box.y0; });
+  return out;
+}
+
+// Every header line is drawn inside the image, one below the other, clear of
+// the panel titles and the panels, and the lines read the header's text in
+// order (a line is broken only between facts or words).
+void expect_header_fits(const imrobust::plots::RenderedFigure& r, const imrobust::plots::MapFigure& f,
+                        std::size_t& count) {
+  const std::vector<imrobust::plots::LabelBox> h = header_labels(r, f);
+  const std::string text = f.title + "\n" + f.subtitle;
+  std::size_t at = 0;
+  for (std::size_t k = 0; k < h.size(); ++k) {
+    const std::size_t found = text.find(h[k].text, at);
+    ASSERT_NE(found, std::string::npos) << h[k].text;
+    for (char c : text.substr(at, found - at)) EXPECT_TRUE(c == ' ' || c == '\n' || c == '\xc2' || c == '\xb7') << h[k].text;
+    at = found + h[k].text.size();
+    EXPECT_GT(imrobust::plots::testing::count_ink(r.image, h[k].box), 100) << h[k].text;
+    EXPECT_LE(h[k].box.x1, r.image.width) << h[k].text;
+    EXPECT_GE(h[k].box.x0, 0) << h[k].text;
+    if (k > 0) {
+      EXPECT_GE(h[k].box.y0, h[k - 1].box.y1) << h[k].text;
+    }
+  }
+  EXPECT_EQ(at, text.size()) << "the header's end is not drawn";
+  for (const imrobust::plots::PlotArea& p : r.layout.plots) EXPECT_GE(p.rect.y0, h.back().box.y1);
+  count = h.size();
+}
+
+// At the widths engine/render.cpp gives five observers and one, the map's
+// header lines fit: five panels' width holds the title and the three given
+// lines as they are; one panel's (880 px) breaks the first line between facts.
 TEST(Titles, SubtitleLinesAreDrawnApart) {
   namespace plots = imrobust::plots;
   for (int observers : {5, 1}) {
     plots::MapFigure f;
     f.title = "Probability of instability";
     f.subtitle = map_subtitle(kStudies + "/deadtime_offset.toml", std::nullopt, std::size_t(observers));
-    std::vector<std::string> lines;
-    for (std::size_t from = 0, to = 0; from <= f.subtitle.size(); from = to + 1) {
-      to = std::min(f.subtitle.find('\n', from), f.subtitle.size());
-      lines.push_back(f.subtitle.substr(from, to - from));
-    }
-    ASSERT_EQ(lines.size(), 3u) << f.subtitle;
+    ASSERT_EQ(std::count(f.subtitle.begin(), f.subtitle.end(), '\n'), 2) << f.subtitle;
     f.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
     for (int k = 0; k < observers; ++k) {
       plots::MapPanel p;
@@ -210,28 +244,34 @@ TEST(Titles, SubtitleLinesAreDrawnApart) {
     plots::Renderer renderer;
     const plots::RenderedFigure r =
         renderer.render(f, {.width = std::min(4800, 420 + 460 * observers), .height = 620, .scale = 1});
-    std::vector<plots::Rect> boxes;
-    for (const std::string& line : lines)
-      for (const plots::LabelBox& l : r.layout.labels)
-        if (l.text == line) boxes.push_back(l.box);
-    ASSERT_EQ(boxes.size(), lines.size()) << observers;
-    for (std::size_t k = 0; k < boxes.size(); ++k) {
-      EXPECT_GT(plots::testing::count_ink(r.image, boxes[k]), 100) << lines[k];
-      if (k > 0) {
-        EXPECT_GE(boxes[k].y0, boxes[k - 1].y1) << lines[k];
-      }
-      // The first line is the study's and its model errors', as before.
-      if (k > 0 || observers == 5) {
-        EXPECT_LE(boxes[k].x1, r.image.width) << observers << ": " << lines[k];
-      }
+    std::size_t lines = 0;
+    expect_header_fits(r, f, lines);
+    if (observers == 5) {
+      EXPECT_EQ(lines, 4u);
+    } else {
+      EXPECT_GT(lines, 4u);
     }
-    for (const plots::LabelBox& l : r.layout.labels) {
-      if (l.text == f.panels[0].title) {
-        EXPECT_GE(l.box.y0, boxes.back().y1);
-      }
-    }
-    for (const plots::PlotArea& p : r.layout.plots) EXPECT_GE(p.rect.y0, boxes.back().y1);
   }
+}
+
+// One observer's image (900 px, as engine/render.cpp draws it): its title
+// with the observer's gains and its subtitle with the map's facts fit.
+TEST(Titles, ObserverImageHeaderFits) {
+  namespace plots = imrobust::plots;
+  const imr::engine::ManifestFacts facts = facts_of(imr::engine::load_study(kStudies + "/deadtime_offset.toml", {}, {}));
+  plots::MapFigure f;
+  f.title = imr::engine::run_panel_title(facts, "afo_robust_filt") +
+            ": mean steady-state speed error (max |\\hat{\\omega} \\minus \\omega| per sample)";
+  f.subtitle = imr::engine::run_observer_subtitle(facts);
+  f.color_scale = {plots::ColormapKind::cividis, "|\\hat{\\omega} \\minus \\omega| (p.u.)", 0, 1, {}};
+  plots::MapPanel p;
+  p.field = {{-0.1, 0.0, 0.1}, {-0.5, 0.5}, {0, 0.5, 1, 0.2, 0.4, 0.6}};
+  f.panels.push_back(p);
+  plots::Renderer renderer;
+  const plots::RenderedFigure r = renderer.render(f, {.width = 900, .height = 650, .scale = 1});
+  std::size_t lines = 0;
+  expect_header_fits(r, f, lines);
+  EXPECT_GT(lines, 4u);
 }
 
 }  // namespace
