@@ -52,7 +52,13 @@ inline std::string gains_text(const nlohmann::json& o) {
   t << "\\gamma = " << o.value("gamma", 0.8);
   if (o.value("gamma1", 0.0) != 0.0) t << ", \\gamma_1 = " << o.value("gamma1", 0.0);
   const double kc = o.value("k_c", 0.0);
-  if (kc != 0.0) {
+  const double shift = o.value("shift_angle", 0.0);
+  if (shift != 0.0) {
+    static const std::map<std::string, std::string> sign = {
+        {"sign_ref", " sgn \\omega_{ref}"}, {"sign_hat", " sgn \\hat{\\omega}"}};
+    const auto it = sign.find(o.value("k_f", "const"));
+    t << ", \\phi = " << shift << "\\deg" << (it != sign.end() ? it->second : "");
+  } else if (kc != 0.0) {
     static const std::map<std::string, std::string> kf = {
         {"const", ""}, {"omega_hat", " \\hat{\\omega}"}, {"sign_ref", " sgn \\omega_{ref}"},
         {"sign_hat", " sgn \\hat{\\omega}"}, {"eq49", " k_f(49)"}, {"eq50", " k_f(50)"}};
@@ -200,6 +206,7 @@ inline std::string observer_name(const nlohmann::json& o) {
       {"hinkkanen_luomi", "AFO, H-L rec."},
       {"sangwongwanich", "AFO, Sangwongwanich rec."}};
   if (const auto it = designs.find(o.value("gain", "paper")); it != designs.end()) return it->second;
+  if (o.value("shift_angle", 0.0) != 0.0) return "AFO, shift angle";
   return o.value("k_c", 0.0) != 0.0 ? "robust AFO" : "classical AFO";
 }
 

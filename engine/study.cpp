@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <sstream>
 #include <thread>
 
@@ -478,6 +479,36 @@ Distribution read_distribution(Section& parent, const std::string& key, bool rat
   return d;
 }
 
+// The rotated-error ("shift angle") speed law of the paper's refs. [1], [2]:
+// the current error turned by phi in (21)'s bracket is (28) with
+// k_c k_f = tan(phi) and gamma, gamma1 scaled by cos(phi) (kernels/README.md),
+// so the key sets those and the kernel is unchanged. k_f says how the angle's
+// sign follows the drive: "sign_hat" (phi sgn(w^), what shift_angle sets
+// unless k_f is given beside it), "sign_ref", or "const" (phi itself).
+void read_shift_angle(Section& s, ObserverChoice& o, const ObserverChoice& base) {
+  ObserverGains<double>& g = o.gains;
+  const double phi = s.number("shift_angle", base.shift_angle, Range{-90, 90, true, true});
+  o.shift_angle = phi;
+  if (phi == 0) return;
+  const std::string why = s.has("shift_angle") ? "" : " (shift_angle = " + format_number(phi) + " is inherited from [observer]; set it to 0 here to give this key)";
+  if (o.config.kind != ObserverKind::afo)
+    s.issue("shift_angle", "rotates the AFO's adaptation error; the NAFO's speed (48) is algebraic (kind = \"nafo\")" + why);
+  if (s.has("k_c")) s.issue("k_c", "shift_angle sets k_c = tan(shift_angle); give one of the two" + why);
+  if (s.has("shift_angle") && !s.has("k_f")) {
+    o.config.kf = KfMode::sign_hat;
+    s.out()["k_f"] = "sign_hat";  // the manifest records the rule in force
+  }
+  const KfMode kf = o.config.kf;
+  if (kf != KfMode::sign_hat && kf != KfMode::sign_ref && kf != KfMode::constant)
+    s.issue("k_f", "with shift_angle, k_f is the sign the angle follows: \"sign_hat\", \"sign_ref\" or \"const\"" + why);
+  if (o.config.kf == KfMode::constant && g.k_f_const != 1)
+    s.issue("k_f_const", "with shift_angle the angle carries its own sign; k_f_const must stay 1" + why);
+  const double a = phi * std::numbers::pi / 180;
+  g.k_c = std::tan(a);
+  g.gamma *= std::cos(a);
+  g.gamma1 *= std::cos(a);
+}
+
 ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::string& default_label) {
   ObserverChoice o = base;
   ObserverGains<double>& g = o.gains;
@@ -511,6 +542,11 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
         (o.label.empty() || o.label.find_first_of("/\\ ,\"") != std::string::npos))
       s.issue("label", "a label names files and CSV rows: non-empty, without spaces, commas, quotes or slashes");
     return o;
+  }
+  // The keys are read against the base's unrotated gains: shift_angle is applied last.
+  if (base.shift_angle != 0) {
+    const double cb = std::cos(base.shift_angle * std::numbers::pi / 180);
+    g.gamma /= cb, g.gamma1 /= cb, g.k_c = 0;
   }
   g.gamma = s.number("gamma", g.gamma, positive());
   g.gamma1 = s.number("gamma1", g.gamma1, nonnegative());
@@ -548,6 +584,7 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
   c.kf = KfMode(std::find_if(std::begin(kf_names), std::end(kf_names), [&](const char* x) { return kf == x; }) -
                 std::begin(kf_names));
   g.k_f_const = s.number("k_f_const", g.k_f_const, any_finite());
+  read_shift_angle(s, o, base);
   static const char* filter_names[] = {"none", "s_omega", "speed"};
   const std::string filter = s.choice("filter", filter_names[int(c.filter)], {"none", "s_omega", "speed"});
   c.filter = filter == "none" ? FilterPlace::none : filter == "s_omega" ? FilterPlace::s_omega : FilterPlace::speed;
@@ -1286,6 +1323,13 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
           if (c.config.model >= 0 && (w.observer.empty() || w.observer == c.label)) {
             e.issue("param", "'" + p + "' is a gain of the paper's observers; observer '" + c.label +
                                  "' has its own keys (name the paper's observer with observer = \"LABEL\")");
+            break;
+          }
+        // shift_angle made k_c, gamma and gamma1 from one angle; a sweep of one would break the rotation.
+        const bool rotated = p == "k_c" || p == "gamma" || p == "gamma1";
+        for (const ObserverChoice& c : st.observers)
+          if (rotated && c.shift_angle != 0 && (w.observer.empty() || w.observer == c.label)) {
+            e.issue("param", "'" + p + "' is set by observer '" + c.label + "''s shift_angle (k_c = tan, gamma and gamma1 times cos); sweep an observer without it");
             break;
           }
       }

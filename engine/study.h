@@ -61,6 +61,9 @@ struct ObserverChoice {
   ObserverGains<double> gains;  // the paper's observers
   std::array<double, kMaxObserverKeys> observer_keys{};  // another observer's key values, in its keys' order
   std::string reading;  // "working" or "literal"
+  // The AFO's rotated-error speed law (degrees, 0: none). gains.k_c, gamma
+  // and gamma1 already carry it (engine/study.cpp, read_observer).
+  double shift_angle = 0;
 };
 
 enum class StartKind { operating_point, standstill };

@@ -63,6 +63,12 @@ label = "afo_robust"
 k_c = 6.0
 k_f = "sign_hat"
 filter = "s_omega"
+# The robust AFO as the rotated-error law: atan(6) degrees, gamma = 0.8 / cos.
+[[observers]]
+label = "afo_shift"
+shift_angle = 80.53767779197439
+gamma = 4.866210024238576
+filter = "s_omega"
 )";
 
 class EndToEnd : public ::testing::Test {
@@ -107,7 +113,7 @@ TEST_F(EndToEnd, RunsAndWritesTheContractFiles) {
 TEST_F(EndToEnd, ObserverTableSummarizesTheMap) {
   const auto table = read_csv(*dir_ / "out" / "observers.csv");
   const auto rows = read_csv(*dir_ / "out" / "map.csv");
-  ASSERT_EQ(table.size(), 2u);
+  ASSERT_EQ(table.size(), 3u);
   for (const Row& t : table) {
     int cells = 0, stable = 0;
     double p_sum = 0, worst = 0;
@@ -128,7 +134,7 @@ TEST_F(EndToEnd, ObserverTableSummarizesTheMap) {
 
 TEST_F(EndToEnd, HasOneRowPerObserverAndCell) {
   const auto rows = read_csv(*dir_ / "out" / "map.csv");
-  EXPECT_EQ(rows.size(), 2u * 2u * 2u);
+  EXPECT_EQ(rows.size(), 3u * 2u * 2u);
   for (const Row& r : rows) EXPECT_EQ(r.at("samples"), "2");
 }
 
@@ -142,6 +148,21 @@ TEST_F(EndToEnd, RobustAfoConvergesInTheRegeneratingCell) {
   const Row r = cell("afo_robust", "0.05", "-0.75");
   EXPECT_EQ(r.at("p_unstable"), "0");
   EXPECT_LT(std::stod(r.at("err_ss_max")), 0.05);
+}
+
+// The shift-angle law of refs. [1], [2] at phi = atan(6) is the robust AFO:
+// the same cells, to rounding (tan(atan(6)) and the cos product are not 6
+// and 0.8 to the last bit).
+TEST_F(EndToEnd, ShiftAngleAtAtanSixIsTheRobustAfo) {
+  for (const char* speed : {"0.05", "0.1"})
+    for (const char* torque : {"-0.75", "0.5"}) {
+      const Row r = cell("afo_robust", speed, torque), s = cell("afo_shift", speed, torque);
+      EXPECT_EQ(s.at("p_unstable"), r.at("p_unstable")) << speed << " " << torque;
+      if (r.at("unstable") != "0") continue;
+      for (const char* col : {"err_ss_mean", "err_ss_max", "err_signed_mean", "torque_err_mean"})
+        EXPECT_NEAR(std::stod(s.at(col)), std::stod(r.at(col)), 1e-9) << col << " " << speed << " " << torque;
+    }
+  EXPECT_EQ(cell("afo_shift", "0.05", "-0.75").at("p_unstable"), "0");
 }
 
 TEST_F(EndToEnd, BothAreStableMotoring) {
@@ -158,7 +179,7 @@ TEST_F(EndToEnd, ManifestRecordsHorizonSeedAndRates) {
   EXPECT_EQ(j["horizon"]["duration_s"], 2.5);
   EXPECT_EQ(j["initial_error"]["speed_error_pu"], 0.02);
   EXPECT_EQ(j["study"]["observer"]["gamma"], 0.8);  // defaults filled in
-  EXPECT_EQ(j["counts"]["instances"], 2 * 4 * 2);
+  EXPECT_EQ(j["counts"]["instances"], 3 * 4 * 2);
   EXPECT_GT(j["run"]["instance_steps_per_s"].get<double>(), 0);
   EXPECT_EQ(j["run"]["instance_steps_computed"], j["run"]["instance_steps"]);  // a whole run computes every cell
   EXPECT_FALSE(j["build"]["flags"].get<std::string>().empty());

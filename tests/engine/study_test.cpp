@@ -1,6 +1,9 @@
 // Study loading: defaults, presets, overrides, SI conversion.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <numbers>
+
 #include "engine/study.h"
 
 namespace {
@@ -40,6 +43,36 @@ TEST(StudyObservers, EntriesOverrideTheBaseObserver) {
   ASSERT_EQ(st.observers.size(), 2u);
   EXPECT_EQ(st.observers[0].gains.c_alpha, 2.0);
   EXPECT_EQ(st.observers[1].gains.c_alpha, 3.0);
+}
+
+// shift_angle is (28) with k_c = tan(phi) and the adaptation gains times
+// cos(phi); entries inherit it and rotate their own gamma, and one that sets
+// it to 0 is the unrotated base again.
+TEST(StudyObservers, ShiftAngleSetsTheRotatedSpeedLaw) {
+  const Study st = from_text(
+      "[observer]\ngamma1 = 0.5\nshift_angle = 30\n[[observers]]\nlabel = \"a\"\n[[observers]]\nlabel = \"b\"\n"
+      "gamma = 2.0\n[[observers]]\nlabel = \"c\"\nshift_angle = 0\n[[observers]]\nlabel = \"d\"\n"
+      "shift_angle = -45\nk_f = \"const\"\n");
+  ASSERT_EQ(st.observers.size(), 4u);
+  const double c30 = std::cos(std::numbers::pi / 6);
+  const auto& a = st.observers[0];
+  EXPECT_EQ(a.shift_angle, 30);
+  EXPECT_DOUBLE_EQ(a.gains.k_c, std::tan(std::numbers::pi / 6));
+  EXPECT_DOUBLE_EQ(a.gains.gamma, 0.8 * c30);
+  EXPECT_DOUBLE_EQ(a.gains.gamma1, 0.5 * c30);
+  EXPECT_EQ(a.config.kf, imr::KfMode::sign_hat);
+  EXPECT_DOUBLE_EQ(st.observers[1].gains.gamma, 2.0 * c30);
+  EXPECT_DOUBLE_EQ(st.observers[1].gains.gamma1, 0.5 * c30);
+  const auto& c = st.observers[2];
+  EXPECT_EQ(c.gains.k_c, 0.0);
+  EXPECT_DOUBLE_EQ(c.gains.gamma, 0.8);
+  EXPECT_DOUBLE_EQ(c.gains.gamma1, 0.5);
+  const auto& d = st.observers[3];
+  EXPECT_EQ(d.config.kf, imr::KfMode::constant);
+  EXPECT_DOUBLE_EQ(d.gains.k_c, -1.0);
+  EXPECT_DOUBLE_EQ(d.gains.gamma, 0.8 * std::sqrt(0.5));
+  EXPECT_EQ(st.resolved["observer"]["k_f"], "sign_hat");  // the rule in force is recorded
+  EXPECT_EQ(st.resolved["observer"]["gamma"], 0.8);       // the key as given
 }
 
 TEST(StudyOverrides, AreTomlValuesAndRecorded) {

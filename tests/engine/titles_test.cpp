@@ -185,6 +185,16 @@ TEST(Titles, PanelTitlesFollowKindAndKeys) {
   EXPECT_EQ(imr::engine::run_panel_title(imr::engine::ManifestFacts{}, "afo_robust"), "robust AFO");
 }
 
+// A shift-angle AFO is named for its law, the angle printed as given (the
+// manifest keeps the keys' values: gamma unrotated, the sign rule in force).
+TEST(Titles, ShiftAngleObserverShowsItsAngle) {
+  const imr::engine::ManifestFacts f = facts_of(imr::engine::load_study(
+      "shift.toml", {},
+      "[[observers]]\nlabel = \"s\"\nshift_angle = 30\n[[observers]]\nlabel = \"c\"\nshift_angle = -15\nk_f = \"const\"\n"));
+  EXPECT_EQ(imr::engine::run_panel_title(f, "s"), "AFO, shift angle (\\gamma = 0.8, \\phi = 30\\deg sgn \\hat{\\omega})");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "c"), "AFO, shift angle (\\gamma = 0.8, \\phi = -15\\deg)");
+}
+
 // The header's lines of a rendered map: every label above the panel titles
 // (or above the plots, without them) but the title, top to bottom.
 std::vector<imrobust::plots::LabelBox> header_labels(const imrobust::plots::RenderedFigure& r,
