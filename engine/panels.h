@@ -34,7 +34,7 @@ inline std::string run_panel_title(const ManifestFacts& facts, const std::string
 }
 
 // A panel's title needs its 460 px: more than six panels wrap into rows of
-// equal length (studies/baselines.toml has twelve). Sets the figure's
+// equal length (studies/baselines.toml has thirteen: rows of five). Sets the figure's
 // columns and returns the image size for its panels.
 inline imrobust::plots::ImageOptions wrap_panels(imrobust::plots::MapFigure& figure) {
   const int count = int(figure.panels.size()), rows = count > 6 ? (count + 5) / 6 : 1;

@@ -1,4 +1,4 @@
-// imrobust linearize's map figures for studies/baselines.toml (twelve
+// imrobust linearize's map figures for studies/baselines.toml (thirteen
 // observers): every panel is titled apart, two gain designs that differ in
 // k_c only included, and the panels wrap into rows whose text stays apart.
 #include <gtest/gtest.h>
@@ -37,10 +37,10 @@ TEST(LinearFigureTitles, GainDesignsDifferingInKcAloneAreTitledApart) {
 
 // studies/baselines.toml as it is, through the command line (its headline
 // scan, not the grid, takes most of the time: one run for the one test).
-// Every panel is titled apart, and the twelve wrap into two rows of six as
+// Every panel is titled apart, and the thirteen wrap into rows of five as
 // imrobust run's map.png: no text box overlaps another or a panel, and
 // every one is inside the image.
-TEST(BaselinesLinearFigures, TwelvePanelsTitledApartInTwoRowsWithoutOverlappingText) {
+TEST(BaselinesLinearFigures, ThirteenPanelsTitledApartInRowsOfFiveWithoutOverlappingText) {
   const fs::path dir = scratch_dir();
   const auto r = run_imrobust({"linearize", std::string(IMROBUST_STUDIES) + "/baselines.toml", "--out",
                                (dir / "o").string(), "--quiet", "--no-render"});
@@ -50,16 +50,17 @@ TEST(BaselinesLinearFigures, TwelvePanelsTitledApartInTwoRowsWithoutOverlappingT
   for (const char* file : {"linear_map.png", "linear_class.png"}) {
     const auto f = std::find_if(figures.begin(), figures.end(), [&](const auto& g) { return g.file == file; });
     ASSERT_NE(f, figures.end()) << file;
-    ASSERT_EQ(f->figure.panels.size(), 12u) << file;
+    ASSERT_EQ(f->figure.panels.size(), 13u) << file;
     std::set<std::string> titles;
     for (const auto& p : f->figure.panels) titles.insert(p.title);
-    EXPECT_EQ(titles.size(), 12u) << file;
-    EXPECT_EQ(f->figure.columns, 6) << file;
+    EXPECT_EQ(titles.size(), 13u) << file;
+    EXPECT_EQ(f->figure.columns, 5) << file;
     const imrobust::plots::RenderedFigure image = renderer.render(f->figure, f->options);
     const auto& plots = image.layout.plots;
-    ASSERT_EQ(plots.size(), 12u);
-    EXPECT_LT(plots[0].rect.y1, plots[6].rect.y0) << file;
-    EXPECT_DOUBLE_EQ(plots[0].rect.x0, plots[6].rect.x0) << file;
+    ASSERT_EQ(plots.size(), 13u);
+    EXPECT_LT(plots[0].rect.y1, plots[5].rect.y0) << file;
+    EXPECT_DOUBLE_EQ(plots[0].rect.x0, plots[5].rect.x0) << file;
+    EXPECT_LT(plots[5].rect.y1, plots[10].rect.y0) << file;
     const auto& labels = image.layout.labels;
     for (std::size_t i = 0; i < labels.size(); ++i) {
       EXPECT_GE(labels[i].box.x0, 0) << file << ": " << labels[i].text;
