@@ -138,11 +138,17 @@ std::string map_csv_text(const Study& st, const std::vector<Cell>& cells, const 
       const std::size_t slot = o * cells.size() + c;
       if (!done[slot]) continue;
       const LinearResult& r = res[slot];
-      s += n(cells[c].speed_given) + "," + n(cells[c].torque) + "," + n(r.max_real) + "," + n(r.spectral_radius) +
-           "," + linear_class_name(r.cls) + "," + n(r.speed_bias) + "," + n(r.least_damping) + "," + n(r.omega_s) +
-           "," + std::to_string(r.dc_sign) + "," + st.observers[o].label + "," + n(cells[c].omega) + "," +
-           n(r.omega_hat) + "," + n(r.dc_gain) + "," + n(r.least_damping_freq) + "," + n(r.torque) + "," +
-           (r.equilibrium ? "1" : "0") + "," + std::to_string(r.newton_iterations) + "," + std::to_string(r.n_eig);
+      // Without an equilibrium the spectrum is the analytic warm start's
+      // (kernels/linear.h), if it has one (none beyond the limits), and what
+      // only an equilibrium has is empty.
+      const bool eq = r.equilibrium, spec = r.n_eig > 0;
+      s += n(cells[c].speed_given) + "," + n(cells[c].torque) + "," + maybe(spec, r.max_real) + "," +
+           maybe(spec, r.spectral_radius) + "," + linear_class_name(r.cls) + "," + maybe(eq, r.speed_bias) + "," +
+           maybe(spec, r.least_damping) + "," + maybe(eq, r.omega_s) + "," + (eq ? std::to_string(r.dc_sign) : "") +
+           "," + st.observers[o].label + "," + n(cells[c].omega) + "," + maybe(eq, r.omega_hat) + "," +
+           maybe(eq, r.dc_gain) + "," + maybe(spec, r.least_damping_freq) + "," + maybe(eq, r.torque) + "," +
+           (eq ? "1" : "0") + "," +
+           std::to_string(r.newton_iterations) + "," + std::to_string(r.n_eig);
       if (!mc.empty()) {
         const McCell& m = mc[slot];
         const double k = m.samples > 0 ? 1.0 / m.samples : 0.0;

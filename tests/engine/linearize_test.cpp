@@ -102,6 +102,40 @@ TEST(Linearize, ClassicalAfoUnstableOnlyInLowSpeedRegenerationInsideTheZeroSynch
   EXPECT_LT(head, 0.25);
 }
 
+// A cell without an equilibrium (here beyond the torque limit) leaves what
+// only an equilibrium has empty, rather than zeros a reader would take for
+// omega_s = 0 or no speed bias; cells with one fill every column.
+TEST(Linearize, CellsWithoutEquilibriumLeaveItsColumnsEmpty) {
+  const fs::path dir = scratch_dir();
+  write_file(dir / "study.toml", R"(
+[study]
+name = "lin_empty"
+[grid]
+speed = [0.3]
+torque = [-0.75, 0.95]
+[[observers]]
+k_c = 0.0
+)");
+  const auto r = run_imrobust({"linearize", (dir / "study.toml").string(), "--out", (dir / "o").string(), "--quiet",
+                               "--no-render"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Rows t = parse_csv(read_file(dir / "o" / "linear_map.csv"));
+  ASSERT_EQ(t.rows.size(), 2u);
+  const std::vector<std::string> of_equilibrium = {"speed_bias", "omega_s", "dc_sign", "omega_hat", "dc_gain", "torque_e"};
+  const std::vector<std::string> of_spectrum = {"max_real", "spectral_radius", "least_damping", "least_damping_freq"};
+  for (const auto& row : t.rows) {
+    ASSERT_EQ(row.size(), t.cols.size());
+    const bool beyond = row[t.col("torque")] == "0.95";
+    EXPECT_EQ(row[t.col("class")], beyond ? "out_of_range" : "stable");
+    EXPECT_EQ(row[t.col("equilibrium")], beyond ? "0" : "1");
+    for (const auto& names : {of_equilibrium, of_spectrum})
+      for (const std::string& c : names) {
+        ASSERT_GE(t.col(c), 0) << c;
+        EXPECT_EQ(row[t.col(c)].empty(), beyond) << c << " = '" << row[t.col(c)] << "'";
+      }
+  }
+}
+
 // Another registered observer linearizes with its own keys (they reach
 // the nominal instance): the reduced-order observer is stable where the
 // classical AFO is not, and its key changes its spectrum.
