@@ -36,7 +36,7 @@ std::vector<std::string> param_names() {
   for (const char* c : {"plant.", "model."}) add(names_of(c, {"a1", "a2", "a3", "a4", "a5", "a6", "lm_lr", "inv_J"}));
   add(names_of("gains.", {"gamma", "gamma1", "c_alpha", "c_psi", "c_psi1", "k_c", "k_f_const", "filter_bw",
                           "filter_alpha", "hysteresis", "pole_factor", "lambda_s.a", "lambda_s.b",
-                          "lambda_r.a", "lambda_r.b"}));
+                          "lambda_r.a", "lambda_r.b", "lambda0", "omega_lambda", "kappa"}));
   for (const char* c : {"speed.", "x12.", "flux.", "x22."}) add(names_of((std::string("control.") + c).c_str(), {"kp", "ki", "limit"}));
   add(names_of("control.", {"x21_ref", "u_max", "delay"}));
   add(names_of("inverter.", {"dead_voltage", "compensation", "threshold", "r_on", "i_linear", "dc_gain_error"}));
@@ -122,7 +122,12 @@ int main(int argc, char** argv) {
                                mn = metric_names();
       static_assert(sizeof(DriveState<double>) == 19 * sizeof(double));
       static_assert(sizeof(MetricAccum<double>) == 14 * sizeof(double));
-      if (names.size() * sizeof(double) != sizeof(DriveParams<double>)) return 3;
+      if (names.size() * sizeof(double) != sizeof(DriveParams<double>)) {
+        std::fprintf(stderr, "peer_check: param_names() names %zu doubles, DriveParams<double> has %zu: "
+                     "a field was added to the parameters without its name here\n",
+                     names.size(), sizeof(DriveParams<double>) / sizeof(double));
+        return 3;
+      }
       names.insert(names.end(), s0.begin(), s0.end());
       names.insert(names.end(), s1.begin(), s1.end());
       names.insert(names.end(), mn.begin(), mn.end());

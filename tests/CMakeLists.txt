@@ -7,3 +7,10 @@ foreach(part kernels plots engine)
     add_subdirectory(${part})
   endif()
 endforeach()
+
+# The benchmarks' scalar C++ and numpy peers against the kernel (bench/README.md).
+if(TARGET peer_check)
+  add_test(NAME bench.peers_match_kernel
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench/peers_match_kernel.sh $<TARGET_FILE:peer_check>
+            ${PROJECT_SOURCE_DIR}/bench/numpy_peer.py)
+endif()
