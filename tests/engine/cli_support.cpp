@@ -35,7 +35,11 @@ CommandResult run_imrobust(const std::vector<std::string>& args) {
   const fs::path out = dir / ("stdout." + std::to_string(::getpid()) + "." + std::to_string(std::rand()));
   const fs::path err = dir / ("stderr." + std::to_string(::getpid()) + "." + std::to_string(std::rand()));
   std::string cmd = quote(IMROBUST_EXE);
-  for (const std::string& a : args) cmd += " " + quote(a);
+  // Appended apart: GCC 12 warns (-Wrestrict, a false positive) on " " + std::string&&.
+  for (const std::string& a : args) {
+    cmd += ' ';
+    cmd += quote(a);
+  }
   cmd += " >" + quote(out.string()) + " 2>" + quote(err.string());
   const int raw = std::system(cmd.c_str());
   CommandResult r;
