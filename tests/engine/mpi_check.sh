@@ -37,9 +37,11 @@ computed=$(/usr/bin/python3 -c "import json; print(json.load(open('$tmp/two/mani
 echo "mpi_check: 2 ranks = 1 process, byte for byte (15 cells; resumed run computed $computed)"
 
 # Interrupts, as each way of sending one reaches the ranks. A study long
-# enough (60 cells, some seconds) to be stopped midway.
+# enough to be stopped midway: 60 cells of 25 samples, about 8 s on two
+# AVX-512 cores, 40 s on AVX2 ones. Ctrl-C on mpirun takes 2 s to reach the
+# ranks (below); with 5 samples (1.6 s there) the study finished first.
 long=(--set 'grid.speed=[-0.5, -0.4, -0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5]'
-      --set 'grid.torque=[-0.75, -0.4, 0.0, 0.4, 0.75]' --set mc.samples=5 --set mc.seed=11 --set run.duration=8)
+      --set 'grid.torque=[-0.75, -0.4, 0.0, 0.4, 0.75]' --set mc.samples=25 --set mc.seed=11 --set run.duration=8)
 run "$exe" run "${long[@]}" --out "$tmp/long1"
 # interrupt NAME HOW: starts mpirun in a session of its own (its process
 # group is what a terminal's Ctrl-C reaches; the ranks are in groups of
