@@ -234,6 +234,7 @@ struct ManifestFacts {
   std::map<std::string, std::string> names;   // observer label -> its name from kind and keys
   std::string error_set;                      // the sampled errors, samples and horizon
   std::string drive_errors;                   // the inverter's and current sensors', "" when ideal
+  std::string operating_point;                // imrobust simulate's cell ("\\omega = 0.05, T_L = -0.75 p.u."), else ""
 };
 
 inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
@@ -257,6 +258,12 @@ inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
       }
     f.error_set = manifest_detail::error_set_text(s);
     f.drive_errors = manifest_detail::drive_errors_text(s);
+    if (j.contains("simulate")) {
+      std::ostringstream t;
+      t << "\\omega = " << j["simulate"].value("speed", 0.0) << ", T_L = " << j["simulate"].value("torque", 0.0)
+        << " p.u.";
+      f.operating_point = t.str();
+    }
   } catch (const std::exception&) {
     // An old or hand-made manifest: draw with the paper's values.
   }
@@ -284,6 +291,23 @@ inline std::string run_map_subtitle(const ManifestFacts& f, std::size_t observer
 // study and the same facts as map.png's.
 inline std::string run_observer_subtitle(const ManifestFacts& f) {
   return escaped_markup(f.study) + manifest_detail::run_facts(f);
+}
+
+// The header of imrobust simulate's trace_<label>_<sample>.png: the
+// observer by kind and keys and the sample (the draw of the study's error
+// set it ran with; "nominal" is the sensored drive with the exact model),
+// then the study, the cell and what was sampled.
+inline std::string trace_title(const ManifestFacts& f, const std::string& label, const std::string& sample) {
+  if (label == "sensored") return "sensored drive (speed measured, exact model)";
+  const auto n = f.names.find(label);
+  const auto g = f.gains.find(label);
+  const std::string name = n != f.names.end() ? n->second : observer_title(label);
+  return name + (g != f.gains.end() && !g->second.empty() ? " (" + g->second + ")" : "") + ", sample " +
+         escaped_markup(sample);
+}
+inline std::string trace_subtitle(const ManifestFacts& f) {
+  return escaped_markup(f.study) + (f.operating_point.empty() ? "" : " \u00b7 " + f.operating_point) +
+         manifest_detail::run_facts(f);
 }
 
 }  // namespace imr::engine

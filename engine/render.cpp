@@ -156,10 +156,11 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
     const Table t = read_csv_table(dir / "trace.csv");
     const int c_obs = t.column("observer"), c_smp = t.column("sample"), c_t = t.column("t");
     std::vector<std::string> runs;
+    std::map<std::string, std::pair<std::string, std::string>> label_sample;
     std::map<std::string, std::vector<const std::vector<std::string>*>> rows_of;
     for (const auto& row : t.rows) {
       const std::string key = row[std::size_t(c_obs)] + "_" + row[std::size_t(c_smp)];
-      if (!rows_of.count(key)) runs.push_back(key);
+      if (!rows_of.count(key)) runs.push_back(key), label_sample[key] = {row[std::size_t(c_obs)], row[std::size_t(c_smp)]};
       rows_of[key].push_back(&row);
     }
     const std::size_t max_runs = 12;
@@ -172,11 +173,8 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         return v;
       };
       plots::TraceFigure f;
-      // Run names are label_sample; '_' would start a subscript in the markup.
-      std::string run_name = runs[k];
-      std::replace(run_name.begin(), run_name.end(), '_', ' ');
-      f.title = "trace: " + run_name;
-      f.subtitle = escaped_markup(ov.study);
+      f.title = trace_title(ov, label_sample[runs[k]].first, label_sample[runs[k]].second);
+      f.subtitle = trace_subtitle(ov);
       f.time = series("t");
       (void)c_t;
       // Member by member: brace-initialized panels and curves make GCC 12

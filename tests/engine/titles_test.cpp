@@ -185,6 +185,30 @@ TEST(Titles, PanelTitlesFollowKindAndKeys) {
   EXPECT_EQ(imr::engine::run_panel_title(imr::engine::ManifestFacts{}, "afo_robust"), "robust AFO");
 }
 
+// imrobust simulate's trace images name the observer by kind and keys and
+// the sample (they read "trace: afo robust 0"), and the subtitle the cell
+// and the study's error set, from the manifest simulate writes.
+TEST(Titles, TraceHeadersNameObserverSampleAndCell) {
+  const imr::engine::Study st = imr::engine::load_study(kStudies + "/default.toml", {}, {});
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("imrobust_titles_trace_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "manifest.json")
+      << nlohmann::json{{"study_name", st.name}, {"study", st.resolved},
+                        {"simulate", {{"sample", 3}, {"speed", 0.05}, {"torque", -0.75}}}}
+             .dump();
+  const imr::engine::ManifestFacts f = imr::engine::read_manifest_facts(dir);
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(imr::engine::trace_title(f, "afo_robust", "3"),
+            "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega}), sample 3");
+  EXPECT_EQ(imr::engine::trace_title(f, "sensored", "nominal"), "sensored drive (speed measured, exact model)");
+  EXPECT_EQ(imr::engine::trace_subtitle(f),
+            "default \u00b7 \\omega = 0.05, T_L = -0.75 p.u. \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 model errors: R_s \u00b110 %, R_r \u00b110 %, "
+            "L_m \u00b13 % \u00b7 32 samples \u00b7 2 s");
+  // A run's manifest has no cell: no operating point.
+  EXPECT_TRUE(facts_of(st).operating_point.empty());
+}
+
 // A shift-angle AFO is named for its law, the angle printed as given (the
 // manifest keeps the keys' values: gamma unrotated, the sign rule in force).
 TEST(Titles, ShiftAngleObserverShowsItsAngle) {
