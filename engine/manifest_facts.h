@@ -51,20 +51,16 @@ inline std::string gains_text(const nlohmann::json& o) {
       if (o.value(key, 0.0) != 0.0) t << name << " = " << o.value(key, 0.0) << ", ";
   t << "\\gamma = " << o.value("gamma", 0.8);
   if (o.value("gamma1", 0.0) != 0.0) t << ", \\gamma_1 = " << o.value("gamma1", 0.0);
-  const double kc = o.value("k_c", 0.0);
-  const double shift = o.value("shift_angle", 0.0);
-  if (shift != 0.0) {
-    static const std::map<std::string, std::string> sign = {
-        {"sign_ref", " sgn \\omega_{ref}"}, {"sign_hat", " sgn \\hat{\\omega}"}};
-    const auto it = sign.find(o.value("k_f", "const"));
-    t << ", \\phi = " << shift << "\\deg" << (it != sign.end() ? it->second : "");
-  } else if (kc != 0.0) {
-    static const std::map<std::string, std::string> kf = {
-        {"const", ""}, {"omega_hat", " \\hat{\\omega}"}, {"sign_ref", " sgn \\omega_{ref}"},
-        {"sign_hat", " sgn \\hat{\\omega}"}, {"eq49", " k_f(49)"}, {"eq50", " k_f(50)"}};
-    const auto it = kf.find(o.value("k_f", "const"));
-    t << ", k_c = " << kc << (it != kf.end() ? it->second : "");
-  }
+  // The k_c term's multiplier k_f, or the sign a shift angle follows (the
+  // study allows it "const", "sign_ref" and "sign_hat" only).
+  static const std::map<std::string, std::string> kf = {
+      {"const", ""}, {"omega_hat", " \\hat{\\omega}"}, {"sign_ref", " sgn \\omega_{ref}"},
+      {"sign_hat", " sgn \\hat{\\omega}"}, {"eq49", " k_f(49)"}, {"eq50", " k_f(50)"}};
+  const auto it = kf.find(o.value("k_f", "const"));
+  const std::string kf_text = it != kf.end() ? it->second : "";
+  const double kc = o.value("k_c", 0.0), shift = o.value("shift_angle", 0.0);
+  if (shift != 0.0) t << ", \\phi = " << shift << "\\deg" << kf_text;
+  else if (kc != 0.0) t << ", k_c = " << kc << kf_text;
   // The key's values are identifiers: raw, "s_omega" would set "omega" as a subscript.
   const std::string filter = o.value("filter", "none");
   if (filter == "s_omega") t << ", filter s_\\omega";
@@ -293,18 +289,8 @@ inline std::string run_observer_subtitle(const ManifestFacts& f) {
   return escaped_markup(f.study) + manifest_detail::run_facts(f);
 }
 
-// The header of imrobust simulate's trace_<label>_<sample>.png: the
-// observer by kind and keys and the sample (the draw of the study's error
-// set it ran with; "nominal" is the sensored drive with the exact model),
-// then the study, the cell and what was sampled.
-inline std::string trace_title(const ManifestFacts& f, const std::string& label, const std::string& sample) {
-  if (label == "sensored") return "sensored drive (speed measured, exact model)";
-  const auto n = f.names.find(label);
-  const auto g = f.gains.find(label);
-  const std::string name = n != f.names.end() ? n->second : observer_title(label);
-  return name + (g != f.gains.end() && !g->second.empty() ? " (" + g->second + ")" : "") + ", sample " +
-         escaped_markup(sample);
-}
+// The subtitle of imrobust simulate's trace_<label>_<sample>.png (its title
+// is trace_title, engine/panels.h): the study, the cell and what was sampled.
 inline std::string trace_subtitle(const ManifestFacts& f) {
   return escaped_markup(f.study) + (f.operating_point.empty() ? "" : " \u00b7 " + f.operating_point) +
          manifest_detail::run_facts(f);

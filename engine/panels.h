@@ -33,6 +33,14 @@ inline std::string run_panel_title(const ManifestFacts& facts, const std::string
   return panel_title(facts, label, n != facts.names.end() ? n->second : observer_title(label));
 }
 
+// The title of imrobust simulate's trace_<label>_<sample>.png: the run's
+// panel title and the sample (the draw of the study's error set it ran
+// with; "nominal" is the sensored drive with the exact model).
+inline std::string trace_title(const ManifestFacts& facts, const std::string& label, const std::string& sample) {
+  if (label == "sensored") return "sensored drive (speed measured, exact model)";
+  return run_panel_title(facts, label) + ", sample " + escaped_markup(sample);
+}
+
 // A panel's title needs its 460 px: more than six panels wrap into rows of
 // equal length (studies/baselines.toml has thirteen: rows of five). Sets the figure's
 // columns and returns the image size for its panels.

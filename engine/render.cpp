@@ -155,12 +155,12 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
     // One figure per (observer, sample) run, the first few only.
     const Table t = read_csv_table(dir / "trace.csv");
     const int c_obs = t.column("observer"), c_smp = t.column("sample"), c_t = t.column("t");
-    std::vector<std::string> runs;
-    std::map<std::string, std::pair<std::string, std::string>> label_sample;
-    std::map<std::string, std::vector<const std::vector<std::string>*>> rows_of;
+    using Run = std::pair<std::string, std::string>;  // observer label, sample
+    std::vector<Run> runs;
+    std::map<Run, std::vector<const std::vector<std::string>*>> rows_of;
     for (const auto& row : t.rows) {
-      const std::string key = row[std::size_t(c_obs)] + "_" + row[std::size_t(c_smp)];
-      if (!rows_of.count(key)) runs.push_back(key), label_sample[key] = {row[std::size_t(c_obs)], row[std::size_t(c_smp)]};
+      const Run key{row[std::size_t(c_obs)], row[std::size_t(c_smp)]};
+      if (!rows_of.count(key)) runs.push_back(key);
       rows_of[key].push_back(&row);
     }
     const std::size_t max_runs = 12;
@@ -173,7 +173,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         return v;
       };
       plots::TraceFigure f;
-      f.title = trace_title(ov, label_sample[runs[k]].first, label_sample[runs[k]].second);
+      f.title = trace_title(ov, runs[k].first, runs[k].second);
       f.subtitle = trace_subtitle(ov);
       f.time = series("t");
       (void)c_t;
@@ -195,7 +195,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       f.panels.push_back(panel("torque (p.u.)", {{"T_e", "te"}, {"\\hat{T}_e", "te_hat"}}));
       f.panels.push_back(panel("|\\psi|^2 (p.u.)", {{"|\\psi|^2", "psi_sq"}, {"|\\hat{\\psi}|^2", "psi_hat_sq"}}));
       f.panels.push_back(panel("s_\\omega", {{"s_\\omega", "s_omega"}, {"s_{\\omega f}", "s_filt"}}));
-      save(renderer.render(f, {.width = 1000, .height = 900, .scale = 1}), "trace_" + runs[k] + ".png");
+      save(renderer.render(f, {.width = 1000, .height = 900, .scale = 1}), "trace_" + runs[k].first + "_" + runs[k].second + ".png");
     }
   }
   if (!quiet)
