@@ -3,8 +3,9 @@
 with numpy arrays along the instance axis: every instance advances one control
 period per call (profiles, ideal current sensors, speed-law inputs, the
 multiscalar controller with its four PIs and the voltage circle, the inverter
-model, the observer by RK4, the plant by 4 RK4 sub-steps, divergence freezing
-and the streaming metrics), with the kernel's operation order so the results
+model, the plant by 4 RK4 sub-steps, the observer by RK4 with the measured
+current interpolated from i[k] to i[k+1] (or held at i[k], as the dump's
+`current` says), divergence freezing and the streaming metrics), with the kernel's operation order so the results
 agree to rounding.
 
   numpy_peer.py --check DUMP.txt      run the dumped instances (bench/peer_check
@@ -46,7 +47,7 @@ class Drive:
              "obs.omega_filt", "obs.k_f", "ctrl.i_speed", "ctrl.i_x12", "ctrl.i_flux",
              "ctrl.i_x22", "ctrl.u_prev.a", "ctrl.u_prev.b"]
 
-    def __init__(self, cols, nafo, Ts, substeps=4, n=None):
+    def __init__(self, cols, nafo, Ts, substeps=4, n=None, interpolated=True):
         rows = len(cols["plant.a1"])
         n = rows if n is None else n
         idx = np.arange(n) % rows
@@ -59,7 +60,7 @@ class Drive:
         self.m["speed_err_max"] = np.full(n, -np.inf)
         self.m["diverged_at"] = np.full(n, np.inf)
         self.active = np.ones(n, dtype=bool)
-        self.nafo, self.Ts, self.substeps = nafo, Ts, substeps
+        self.nafo, self.Ts, self.substeps, self.interpolated = nafo, Ts, substeps, interpolated
         self.nafo_sign = -1.0
 
     def profile(self, name, t):
@@ -71,6 +72,18 @@ class Drive:
             frac = np.where(t >= t1, 1.0, np.where(t > t0, ramp, 0.0))
             v = v + (p[f"prof.{name}.v{k}"] - p[f"prof.{name}.v{k - 1}"]) * frac
         return v
+
+    def measure(self, pia, pib):
+        p = self.p
+        ph_a = pia
+        ph_b = -0.5 * pia + (0.5 * R3) * pib
+        ia = (1.0 + p["sensors.gain_a"]) * ph_a + p["sensors.offset_a"]
+        ib = (1.0 + p["sensors.gain_b"]) * ph_b + p["sensors.offset_b"]
+        quantized = p["sensors.quantum"] > 0.0
+        q = np.where(quantized, p["sensors.quantum"], 1.0)
+        ia = np.where(quantized, q * (((ia / q) + MAGIC) - MAGIC), ia)
+        ib = np.where(quantized, q * (((ib / q) + MAGIC) - MAGIC), ib)
+        return ia, (ia + 2.0 * ib) * (1.0 / R3)
 
     def pi_step(self, g, integ_name, err):
         p, x = self.p, self.x
@@ -95,15 +108,7 @@ class Drive:
 
         # Measurement i[k]: two phase sensors, gain, offset, quantizer.
         pia, pib = x["plant.i.a"], x["plant.i.b"]
-        ph_a = pia
-        ph_b = -0.5 * pia + (0.5 * R3) * pib
-        ia = (1.0 + p["sensors.gain_a"]) * ph_a + p["sensors.offset_a"]
-        ib = (1.0 + p["sensors.gain_b"]) * ph_b + p["sensors.offset_b"]
-        quantized = p["sensors.quantum"] > 0.0
-        q = np.where(quantized, p["sensors.quantum"], 1.0)
-        ia = np.where(quantized, q * (((ia / q) + MAGIC) - MAGIC), ia)
-        ib = np.where(quantized, q * (((ib / q) + MAGIC) - MAGIC), ib)
-        ima, imb = ia, (ia + 2.0 * ib) * (1.0 / R3)
+        ima, imb = self.measure(pia, pib)
 
         # Speed-law inputs held over the sample.
         oia, oib, opa, opb = x["obs.i.a"], x["obs.i.b"], x["obs.psi.a"], x["obs.psi.b"]
@@ -176,14 +181,43 @@ class Drive:
         g = 1.0 / (1.0 + p["inverter.dc_gain_error"])
         upa, upb = g * uaa + dua, g * uab + dub
 
-        # Observer: one RK4 step with u and i[k] held.
+        # Plant: RK4 sub-steps with the voltage held.
+        c1, c2, c3, c4, c5, c6 = (p[f"plant.a{j}"] for j in range(1, 7))
+        lm_lr, inv_J = p["plant.lm_lr"], p["plant.inv_J"]
+        mech = 0.0
+
+        def plant_rhs(tau, yia, yib, ypa, ypb, yom):
+            w3 = c3 * yom
+            dia = c1 * yia + c2 * ypa - w3 * (-ypb) + c4 * upa
+            dib = c1 * yib + c2 * ypb - w3 * ypa + c4 * upb
+            dpa = c5 * ypa + yom * (-ypb) + c6 * yia
+            dpb = c5 * ypb + yom * ypa + c6 * yib
+            dom = mech * (lm_lr * (ypa * yib - ypb * yia) - torque_prof) * inv_J
+            return dia, dib, dpa, dpb, dom
+
+        hs = h / float(self.substeps)
+        pn = (pia, pib, ppa, ppb, pom)
+        for _ in range(self.substeps):
+            pn = rk4(pn, hs, plant_rhs)
+
+        # Observer: one RK4 step with u held and the current interpolated
+        # from i[k] to i[k+1] (sampled before the update), or held at i[k].
+        if self.interpolated:
+            ina, inb = self.measure(pn[0], pn[1])
+            sla, slb = (1.0 / h) * (ina - ima), (1.0 / h) * (inb - imb)
+        else:
+            sla = slb = 0.0
+        interpolated = self.interpolated
         c_alpha, c_psi, c_psi1 = p["gains.c_alpha"], p["gains.c_psi"], p["gains.c_psi1"]
         gamma_a3 = -(p["gains.gamma"] * a3)
         gamma1 = p["gains.gamma1"]
         nafo = self.nafo
 
-        def obs_rhs(yia, yib, ypa, ypb, yom):
-            ea_, eb_ = yia - ima, yib - imb
+        def obs_rhs(tau, yia, yib, ypa, ypb, yom):
+            if interpolated:
+                ea_, eb_ = yia - (ima + tau * sla), yib - (imb + tau * slb)
+            else:
+                ea_, eb_ = yia - ima, yib - imb
             w3 = a3 * yom
             dia = a1 * yia + a2 * ypa - w3 * (-ypb) + a4 * uaa - c_alpha * ea_
             dib = a1 * yib + a2 * ypb - w3 * ypa + a4 * uab - c_alpha * eb_
@@ -200,25 +234,6 @@ class Drive:
         on = rk4(y0, h, obs_rhs)
         if nafo:
             on = on[:4] + (omega_hat,)
-
-        # Plant: RK4 sub-steps with the voltage held.
-        c1, c2, c3, c4, c5, c6 = (p[f"plant.a{j}"] for j in range(1, 7))
-        lm_lr, inv_J = p["plant.lm_lr"], p["plant.inv_J"]
-        mech = 0.0
-
-        def plant_rhs(yia, yib, ypa, ypb, yom):
-            w3 = c3 * yom
-            dia = c1 * yia + c2 * ypa - w3 * (-ypb) + c4 * upa
-            dib = c1 * yib + c2 * ypb - w3 * ypa + c4 * upb
-            dpa = c5 * ypa + yom * (-ypb) + c6 * yia
-            dpb = c5 * ypb + yom * ypa + c6 * yib
-            dom = mech * (lm_lr * (ypa * yib - ypb * yia) - torque_prof) * inv_J
-            return dia, dib, dpa, dpb, dom
-
-        hs = h / float(self.substeps)
-        pn = (pia, pib, ppa, ppb, pom)
-        for _ in range(self.substeps):
-            pn = rk4(pn, hs, plant_rhs)
 
         # Divergence: freeze a lane at its last good state.
         tot = (pn[0] + pn[1] + pn[2] + pn[3] + pn[4] + on[0] + on[1] + on[2] + on[3] + on[4]
@@ -254,10 +269,10 @@ class Drive:
 
 def rk4(x, h, f):
     half = 0.5 * h
-    k1 = f(*x)
-    k2 = f(*(xi + half * ki for xi, ki in zip(x, k1)))
-    k3 = f(*(xi + half * ki for xi, ki in zip(x, k2)))
-    k4 = f(*(xi + h * ki for xi, ki in zip(x, k3)))
+    k1 = f(0.0, *x)
+    k2 = f(half, *(xi + half * ki for xi, ki in zip(x, k1)))
+    k3 = f(half, *(xi + half * ki for xi, ki in zip(x, k2)))
+    k4 = f(h, *(xi + h * ki for xi, ki in zip(x, k3)))
     sixth = h / 6.0
     return tuple(xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
 
@@ -265,7 +280,8 @@ def rk4(x, h, f):
 def check(path):
     meta, cols = load(path)
     steps, Ts = int(meta["steps"]), float(meta["Ts"])
-    d = Drive(cols, meta["variant"] == "nafo", Ts)
+    current = meta.get("current", "interpolated")
+    d = Drive(cols, meta["variant"] == "nafo", Ts, interpolated=current == "interpolated")
     for k in range(steps):
         d.step(k)
     worst, exact, total = 0.0, 0, 0
@@ -284,7 +300,7 @@ def check(path):
         total += ref.size
     inactive = int(np.sum(~d.active)) + int(np.sum(cols["active"] == 0))
     ok = worst <= 1e-12 and inactive == 0
-    print(f"peer_check numpy {meta['variant']} instances={len(cols['plant.a1'])} steps={steps} "
+    print(f"peer_check numpy {meta['variant']} current={current} instances={len(cols['plant.a1'])} steps={steps} "
           f"max_rel={worst:.2e} bit_identical={exact}/{total} inactive={inactive} {'OK' if ok else 'FAIL'}")
     return ok
 

@@ -72,8 +72,13 @@ int main(int argc, char** argv) {
   const char* dump = argc >= 3 && std::strcmp(argv[1], "--dump") == 0 ? argv[2] : nullptr;
   if (dump && argc >= 4) kSteps = std::atol(argv[3]);
   int failures = 0;
-  for (Variant v : kVariants) {
-    const DriveConfig cfg = variant_config(v);
+  // Both observer current inputs the peers implement: the default
+  // (interpolated) and i[k] held.
+  for (Variant v : kVariants)
+  for (const bool interpolated : {true, false}) {
+    DriveConfig cfg = variant_config(v);
+    cfg.observer_current = interpolated ? ObserverCurrent::interpolated : ObserverCurrent::held;
+    const std::string name = std::string(variant_name(v)) + (interpolated ? "" : "_held");
     std::vector<InstanceSpec> specs;
     for (int n = 0; n < kInstances; ++n) specs.push_back(population_instance(v, n, cfg.Ts));
 
@@ -89,7 +94,7 @@ int main(int argc, char** argv) {
     for (int n = 0; n < kInstances; ++n) {
       const peer::Params p = to_peer(specs[n], v);
       peer::State s = to_peer_state(specs[n]);
-      for (long k = 0; k < kSteps; ++k) peer::step(p, s, k, cfg.Ts, cfg.plant_substeps);
+      for (long k = 0; k < kSteps; ++k) peer::step(p, s, k, cfg.Ts, cfg.plant_substeps, interpolated);
       const Block<L>& b = blocks[n / 16];
       const int l = n % 16;
       const DriveState<double> x = get_lane(b.x, l);
@@ -112,10 +117,10 @@ int main(int argc, char** argv) {
     const bool ok = worst_state <= 1e-11 && worst_metric <= 1e-11 && inactive == 0;
     failures += !ok;
     std::printf("peer_check scalar_cpp %s instances=%d steps=%ld max_rel_state=%.2e max_rel_metric=%.2e inactive=%d %s\n",
-                variant_name(v), kInstances, kSteps, worst_state, worst_metric, inactive, ok ? "OK" : "FAIL");
+                name.c_str(), kInstances, kSteps, worst_state, worst_metric, inactive, ok ? "OK" : "FAIL");
 
     if (dump) {
-      const std::string path = std::string(dump) + variant_name(v) + ".txt";
+      const std::string path = std::string(dump) + name + ".txt";
       FILE* f = std::fopen(path.c_str(), "w");
       if (!f) return 2;
       std::vector<std::string> names = param_names(), s0 = state_names("x0."), s1 = state_names("x1."),
@@ -132,7 +137,8 @@ int main(int argc, char** argv) {
       names.insert(names.end(), s1.begin(), s1.end());
       names.insert(names.end(), mn.begin(), mn.end());
       names.push_back("active");
-      std::fprintf(f, "# variant=%s steps=%ld Ts=%.17g\n", variant_name(v), kSteps, cfg.Ts);
+      std::fprintf(f, "# variant=%s steps=%ld Ts=%.17g current=%s\n", variant_name(v), kSteps, cfg.Ts,
+                   interpolated ? "interpolated" : "held");
       for (std::size_t c = 0; c < names.size(); ++c) std::fprintf(f, "%s%s", c ? " " : "", names[c].c_str());
       std::fprintf(f, "\n");
       for (int n = 0; n < kInstances; ++n) {

@@ -91,21 +91,26 @@ struct ObsDeriv {
 };
 
 // One control period of one instance.
-inline void step(const Params& p, State& s, long k, double Ts, int substeps) {
+// `interpolated`: the observer's current input as the kernel's default
+// (ObserverCurrent::interpolated); false: i[k] held.
+inline void step(const Params& p, State& s, long k, double Ts, int substeps, bool interpolated = true) {
   if (!s.active) return;
   const double t = double(k) * Ts;
   const double w_ref = p.speed_ref.at(t), t_load = p.torque_ref.at(t);
   s.omega = w_ref;  // dynamometer: the load machine imposes the speed
 
   // Current sensors on phases a and b, Clarke transform.
-  const double ph_a = s.i.a, ph_b = -0.5 * s.i.a + (0.5 * 1.7320508075688772) * s.i.b;
-  double ia = (1 + p.gain_a) * ph_a + p.offset_a;
-  double ib = (1 + p.gain_b) * ph_b + p.offset_b;
-  if (p.quantum > 0) {
-    ia = p.quantum * std::nearbyint(ia / p.quantum);
-    ib = p.quantum * std::nearbyint(ib / p.quantum);
-  }
-  const V2 im{ia, (ia + 2 * ib) * (1 / 1.7320508075688772)};
+  auto measure = [&](V2 ip) {
+    const double ph_a = ip.a, ph_b = -0.5 * ip.a + (0.5 * 1.7320508075688772) * ip.b;
+    double ia = (1 + p.gain_a) * ph_a + p.offset_a;
+    double ib = (1 + p.gain_b) * ph_b + p.offset_b;
+    if (p.quantum > 0) {
+      ia = p.quantum * std::nearbyint(ia / p.quantum);
+      ib = p.quantum * std::nearbyint(ib / p.quantum);
+    }
+    return V2{ia, (ia + 2 * ib) * (1 / 1.7320508075688772)};
+  };
+  const V2 im = measure(s.i);
 
   const Coeffs& mc = p.model;
   const V2 e0 = s.ih - im;
@@ -147,26 +152,8 @@ inline void step(const Params& p, State& s, long k, double Ts, int substeps) {
   const V2 du{(2.0 / 3.0) * (ea - 0.5 * eb - 0.5 * ec), (1 / 1.7320508075688772) * (eb - ec)};
   const V2 up = (1 / (1 + p.dc_gain_error)) * ua + du;
 
-  // Observer, RK4 with u and i[k] held.
-  auto obs = [&](V2 ih, V2 ph, double w) {
-    const V2 e = ih - im;
-    ObsDeriv d;
-    d.di = mc.a1 * ih + mc.a2 * ph - (mc.a3 * w) * jrot(ph) + mc.a4 * ua - p.c_alpha * e;
-    d.dpsi = mc.a5 * ph + w * jrot(ph) + mc.a6 * ih - p.c_psi1 * e - (p.c_psi * w) * jrot(e);
-    d.domega = p.nafo ? 0.0 : -(p.gamma * mc.a3) * (cross(e, ph) + p.gamma1 * w + kc_term);
-    return d;
-  };
-  const double h = Ts, hh = 0.5 * Ts;
-  const ObsDeriv k1 = obs(s.ih, s.psih, s.omega_hat);
-  const ObsDeriv k2 = obs(s.ih + hh * k1.di, s.psih + hh * k1.dpsi, s.omega_hat + hh * k1.domega);
-  const ObsDeriv k3 = obs(s.ih + hh * k2.di, s.psih + hh * k2.dpsi, s.omega_hat + hh * k2.domega);
-  const ObsDeriv k4 = obs(s.ih + h * k3.di, s.psih + h * k3.dpsi, s.omega_hat + h * k3.domega);
-  const double h6 = h / 6;
-  const V2 ih_n = s.ih + h6 * (k1.di + 2 * k2.di + 2 * k3.di + k4.di);
-  const V2 psih_n = s.psih + h6 * (k1.dpsi + 2 * k2.dpsi + 2 * k3.dpsi + k4.dpsi);
-  const double wh_n = s.omega_hat + h6 * (k1.domega + 2 * k2.domega + 2 * k3.domega + k4.domega);
-
   // Plant, RK4 sub-steps (speed imposed: no mechanical equation).
+  const double h = Ts, hh = 0.5 * Ts;
   const Coeffs& c = p.plant;
   const double w = s.omega;
   auto plant = [&](V2 i, V2 psi, V2& di, V2& dpsi) {
@@ -184,6 +171,26 @@ inline void step(const Params& p, State& s, long k, double Ts, int substeps) {
     i = i + hs6 * (di1 + 2 * di2 + 2 * di3 + di4);
     psi = psi + hs6 * (dp1 + 2 * dp2 + 2 * dp3 + dp4);
   }
+
+  // Observer, RK4 with u held; the current interpolated from i[k] to
+  // i[k+1] (the update runs once i[k+1] is sampled), or held at i[k].
+  const V2 slope = interpolated ? (1 / h) * (measure(i) - im) : V2{0, 0};
+  auto obs = [&](double tau, V2 ih, V2 ph, double w) {
+    const V2 e = ih - (interpolated ? im + tau * slope : im);
+    ObsDeriv d;
+    d.di = mc.a1 * ih + mc.a2 * ph - (mc.a3 * w) * jrot(ph) + mc.a4 * ua - p.c_alpha * e;
+    d.dpsi = mc.a5 * ph + w * jrot(ph) + mc.a6 * ih - p.c_psi1 * e - (p.c_psi * w) * jrot(e);
+    d.domega = p.nafo ? 0.0 : -(p.gamma * mc.a3) * (cross(e, ph) + p.gamma1 * w + kc_term);
+    return d;
+  };
+  const ObsDeriv k1 = obs(0, s.ih, s.psih, s.omega_hat);
+  const ObsDeriv k2 = obs(hh, s.ih + hh * k1.di, s.psih + hh * k1.dpsi, s.omega_hat + hh * k1.domega);
+  const ObsDeriv k3 = obs(hh, s.ih + hh * k2.di, s.psih + hh * k2.dpsi, s.omega_hat + hh * k2.domega);
+  const ObsDeriv k4 = obs(h, s.ih + h * k3.di, s.psih + h * k3.dpsi, s.omega_hat + h * k3.domega);
+  const double h6 = h / 6;
+  const V2 ih_n = s.ih + h6 * (k1.di + 2 * k2.di + 2 * k3.di + k4.di);
+  const V2 psih_n = s.psih + h6 * (k1.dpsi + 2 * k2.dpsi + 2 * k3.dpsi + k4.dpsi);
+  const double wh_n = s.omega_hat + h6 * (k1.domega + 2 * k2.domega + 2 * k3.domega + k4.domega);
 
   const double sum = i.a + i.b + psi.a + psi.b + ih_n.a + ih_n.b + psih_n.a + psih_n.b + wh_n;
   if (!std::isfinite(sum) || !(err_sq <= 1.0)) {  // freeze at the last good state

@@ -234,6 +234,7 @@ InstanceSpec make_sensored_instance(const Study& st, const Cell& cell, std::size
 DriveConfig block_config(const Study& st, const ObserverChoice& obs) {
   DriveConfig c = st.base_config;
   c.observer = obs.config;
+  c.observer_current = obs.current_input;
   c.mode = st.mode;
   c.noise = st.sensors.noise > 0;
   set_window(c, st.steps, st.window);

@@ -509,6 +509,30 @@ void read_shift_angle(Section& s, ObserverChoice& o, const ObserverChoice& base)
   g.gamma1 *= std::cos(a);
 }
 
+// observer.current_input: what the observer's step sees of the measured
+// current over the sample. An observer that discretizes itself (its own
+// `advance`, as reduced_order) has no such choice; one without a current
+// estimate (mras) cannot hold the current error.
+constexpr const char* kCurrentInputNames[] = {"held", "error_held", "interpolated", "continuous"};
+
+void read_current_input(Section& s, ObserverChoice& o, const ObserverChoice& base, bool own_step, bool has_i_hat) {
+  if (own_step) {
+    if (s.node("current_input"))
+      s.issue("current_input", "this observer discretizes itself (its own step at the sample instant); the key does not apply");
+    return;
+  }
+  // An inherited choice this observer cannot take falls back to the default.
+  ObserverCurrent def = base.current_input;
+  if (def == ObserverCurrent::error_held && !has_i_hat) def = DriveConfig{}.observer_current;
+  const std::string name =
+      s.choice("current_input", kCurrentInputNames[int(def)], {"held", "error_held", "interpolated", "continuous"});
+  o.current_input = ObserverCurrent(std::find_if(std::begin(kCurrentInputNames), std::end(kCurrentInputNames),
+                                                 [&](const char* x) { return name == x; }) -
+                                    std::begin(kCurrentInputNames));
+  if (o.current_input == ObserverCurrent::error_held && !has_i_hat)
+    s.issue("current_input", "\"error_held\" holds the error of a current estimate, which this observer does not have");
+}
+
 ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::string& default_label) {
   ObserverChoice o = base;
   ObserverGains<double>& g = o.gains;
@@ -528,6 +552,7 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
       // none of the paper's (Section::finish refuses them as unknown).
       paper = false;
       c.model = model;
+      read_current_input(s, o, base, SelfAdvancing<O, double>, false);
       const bool same = base.config.model == model;
       for (std::size_t k = 0; k < O::keys.size(); ++k) {
         const ObserverKey& key = O::keys[k];
@@ -598,6 +623,14 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
   const std::string inputs =
       s.choice("inputs", c.inputs == SpeedLawInputs::held ? "held" : "per_stage", {"held", "per_stage"});
   c.inputs = inputs == "held" ? SpeedLawInputs::held : SpeedLawInputs::per_stage;
+  read_current_input(s, o, base, false, true);
+  if (c.method == ObserverMethod::exact_hold && o.current_input != ObserverCurrent::held)
+    s.issue(s.has("current_input") ? "current_input" : "method",
+            "method = \"exact_hold\" solves the sample with i[k] held; it takes current_input = \"held\" (got \"" +
+                std::string(kCurrentInputNames[int(o.current_input)]) + "\")");
+  if (c.method == ObserverMethod::euler && o.current_input == ObserverCurrent::continuous)
+    s.issue(s.has("current_input") ? "current_input" : "method",
+            "current_input = \"continuous\" integrates the observer with the plant by RK4; it takes method = \"rk4\"");
   c.sgn_zero = s.number("sgn_zero", c.sgn_zero, between(-1, 1));
   // The reading preset expands to the two sign options; explicit keys win.
   o.reading = s.choice("reading", base.reading, {"working", "literal"});

@@ -64,6 +64,8 @@ struct ObserverChoice {
   // The AFO's rotated-error speed law (degrees, 0: none). gains.k_c, gamma
   // and gamma1 already carry it (engine/study.cpp, read_observer).
   double shift_angle = 0;
+  // What the observer's step sees of the measured current (kernels/README.md, "The observer step").
+  ObserverCurrent current_input = DriveConfig{}.observer_current;
 };
 
 enum class StartKind { operating_point, standstill };

@@ -34,6 +34,17 @@ struct DriveParams {
 
 // The observer last, so the plant's and the controller's elements sit at
 // the same places whatever the observer (the linearization indexes them).
+// The plant and the observer as one state, for the continuous reference.
+template <class L, class OS>
+struct PlantAndObserver {
+  PlantState<L> plant;
+  OS obs;
+  friend PlantAndObserver operator+(const PlantAndObserver& x, const PlantAndObserver& y) {
+    return {x.plant + y.plant, x.obs + y.obs};
+  }
+  friend PlantAndObserver operator*(const L& s, const PlantAndObserver& x) { return {s * x.plant, s * x.obs}; }
+};
+
 template <class L, template <class> class OS = ObserverState>
 struct DriveState {
   PlantState<L> plant;
@@ -116,7 +127,7 @@ template <class L, class O, class Sink = NoTrace>
   // The observer's estimate at the sample instant (its held inputs updated).
   const Coeffs<L>& pc = p.plant;
   const Coeffs<L>& mc = p.model;
-  ObserverInputs<L> in{i_meas, {zero, zero}, x.ctrl.u_prev, speed_prof, h};
+  ObserverInputs<L> in{i_meas, {zero, zero}, x.ctrl.u_prev, speed_prof, h, {zero, zero}};
   const Estimate<L> est = O::template sample<L>(cfg, mc, p.gains, x.obs, in);
   const L omega_hat = est.omega;  // the speed this sample's observer and controller use
 
@@ -142,29 +153,61 @@ template <class L, class O, class Sink = NoTrace>
   x.ctrl.u_prev = u_cmd;
   const Vec2<L> u_plant = inverter_output(p.inverter, u_applied, x.plant.i);
 
-  // Observer: one step with u and i[k] held.
+  // Plant: sub-steps with the voltage held over the sample; then the
+  // observer over the same sample (it does not act on the plant before the
+  // next sample, so the order is the DSP's: sample i[k+1], then update).
   in.u = u_applied;
-  OState on;
-  if constexpr (SelfAdvancing<O, L>) {
-    on = O::template advance<L>(cfg, mc, p.gains, x.obs, in, est);
-  } else {
-    on = rk4_step<L>(x.obs, h, [&](const L&, const OState& y) { return O::template rhs<L>(cfg, mc, p.gains, y, in, est); });
-  }
-
-  // Plant: sub-steps with the voltage held over the sample.
   const L mech = speed_mode ? one : zero;
   PlantState<L> pn = x.plant;
-  if (cfg.plant == PlantMethod::rk4) {
+  OState on;
+  if (cfg.observer_current == ObserverCurrent::continuous) {
+    // The reference: plant and observer in one RK4 over the plant's
+    // sub-steps, the observer fed the sensed plant current at every stage
+    // (the sensor's static errors; the sample's noise draw held).
+    using Joint = PlantAndObserver<L, OState>;
+    const Vec2<L> noise_held =
+        cfg.noise ? i_meas - measure_current<L, false>(p.sensors, x.plant.i, blk.noise_key, std::uint64_t(k))
+                  : Vec2<L>{zero, zero};
     const L hs = h / splat<L>(double(cfg.plant_substeps));
+    Joint jn{pn, x.obs};
     for (int sub = 0; sub < cfg.plant_substeps; ++sub)
-      pn = rk4_step<L>(pn, hs, [&](const L&, const PlantState<L>& y) { return plant_rhs(pc, y, u_plant, torque_prof, mech); });
+      jn = rk4_step<L>(jn, hs, [&](const L&, const Joint& y) {
+        ObserverInputs<L> is = in;
+        is.i_meas = measure_current<L, false>(p.sensors, y.plant.i, blk.noise_key, std::uint64_t(k));
+        if (cfg.noise) is.i_meas = is.i_meas + noise_held;
+        return Joint{plant_rhs(pc, y.plant, u_plant, torque_prof, mech), O::template rhs<L>(cfg, mc, p.gains, y.obs, is, est)};
+      });
+    pn = jn.plant;
+    on = jn.obs;
   } else {
-    // Exact for the electrical part with omega frozen; omega by the
-    // trapezoidal rule on the torque at both ends of the sample.
-    const Complex2x2<L> pm = plant_matrix(pc, x.plant.omega);
-    linear_hold_step(pm, pc.a4 * u_plant, Vec2<L>{zero, zero}, pn.i, pn.psi, h, cfg.hold_terms);
-    const L te1 = torque(pc, pn.psi, pn.i);
-    pn.omega = x.plant.omega + mech * h * (splat<L>(0.5) * (te + te1) - torque_prof) * pc.inv_J;
+    if (cfg.plant == PlantMethod::rk4) {
+      const L hs = h / splat<L>(double(cfg.plant_substeps));
+      for (int sub = 0; sub < cfg.plant_substeps; ++sub)
+        pn = rk4_step<L>(pn, hs, [&](const L&, const PlantState<L>& y) { return plant_rhs(pc, y, u_plant, torque_prof, mech); });
+    } else {
+      // Exact for the electrical part with omega frozen; omega by the
+      // trapezoidal rule on the torque at both ends of the sample.
+      const Complex2x2<L> pm = plant_matrix(pc, x.plant.omega);
+      linear_hold_step(pm, pc.a4 * u_plant, Vec2<L>{zero, zero}, pn.i, pn.psi, h, cfg.hold_terms);
+      const L te1 = torque(pc, pn.psi, pn.i);
+      pn.omega = x.plant.omega + mech * h * (splat<L>(0.5) * (te + te1) - torque_prof) * pc.inv_J;
+    }
+
+    // Observer: one step with u held and the current as cfg.observer_current says.
+    if (cfg.observer_current == ObserverCurrent::interpolated) {
+      const Vec2<L> i_next = cfg.noise ? measure_current<L, true>(p.sensors, pn.i, blk.noise_key, std::uint64_t(k + 1))
+                                       : measure_current<L, false>(p.sensors, pn.i, blk.noise_key, std::uint64_t(k + 1));
+      in.i_slope = (one / h) * (i_next - i_meas);
+    }
+    if constexpr (SelfAdvancing<O, L>) {
+      on = O::template advance<L>(cfg, mc, p.gains, x.obs, in, est);
+    } else if (cfg.observer_current == ObserverCurrent::interpolated) {
+      on = rk4_step<L>(x.obs, h, [&](const L& tau, const OState& y) {
+        return O::template rhs<L>(cfg, mc, p.gains, y, in.at(tau), est);
+      });
+    } else {
+      on = rk4_step<L>(x.obs, h, [&](const L&, const OState& y) { return O::template rhs<L>(cfg, mc, p.gains, y, in, est); });
+    }
   }
 
   // Divergence: a non-finite state or an error beyond the threshold freezes

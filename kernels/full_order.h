@@ -100,7 +100,10 @@ struct FullOrder {
     d.omega = zero;
     d.s_filt = zero;
     d.omega_filt = zero;
-    const Vec2<L> e = y.i - in.i_meas;
+    // error_held: the stage sees e[k] = i^[k] - i[k] whatever i^ does.
+    const bool e_held = cfg.observer_current == ObserverCurrent::error_held;
+    const Vec2<L> e = e_held ? e0.i - in.i_meas : y.i - in.i_meas;
+    const Vec2<L> i_meas = e_held ? y.i - e : in.i_meas;
     const L s_now = s_omega(e, y.psi);
     L om = y.omega;
     L s_used = filt_s ? e0.s_filt : e0.s_omega;
@@ -114,10 +117,10 @@ struct FullOrder {
       }
     }
     if (oc.gain == GainDesign::paper)
-      observer_electrical_rhs(mc, g, y.i, y.psi, om, in.u, in.i_meas, d.i, d.psi);
+      observer_electrical_rhs(mc, g, y.i, y.psi, om, in.u, i_meas, d.i, d.psi);
     else
-      observer_electrical_rhs(mc, designed_gain(oc.gain, mc, g, om), y.i, y.psi, om, in.u, in.i_meas, d.i, d.psi);
-    if constexpr (kKind == ObserverKind::afo) d.omega = speed_law(oc, mc, g, y, in, om, s_used);
+      observer_electrical_rhs(mc, designed_gain(oc.gain, mc, g, om), y.i, y.psi, om, in.u, i_meas, d.i, d.psi);
+    if constexpr (kKind == ObserverKind::afo) d.omega = speed_law(oc, mc, g, y, e, in, om, s_used);
     if (!held && filt_s) d.s_filt = g.filter_bw * (s_now - y.s_filt);
     d.k_f = zero;
     return d;
@@ -132,7 +135,10 @@ struct FullOrder {
     State<L> on = o;
     switch (oc.method) {
       case ObserverMethod::rk4:
-        on = rk4_step<L>(o, in.h, [&](const L&, const State<L>& y) { return rhs<L>(cfg, mc, g, y, in, e0); });
+        if (cfg.observer_current == ObserverCurrent::interpolated)
+          on = rk4_step<L>(o, in.h, [&](const L& tau, const State<L>& y) { return rhs<L>(cfg, mc, g, y, in.at(tau), e0); });
+        else
+          on = rk4_step<L>(o, in.h, [&](const L&, const State<L>& y) { return rhs<L>(cfg, mc, g, y, in, e0); });
         break;
       case ObserverMethod::euler:
         on = o + in.h * rhs<L>(cfg, mc, g, o, in, e0);
@@ -153,7 +159,7 @@ struct FullOrder {
         }
         if constexpr (kKind == ObserverKind::afo) {
           const L s_used0 = oc.filter == FilterPlace::s_omega ? e0.s_filt : e0.s_omega;
-          on.omega = o.omega + in.h * speed_law(oc, mc, g, o, in, o.omega, s_used0);
+          on.omega = o.omega + in.h * speed_law(oc, mc, g, o, o.i - in.i_meas, in, o.omega, s_used0);
         }
         break;
       }
@@ -196,10 +202,10 @@ struct FullOrder {
  private:
   template <class L>
   [[gnu::always_inline]] static L speed_law(const ObserverConfig& oc, const Coeffs<L>& mc, const Params<L>& g,
-                                            const State<L>& y, const ObserverInputs<L>& in, const L& om,
-                                            const L& s_used) {
+                                            const State<L>& y, const Vec2<L>& e, const ObserverInputs<L>& in,
+                                            const L& om, const L& s_used) {
     const L kc_term = g.k_c * detail::kf_multiplier(oc, g, om, in.omega_ref, y.k_f) * s_used;
-    return afo_speed_law(mc, g, cross_error(y.i - in.i_meas, y.psi), om, kc_term);
+    return afo_speed_law(mc, g, cross_error(e, y.psi), om, kc_term);
   }
 };
 

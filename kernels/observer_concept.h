@@ -17,8 +17,19 @@ namespace imr {
 
 // Choices uniform over a block (template or per-block, never per lane).
 enum class PlantMethod { rk4, exact_hold };
+// What the observer's integration over one sample sees of the measured
+// current (kernels/README.md, "The observer step"). The plant's current moves
+// over the sample; an observer integrated against i[k] held while its own i^
+// responds to the new voltage sees an error that is not there.
+enum class ObserverCurrent {
+  held,          // i[k] over the whole sample
+  error_held,    // the current error e[k] = i^[k] - i[k] held (full-order observers)
+  interpolated,  // i linear from i[k] to i[k+1]: the update k -> k+1 runs once i[k+1] is sampled
+  continuous,    // reference: the observer integrated with the plant, fed the sensed plant current
+};
 struct DriveConfig {
   ObserverConfig observer;
+  ObserverCurrent observer_current = ObserverCurrent::interpolated;
   ControlMode mode = ControlMode::dynamometer;
   PlantMethod plant = PlantMethod::rk4;
   int plant_substeps = 4;
@@ -45,6 +56,16 @@ struct ObserverInputs {
   Vec2<L> u_last_cmd;
   L omega_ref;     // speed reference (speed mode) or imposed speed (dynamometer)
   L h;             // sample period, p.u. time
+  // d i_meas / d tau over the sample: (i[k+1] - i[k]) / h when the observer
+  // current is interpolated, zero otherwise. `at(tau)` is what a stage at
+  // tau (from the sample's start) sees.
+  Vec2<L> i_slope;
+
+  [[gnu::always_inline]] ObserverInputs at(const L& tau) const {
+    ObserverInputs r = *this;
+    r.i_meas = i_meas + tau * i_slope;
+    return r;
+  }
 };
 
 // What the drive takes from the observer at a sample instant: the

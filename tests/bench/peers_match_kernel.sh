@@ -11,4 +11,4 @@ trap 'rm -rf "$dir"' EXIT
 for dump in "$dir"/dump_*.txt; do
   /usr/bin/python3 -W ignore::RuntimeWarning "$numpy_peer" --check "$dump"
 done
-[ "$(ls "$dir"/dump_*.txt | wc -l)" -eq 3 ]
+[ "$(ls "$dir"/dump_*.txt | wc -l)" -eq 6 ]

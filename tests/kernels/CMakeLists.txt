@@ -9,6 +9,7 @@ add_executable(kernels_test
   reduced_order_test.cpp
   mras_test.cpp
   generic_observer_test.cpp
+  observer_step_test.cpp
 )
 target_link_libraries(kernels_test PRIVATE imrobust_kernels GTest::gtest_main)
 gtest_discover_tests(kernels_test TEST_PREFIX "kernels." DISCOVERY_TIMEOUT 60)

@@ -94,6 +94,7 @@ TEST(BitIdentity, DoubleX16EqualsScalarNafoSpeedModeExactHold) {
   cfg.mode = ControlMode::speed;
   cfg.plant = PlantMethod::exact_hold;
   cfg.observer.method = ObserverMethod::exact_hold;
+  cfg.observer_current = ObserverCurrent::held;  // what exact_hold solves with
   cfg.observer.filter = FilterPlace::s_omega;
   cfg.observer.kf = KfMode::eq49;
   expect_bit_identical<Simd<double, 16>, double>(cfg, 1500);
@@ -103,6 +104,17 @@ TEST(BitIdentity, FloatX16AndX32EqualScalarFloat) {
   const DriveConfig cfg = config(ObserverKind::afo, true);
   expect_bit_identical<Simd<float, 16>, float>(cfg, 1500);
   expect_bit_identical<Simd<float, 32>, float>(cfg, 1500);
+}
+
+// Every observer current input, with sensor noise (drawn twice a sample
+// when interpolated, held over the sub-steps when continuous).
+TEST(BitIdentity, DoubleX8EqualsScalarForEveryObserverCurrent) {
+  for (ObserverCurrent c : {ObserverCurrent::held, ObserverCurrent::error_held, ObserverCurrent::interpolated,
+                            ObserverCurrent::continuous}) {
+    DriveConfig cfg = config(ObserverKind::afo, true);
+    cfg.observer_current = c;
+    expect_bit_identical<Simd<double, 8>, double>(cfg, 1500);
+  }
 }
 
 // The literature's gain designs use selects, |w^| and a division: still the
