@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <iomanip>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -66,6 +67,13 @@ inline std::string gains_text(const nlohmann::json& o) {
   if (filter == "s_omega") t << ", filter s_\\omega";
   else if (filter == "speed") t << ", filter \\hat{\\omega}";
   else if (filter != "none") t << ", filter " << escaped_markup(filter);
+  // Its bandwidth, which tells apart Remark 4's two values and readings.
+  const auto bw = o.find(o.contains("filter_bandwidth_value") ? "filter_bandwidth_value" : "filter_bandwidth");
+  if (filter != "none" && bw != o.end() && bw->is_number()) {
+    std::ostringstream v;
+    v << std::setprecision(3) << bw->get<double>();
+    t << " at 1/T_i = " << v.str();
+  }
   return t.str();
 }
 

@@ -509,6 +509,13 @@ void read_shift_angle(Section& s, ObserverChoice& o, const ObserverChoice& base)
   g.gamma1 *= std::cos(a);
 }
 
+// ObserverChoice::filter_preset before any filter_bandwidth is given.
+constexpr const char* kFilterByPlace = "by_place";
+
+struct Remark4Scale {
+  double a3, psi_sq;  // of the nominal model: a3 (4)-(5) and the flux reference |psi|^2
+};
+
 // observer.current_input: what the observer's step sees of the measured
 // current over the sample. An observer that discretizes itself (its own
 // `advance`, as reduced_order) has no such choice; one without a current
@@ -533,7 +540,49 @@ void read_current_input(Section& s, ObserverChoice& o, const ObserverChoice& bas
     s.issue("current_input", "\"error_held\" holds the error of a current estimate, which this observer does not have");
 }
 
-ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::string& default_label) {
+// Remark 4's filter bandwidth: a number (rad per p.u. time), or the paper's
+// values by name, computed from the nominal model: "simulation" 1/T_i =
+// 1/(a3 psi^2), "laboratory" 1/T_i = 0.01 a3, "table2" 1/T_i = 0.01 (Table
+// II's upper value). `filter_reading` says what 1/T_i is: the filter's
+// bandwidth ("bandwidth"), or its time constant ("time_constant": bandwidth
+// T_i). Unless given, the filter's place chooses (studies/README.md,
+// "remark4.toml"): s_omega "laboratory", the NAFO's whole speed "table2".
+void read_filter_bandwidth(Section& s, ObserverChoice& o, const ObserverChoice& base, const Remark4Scale& r4) {
+  const toml::node* n = s.node("filter_bandwidth");
+  std::string preset = base.filter_preset;  // empty: the base gave a number
+  if (n) preset = n->is_string() ? "named" : "";
+  const std::string reading = s.choice("filter_reading", base.filter_reading, {"bandwidth", "time_constant"});
+  if (preset.empty()) {
+    o.filter_preset.clear();
+    o.gains.filter_bw = s.number("filter_bandwidth", o.gains.filter_bw, positive());
+    if (s.has("filter_reading"))
+      s.issue("filter_reading", "applies to a named filter_bandwidth (\"simulation\", \"laboratory\", \"table2\"); a number is the bandwidth itself");
+    return;
+  }
+  const bool by_place = preset == kFilterByPlace;
+  if (n) {
+    o.filter_preset = s.choice("filter_bandwidth", "laboratory", {"simulation", "laboratory", "table2"});
+  } else {
+    o.filter_preset = preset;
+    if (by_place) {
+      // The name in force is recorded where a filter runs.
+      const std::string name = o.config.filter == FilterPlace::speed ? "table2" : "laboratory";
+      if (o.config.filter != FilterPlace::none) s.out()["filter_bandwidth"] = name;
+      preset = name;
+    } else {
+      s.out()["filter_bandwidth"] = preset;
+    }
+  }
+  const std::string name = n ? o.filter_preset : preset;
+  o.filter_reading = reading;
+  const double inv_ti = name == "simulation" ? 1.0 / (r4.a3 * r4.psi_sq) : name == "laboratory" ? 0.01 * r4.a3 : 0.01;
+  o.gains.filter_bw = reading == "bandwidth" ? inv_ti : 1.0 / inv_ti;
+  if (n || !by_place || o.config.filter != FilterPlace::none)
+    s.out()["filter_bandwidth_value"] = o.gains.filter_bw;  // what the kernel runs
+}
+
+ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::string& default_label,
+                             const Remark4Scale& r4) {
   ObserverChoice o = base;
   ObserverGains<double>& g = o.gains;
   ObserverConfig& c = o.config;
@@ -615,7 +664,7 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
   c.filter = filter == "none" ? FilterPlace::none : filter == "s_omega" ? FilterPlace::s_omega : FilterPlace::speed;
   if (c.filter == FilterPlace::speed && c.kind == ObserverKind::afo)
     s.issue("filter", "\"speed\" filters the NAFO's algebraic speed; an AFO takes \"none\" or \"s_omega\"");
-  g.filter_bw = s.number("filter_bandwidth", g.filter_bw, positive());
+  read_filter_bandwidth(s, o, base, r4);
   g.hysteresis = s.number("hysteresis", g.hysteresis, nonnegative());
   static const char* method_names[] = {"rk4", "euler", "exact_hold"};
   const std::string method = s.choice("method", method_names[int(c.method)], {"rk4", "euler", "exact_hold"});
@@ -624,10 +673,14 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
       s.choice("inputs", c.inputs == SpeedLawInputs::held ? "held" : "per_stage", {"held", "per_stage"});
   c.inputs = inputs == "held" ? SpeedLawInputs::held : SpeedLawInputs::per_stage;
   read_current_input(s, o, base, false, true);
-  if (c.method == ObserverMethod::exact_hold && o.current_input != ObserverCurrent::held)
-    s.issue(s.has("current_input") ? "current_input" : "method",
-            "method = \"exact_hold\" solves the sample with i[k] held; it takes current_input = \"held\" (got \"" +
-                std::string(kCurrentInputNames[int(o.current_input)]) + "\")");
+  // exact_hold solves the sample with i[k] held: it implies "held" unless told otherwise.
+  if (c.method == ObserverMethod::exact_hold && o.current_input != ObserverCurrent::held) {
+    if (s.has("current_input"))
+      s.issue("current_input", "method = \"exact_hold\" solves the sample with i[k] held; it takes current_input = \"held\" (got \"" +
+                                   std::string(kCurrentInputNames[int(o.current_input)]) + "\")");
+    o.current_input = ObserverCurrent::held;
+    s.out()["current_input"] = "held";
+  }
   if (c.method == ObserverMethod::euler && o.current_input == ObserverCurrent::continuous)
     s.issue(s.has("current_input") ? "current_input" : "method",
             "current_input = \"continuous\" integrates the observer with the plant by RK4; it takes method = \"rk4\"");
@@ -1062,7 +1115,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     base.gains = paper_gains();
     base.reading = "working";
     Section s = top.sub("observer");
-    base = read_observer(s, base, "");
+    const Remark4Scale r4{coefficients(st.machine).a3, st.control.x21_ref};
+    base = read_observer(s, base, "", r4);
     s.finish();
     const toml::node* list = top.node("observers");
     if (!list) {
@@ -1074,7 +1128,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
       for (std::size_t k = 0; k < a->size(); ++k) {
         out.push_back(json::object());
         Section e(cx, (*a)[k].as_table(), "observers[" + std::to_string(k) + "]", out.back());
-        ObserverChoice o = read_observer(e, base, "observer" + std::to_string(k + 1));
+        ObserverChoice o = read_observer(e, base, "observer" + std::to_string(k + 1), r4);
         e.finish();
         for (const ObserverChoice& prev : st.observers)
           if (prev.label == o.label) e.issue("label", "duplicate observer label '" + o.label + "'");

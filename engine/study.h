@@ -66,6 +66,11 @@ struct ObserverChoice {
   double shift_angle = 0;
   // What the observer's step sees of the measured current (kernels/README.md, "The observer step").
   ObserverCurrent current_input = DriveConfig{}.observer_current;
+  // Remark 4's filter bandwidth by name ("simulation", "laboratory",
+  // "table2"; "by_place": not given, chosen by the filter's place; empty: the
+  // number in gains.filter_bw) and what its 1/T_i is read as.
+  std::string filter_preset = "by_place";
+  std::string filter_reading = "bandwidth";
 };
 
 enum class StartKind { operating_point, standstill };

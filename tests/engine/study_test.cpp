@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "engine/samples.h"
 #include "engine/study.h"
 
 namespace {
@@ -73,6 +74,56 @@ TEST(StudyObservers, ShiftAngleSetsTheRotatedSpeedLaw) {
   EXPECT_DOUBLE_EQ(d.gains.gamma, 0.8 * std::sqrt(0.5));
   EXPECT_EQ(st.resolved["observer"]["k_f"], "sign_hat");  // the rule in force is recorded
   EXPECT_EQ(st.resolved["observer"]["gamma"], 0.8);       // the key as given
+}
+
+// Remark 4's two values of 1/T_i by name, from the nominal model's a3 and
+// the flux reference, read as a bandwidth or as a time constant; entries
+// inherit the name; a number stays a number.
+TEST(StudyObservers, FilterBandwidthPresetsFollowRemarkFour) {
+  const Study st = from_text(
+      "[control]\nflux_ref = 0.81\n[observer]\nfilter = \"s_omega\"\nfilter_bandwidth = \"simulation\"\n"
+      "[[observers]]\nlabel = \"a\"\n[[observers]]\nlabel = \"b\"\nfilter_bandwidth = \"laboratory\"\n"
+      "[[observers]]\nlabel = \"c\"\nfilter_reading = \"time_constant\"\n[[observers]]\nlabel = \"d\"\n"
+      "filter_bandwidth = \"laboratory\"\nfilter_reading = \"time_constant\"\n[[observers]]\nlabel = \"e\"\n"
+      "filter_bandwidth = 0.3\n");
+  ASSERT_EQ(st.observers.size(), 5u);
+  const double a3 = imr::coefficients(st.machine).a3;
+  EXPECT_GT(a3, 5.0);
+  EXPECT_LT(a3, 5.6);
+  EXPECT_DOUBLE_EQ(st.observers[0].gains.filter_bw, 1.0 / (a3 * 0.81));
+  EXPECT_DOUBLE_EQ(st.observers[1].gains.filter_bw, 0.01 * a3);
+  EXPECT_DOUBLE_EQ(st.observers[2].gains.filter_bw, 1.0 / (1.0 / (a3 * 0.81)));
+  EXPECT_DOUBLE_EQ(st.observers[3].gains.filter_bw, 1.0 / (0.01 * a3));
+  EXPECT_EQ(st.observers[4].gains.filter_bw, 0.3);
+  EXPECT_EQ(st.resolved["observers"][1]["filter_bandwidth"], "laboratory");
+  EXPECT_DOUBLE_EQ(st.resolved["observers"][1]["filter_bandwidth_value"].get<double>(), 0.01 * a3);
+  EXPECT_EQ(st.resolved["observers"][4]["filter_bandwidth"], 0.3);
+  // Not given: the place chooses, s_omega the laboratory's value, the
+  // NAFO's whole speed Table II's 0.01.
+  const Study p = from_text(
+      "[[observers]]\nfilter = \"s_omega\"\n[[observers]]\nkind = \"nafo\"\nfilter = \"speed\"\n"
+      "[[observers]]\nfilter = \"s_omega\"\nfilter_bandwidth = \"table2\"\nfilter_reading = \"time_constant\"\n");
+  EXPECT_DOUBLE_EQ(p.observers[0].gains.filter_bw, 0.01 * imr::coefficients(p.machine).a3);
+  EXPECT_EQ(p.resolved["observers"][0]["filter_bandwidth"], "laboratory");
+  EXPECT_DOUBLE_EQ(p.observers[1].gains.filter_bw, 0.01);
+  EXPECT_EQ(p.resolved["observers"][1]["filter_bandwidth"], "table2");
+  EXPECT_DOUBLE_EQ(p.observers[2].gains.filter_bw, 100.0);
+}
+
+// current_input: the default is interpolated; entries inherit a choice; an
+// observer that discretizes itself is not given one.
+TEST(StudyObservers, CurrentInputIsInheritedAndDefaultsToInterpolated) {
+  EXPECT_EQ(from_text("").observers[0].current_input, imr::ObserverCurrent::interpolated);
+  const Study st = from_text(
+      "[observer]\ncurrent_input = \"continuous\"\n[[observers]]\nlabel = \"a\"\n[[observers]]\nlabel = \"b\"\n"
+      "current_input = \"error_held\"\n[[observers]]\nlabel = \"c\"\nkind = \"reduced_order\"\n");
+  EXPECT_EQ(st.observers[0].current_input, imr::ObserverCurrent::continuous);
+  EXPECT_EQ(st.observers[1].current_input, imr::ObserverCurrent::error_held);
+  EXPECT_FALSE(st.resolved["observers"][2].contains("current_input"));
+  EXPECT_EQ(imr::engine::block_config(st, st.observers[1]).observer_current, imr::ObserverCurrent::error_held);
+  const Study eh = from_text("[observer]\nmethod = \"exact_hold\"\n");
+  EXPECT_EQ(eh.observers[0].current_input, imr::ObserverCurrent::held);
+  EXPECT_EQ(eh.resolved["observer"]["current_input"], "held");
 }
 
 TEST(StudyOverrides, AreTomlValuesAndRecorded) {

@@ -163,16 +163,17 @@ TEST(Titles, PlantSideErrorsSayThePlantIsOff) {
 }
 
 // Panel titles come from the observer's kind and keys, whatever its label:
-// studies/deadtime_offset.toml's filtered observers are a robust AFO and a
-// NAFO like the unfiltered ones.
+// studies/deadtime_offset.toml's unfiltered observers are a robust AFO and a
+// NAFO like the filtered ones, and the filters' bandwidths tell them apart.
 TEST(Titles, PanelTitlesFollowKindAndKeys) {
   const imr::engine::ManifestFacts f = facts_of(imr::engine::load_study(kStudies + "/deadtime_offset.toml", {}, {}));
   EXPECT_EQ(imr::engine::run_panel_title(f, "afo_classical"), "classical AFO (\\gamma = 0.8)");
-  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust"), "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega})");
-  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust_filt"),
-            "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega}, filter s_\\omega)");
-  EXPECT_EQ(imr::engine::run_panel_title(f, "nafo_filt"),
-            "NAFO (\\gamma = 1, k_c = 6 sgn \\hat{\\omega}, filter s_\\omega)");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust"),
+            "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega}, filter s_\\omega at 1/T_i = 0.0543)");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "nafo"),
+            "NAFO (\\gamma = 1, k_c = 6 sgn \\hat{\\omega}, filter \\hat{\\omega} at 1/T_i = 0.01)");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust_nofilt"), "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega})");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "nafo_nofilt"), "NAFO (\\gamma = 1, k_c = 6 sgn \\hat{\\omega})");
   // The gain designs of studies/baselines.toml and other kinds.
   using imr::engine::manifest_detail::observer_name;
   EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "kubota"}}), "AFO, Kubota");
@@ -200,7 +201,7 @@ TEST(Titles, TraceHeadersNameObserverSampleAndCell) {
   const imr::engine::ManifestFacts f = imr::engine::read_manifest_facts(dir);
   std::filesystem::remove_all(dir);
   EXPECT_EQ(imr::engine::trace_title(f, "afo_robust", "3"),
-            "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega}), sample 3");
+            "robust AFO (\\gamma = 0.8, k_c = 6 sgn \\hat{\\omega}, filter s_\\omega at 1/T_i = 0.0543), sample 3");
   EXPECT_EQ(imr::engine::trace_title(f, "sensored", "nominal"), "sensored drive (speed measured, exact model)");
   EXPECT_EQ(imr::engine::trace_subtitle(f),
             "default \u00b7 \\omega = 0.05, T_L = -0.75 p.u. \u00b7 c_\\alpha = 1, c_\\psi = 0.2 \u00b7 model errors: R_s \u00b110 %, R_r \u00b110 %, "
@@ -294,7 +295,7 @@ TEST(Titles, ObserverImageHeaderFits) {
   namespace plots = imrobust::plots;
   const imr::engine::ManifestFacts facts = facts_of(imr::engine::load_study(kStudies + "/deadtime_offset.toml", {}, {}));
   plots::MapFigure f;
-  f.title = imr::engine::run_panel_title(facts, "afo_robust_filt") +
+  f.title = imr::engine::run_panel_title(facts, "afo_robust") +
             ": mean steady-state speed error (max |\\hat{\\omega} \\minus \\omega| per sample)";
   f.subtitle = imr::engine::run_observer_subtitle(facts);
   f.color_scale = {plots::ColormapKind::cividis, "|\\hat{\\omega} \\minus \\omega| (p.u.)", 0, 1, {}};
