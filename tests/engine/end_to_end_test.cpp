@@ -260,6 +260,37 @@ filter = "s_omega"
   }
 }
 
+// kernels/README.md, "Zero speed": at w = 0 the robust AFO with
+// k_f = sgn(w^) loses the samples whose model Rs is above the plant's (the
+// Rs error picks the estimate's side of the sign rule); (30)'s k_f = w^,
+// which vanishes there, holds them as the classical law does.
+TEST(ZeroSpeed, SignRuleLosesTheSamplesWithTheRsOverestimated) {
+  const fs::path dir = imr::test::scratch_dir();
+  const auto r = run_imrobust({"run", std::string(IMROBUST_STUDIES) + "/zero_speed.toml", "--out", (dir / "o").string(),
+                               "--quiet", "--no-render", "--set", "grid.torque=[-0.55, 0.45]", "--set", "mc.samples=16"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::map<std::string, double> rs;
+  for (const Row& row : read_csv(dir / "o" / "samples.csv")) rs[row.at("sample")] = std::stod(row.at("Rs_ratio"));
+  std::map<std::string, int> lost, runs, lost_above, runs_above;
+  for (const Row& row : read_csv(dir / "o" / "instances.csv")) {
+    const std::string& o = row.at("observer");
+    if (o == "sensored") continue;
+    const bool bad = row.at("outcome") == "diverged" || row.at("outcome") == "oscillating" || row.at("outcome") == "limit";
+    const bool above = rs.at(row.at("sample")) > 1.0;
+    runs[o] += 1, lost[o] += bad;
+    runs_above[o] += above, lost_above[o] += bad && above;
+  }
+  const std::string sh = "kf_sign_hat";
+  EXPECT_GE(lost_above[sh], 3 * runs_above[sh] / 4) << lost_above[sh] << " of " << runs_above[sh];
+  EXPECT_LE(lost[sh] - lost_above[sh], 2) << "of " << runs[sh] - runs_above[sh] << " with Rs below the plant's";
+  EXPECT_LE(lost["kf_omega_hat"], 2);
+  EXPECT_LE(lost["afo_classical"], 2);
+  EXPECT_EQ(lost["kf_sign_hat_hysteresis"], lost["kf_sign_hat"]);
+  // A fixed sign loses every sample on one torque side.
+  EXPECT_GE(lost["kf_plus"], 16);
+  EXPECT_GE(lost["kf_minus"], 16);
+}
+
 TEST(DefaultStudy, ValidatesAndEveryShippedStudyToo) {
   EXPECT_EQ(run_imrobust({"validate", std::string(IMROBUST_STUDIES) + "/default.toml"}).status, 0);
   for (const auto& e : fs::directory_iterator(IMROBUST_STUDIES))
