@@ -31,7 +31,7 @@ namespace fs = std::filesystem;
 
 const std::vector<std::string>& linear_map_columns() {
   static const std::vector<std::string> cols = {
-      "speed",     "torque",        "max_real", "spectral_radius", "class",         "speed_bias",
+      "speed",     "torque",        "max_real", "max_real_tol", "spectral_radius", "class",     "speed_bias",
       "least_damping", "omega_s",   "dc_sign",  "observer",        "omega",         "omega_hat",
       "dc_gain",   "least_damping_freq", "torque_e", "equilibrium", "newton_iterations", "n_eig"};
   return cols;
@@ -143,7 +143,7 @@ std::string map_csv_text(const Study& st, const std::vector<Cell>& cells, const 
       // only an equilibrium has is empty.
       const bool eq = r.equilibrium, spec = r.n_eig > 0;
       s += n(cells[c].speed_given) + "," + n(cells[c].torque) + "," + maybe(spec, r.max_real) + "," +
-           maybe(spec, r.spectral_radius) + "," + linear_class_name(r.cls) + "," + maybe(eq, r.speed_bias) + "," +
+           maybe(eq && std::isfinite(r.tolerance), r.tolerance) + "," + maybe(spec, r.spectral_radius) + "," + linear_class_name(r.cls) + "," + maybe(eq, r.speed_bias) + "," +
            maybe(spec, r.least_damping) + "," + maybe(eq, r.omega_s) + "," + (eq ? std::to_string(r.dc_sign) : "") +
            "," + st.observers[o].label + "," + n(cells[c].omega) + "," + maybe(eq, r.omega_hat) + "," +
            maybe(eq, r.dc_gain) + "," + maybe(spec, r.least_damping_freq) + "," + maybe(eq, r.torque) + "," +
@@ -415,7 +415,7 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
     j["overrides"] = st.overrides;
     j["observers"] = observers;
     j["linear"] = {{"analysis", st.linear.closed_loop ? "closed_loop" : "estimator"},
-                   {"tolerance", st.linear.tolerance},
+                   {"tolerance", st.linear.tolerance > 0 ? nlohmann::json(st.linear.tolerance) : nlohmann::json("accuracy")},
                    {"Ts_pu", st.base_config.Ts},
                    {"classes", counts},
                    {"scope", "nominal drive (model = plant), ideal inverter and sensors in the linearization: dead "

@@ -1277,7 +1277,14 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
   {  // [linear]: imrobust linearize (the analysis, and [linear.sweep] / [[linear.sweep]])
     Section s = top.sub("linear");
     st.linear.closed_loop = s.choice("analysis", "estimator", {"estimator", "closed_loop"}) == "closed_loop";
-    st.linear.tolerance = s.number("tolerance", 1e-3, positive());
+    // "accuracy": each cell's own bound on max_real (kernels/LINEAR.md); a number: that band.
+    if (const toml::node* t = s.node("tolerance"); t && t->is_string()) {
+      s.choice("tolerance", "accuracy", {"accuracy"});
+      st.linear.tolerance = 0;
+    } else if (t)
+      st.linear.tolerance = s.number("tolerance", 0.0, positive());
+    else
+      s.out()["tolerance"] = "accuracy";
     st.linear.monte_carlo = s.boolean("monte_carlo", false);
     if (st.linear.monte_carlo)
       for (int q = int(Quantity::dead_voltage); q < kQuantityCount; ++q)

@@ -102,7 +102,7 @@ struct LinearMismatch {
 };
 struct LinearStudy {
   bool closed_loop = false;  // linear.analysis: "estimator" (default) or "closed_loop"
-  double tolerance = 1e-3;   // classification band on max Re(s), 1/(p.u. time)
+  double tolerance = 0;      // classification band on max Re(s), 1/(p.u. time); 0: each cell's accuracy
   bool monte_carlo = false;  // linear.monte_carlo: every cell also over the [mc] samples of [uncertainty]
   std::vector<LinearSweep> sweeps;
   std::vector<LinearTfPoint> tf;

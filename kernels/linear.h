@@ -58,8 +58,10 @@ struct OperatingPoint {
 struct LinearOptions {
   Analysis analysis = Analysis::estimator;
   // Classification band on max_real = ln(spectral radius)/Ts, in 1/(p.u.
-  // time): 1e-3 is a time constant of 1000 p.u. = 3.2 s.
-  double tol = 1e-3;
+  // time). 0 (default): each cell's own accuracy of max_real
+  // (LinearResult::tolerance, from the dominant eigenvalue's condition
+  // number); > 0: that fixed band for every cell.
+  double tol = 0;
   // A sign rule's argument closer to zero than this (or inside the rule's
   // hysteresis band) puts the equilibrium on the discontinuity.
   double discontinuity_tol = 1e-7;
@@ -375,6 +377,10 @@ struct LinearResult {
   double least_damping = 1;    // min over complex pairs of -Re(s)/|s| (1 if no pair)
   double least_damping_freq = 0;  // |Im(s)| of that pair, rad per p.u. time
   double invariance_residual = 0; // closed loop: |J v - v| for the rotation generator v
+  // The accuracy of max_real, 1/(p.u. time): the band the class uses
+  // (LinearOptions::tol, or the bound below when that is 0).
+  double tolerance = 0;
+  double condition = 0;  // condition number of the dominant eigenvalue(s)
   // Equilibrium.
   double omega = 0;       // true rotor speed
   double omega_hat = 0;   // the estimate the drive uses
@@ -395,11 +401,38 @@ struct LinearResult {
 
 namespace lin_detail {
 
-inline void fill_spectrum(LinearResult& r, const MatX& M, double Ts) {
+// A first-order bound on the error of max_real: the dominant eigenvalue
+// moves by at most its condition number kappa = |x| |y| / |y^H x| times the
+// error of the matrix, which is rounding of the dual-number Jacobian and of
+// the similarity transform (16 n u |M|) plus what the fixed point's own
+// inaccuracy leaves in it (`matrix_error`, relative); max_real =
+// ln(rho)/Ts then moves by kappa |dM| / (rho Ts). A defective dominant
+// eigenvalue (kappa infinite) gives an infinite bound: marginal.
+inline void accuracy_bound(LinearResult& r, const MatX& M, const Eigen::EigenSolver<MatX>& es, double Ts,
+                           double matrix_error) {
+  const int m = int(M.rows());
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  const Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
+  double kappa = std::numeric_limits<double>::infinity();
+  if (lu.isInvertible()) {
+    const Eigen::MatrixXcd W = lu.inverse();  // rows: left eigenvectors, y_k^H x_k = 1
+    kappa = 1;
+    for (int k = 0; k < m; ++k)
+      if (std::abs(es.eigenvalues()[k]) >= r.spectral_radius * (1 - 1e-9))
+        kappa = std::max(kappa, V.col(k).norm() * W.row(k).norm());
+  }
+  const double norm = M.norm();
+  const double dM = norm * (16.0 * m * std::numeric_limits<double>::epsilon() + matrix_error);
+  r.condition = kappa;
+  r.tolerance = r.spectral_radius > 1e-300 ? kappa * dM / (r.spectral_radius * Ts) : std::numeric_limits<double>::infinity();
+  if (!std::isfinite(r.tolerance)) r.tolerance = std::numeric_limits<double>::infinity();
+}
+
+inline void fill_spectrum(LinearResult& r, const MatX& M, double Ts, double matrix_error = 0) {
   const int m = int(M.rows());
   r.n_eig = m;
   if (m == 0) return;
-  Eigen::EigenSolver<MatX> es(M, false);
+  Eigen::EigenSolver<MatX> es(M, true);
   std::array<std::complex<double>, kMaxEig> ev{};
   for (int k = 0; k < m; ++k) ev[k] = es.eigenvalues()[k];
   std::sort(ev.begin(), ev.begin() + m, [](auto a, auto b) { return std::abs(a) > std::abs(b); });
@@ -419,6 +452,7 @@ inline void fill_spectrum(LinearResult& r, const MatX& M, double Ts) {
   }
   r.max_real = r.spectral_radius > 1e-300 ? std::log(r.spectral_radius) / Ts
                                           : -std::numeric_limits<double>::infinity();
+  accuracy_bound(r, M, es, Ts, matrix_error);
 }
 
 }  // namespace lin_detail
@@ -744,7 +778,10 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
 
   const MatX Jz = jac.J.leftCols(c.lay.n);
   const MatX M = analysed_matrix(c, Jz, z, &r.invariance_residual);
-  lin_detail::fill_spectrum(r, M, c.cfg.Ts);
+  // The fixed point's inaccuracy: Newton's residual, and (closed loop) how
+  // far the rotation's generator is from an eigenvector of the Jacobian.
+  lin_detail::fill_spectrum(r, M, c.cfg.Ts, r.residual + r.invariance_residual);
+  if (opt.tol > 0) r.tolerance = opt.tol;
 
   // The adaptation loop's DC gain is of the paper's speed laws (linear_paper.h).
   if (paper) {
@@ -757,9 +794,9 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
   const bool sign_rule = paper && cfg.observer.kf != KfMode::constant && cfg.observer.kf != KfMode::omega_hat;
   if (sign_rule && std::fabs(r.sign_arg) <= std::max(opt.discontinuity_tol, c.spec.p.gains.hysteresis)) {
     r.cls = LinearClass::discontinuity;
-  } else if (r.max_real > opt.tol) {
+  } else if (r.max_real > r.tolerance) {
     r.cls = LinearClass::unstable;
-  } else if (r.max_real < -opt.tol) {
+  } else if (r.max_real < -r.tolerance) {
     r.cls = LinearClass::stable;
   } else {
     r.cls = LinearClass::marginal;

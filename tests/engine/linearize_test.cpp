@@ -206,12 +206,18 @@ k_rs = 0.6
     const double iq = T * Lr / Lm, rate = 2 * k_rs * (Rr / Lr) * (Lr / Lm) * iq * iq;
     const double s = std::stod(row[t.col("max_real")]);
     const std::string where = row[t.col("observer")] + " at " + row[t.col("speed")] + ", " + row[t.col("torque")];
+    // The class is the sign, where it is known to the eigenvalue's accuracy:
+    // at no load the Rs mode sits at +2e-8 to +2e-7 per p.u. time (the
+    // sampled loop's own drift; a doubling time of 100 hours), which the
+    // old fixed band of 1e-3 called marginal.
+    EXPECT_LT(std::stod(row[t.col("max_real_tol")]), 1e-9) << where;
     if (T == 0) {
       EXPECT_LT(std::fabs(s), 1e-6) << where;
+      EXPECT_EQ(row[t.col("class")], s > 0 ? "unstable" : "stable") << where;
     } else {
       EXPECT_NEAR(s, -rate, 0.1 * rate) << where;
+      EXPECT_EQ(row[t.col("class")], "stable") << where;
     }
-    EXPECT_EQ(row[t.col("class")], rate < 1e-3 ? "marginal" : "stable") << where;
   }
 }
 

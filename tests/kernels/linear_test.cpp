@@ -376,6 +376,62 @@ TEST(LinearClasses, DiscontinuityAndLimits) {
   EXPECT_EQ(linearize(sr.spec, sr.cfg, {1.6, 0.5}).cls, LinearClass::out_of_range);  // beyond the voltage circle
 }
 
+// The class band is each cell's own accuracy of max_real: the dominant
+// eigenvalue's condition number times the matrix's rounding. A normal
+// matrix's bound is rounding-sized; a Jordan block's is infinite (its
+// eigenvalue moves by the square root of a perturbation); a kernel cell's
+// is far inside the old fixed band of 1e-3.
+TEST(LinearClasses, ToleranceIsTheEigenvaluesAccuracy) {
+  const double Ts = DriveConfig{}.Ts;
+  MatX d = MatX::Zero(2, 2);
+  d(0, 0) = 0.99, d(1, 1) = 0.5;
+  LinearResult a;
+  lin_detail::fill_spectrum(a, d, Ts);
+  EXPECT_NEAR(a.condition, 1.0, 1e-12);
+  EXPECT_LT(a.tolerance, 1e-12);  // 16 n u |M| / (rho Ts) = 1.7e-13
+  MatX jb = d;
+  jb(1, 1) = 0.99, jb(0, 1) = 1;
+  LinearResult b;
+  lin_detail::fill_spectrum(b, jb, Ts);
+  EXPECT_GT(b.tolerance, 1e-6);
+  const Variant c = classical_afo();
+  for (const OperatingPoint op : {OperatingPoint{0.5, 0.5}, OperatingPoint{0.05, -0.75}, OperatingPoint{-0.3, 0.2}}) {
+    const LinearResult r = linearize(c.spec, c.cfg, op);
+    EXPECT_GT(r.tolerance, 0);
+    EXPECT_LT(r.tolerance, 1e-8) << op.speed << ", " << op.torque;
+  }
+  // A fixed band, when asked for, is used as it is.
+  LinearOptions o;
+  o.tol = 0.05;
+  const LinearResult f = linearize(c.spec, c.cfg, {0.05, -0.75}, o);
+  EXPECT_EQ(f.tolerance, 0.05);
+  EXPECT_EQ(f.cls, LinearClass::marginal);  // max_real +0.0143
+  EXPECT_EQ(linearize(c.spec, c.cfg, {0.05, -0.75}).cls, LinearClass::unstable);
+}
+
+// The paper's Fig. 7 (omega = 0.03, T = -0.8, estimator, k_f = 1): the AFO
+// is unstable for small k_c and stable for large, the paper putting the
+// change at k_c = 0.5. Here max Re(s) crosses zero at k_c = 1.48 (bisection;
+// +0.0049 at 0, +0.0021 at 0.5): studies/fig7.toml does not reproduce the
+// paper's 0.5. The NAFO is stable at every k_c, as the paper says.
+TEST(LinearPaperFigures, FigureSevenCrossingIsNearOnePointFive) {
+  auto max_real_at = [](bool is_nafo, double kc) {
+    Variant v = is_nafo ? nafo() : robust_afo(KfMode::constant);
+    v.spec.p.gains.k_c = kc;
+    return linearize(v.spec, v.cfg, {0.03, -0.8}).max_real;
+  };
+  EXPECT_GT(max_real_at(false, 0.5), 0.002);
+  double lo = 0.5, hi = 3.0;
+  ASSERT_LT(max_real_at(false, hi), 0);
+  for (int k = 0; k < 30; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (max_real_at(false, mid) > 0 ? lo : hi) = mid;
+  }
+  EXPECT_GT(lo, 1.4);
+  EXPECT_LT(lo, 1.55);
+  for (double kc : {0.0, 0.5, 1.0, 2.0, 5.0}) EXPECT_LT(max_real_at(true, kc), 0) << kc;
+}
+
 // Mirror symmetry: with k_f = sgn(omega_ref) the map is symmetric under
 // (omega, T) -> (-omega, -T); with a constant k_f it is not.
 TEST(LinearClasses, MirrorSymmetry) {
