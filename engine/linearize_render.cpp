@@ -232,7 +232,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
     const CsvTable t = read_csv_table(dir / "spectra.csv");
     const int cw = t.column("sweep"), co = t.column("observer"), cp = t.column("param"), cv = t.column("value"),
               cr = t.column("re_s"), ci = t.column("im_s"), csp = t.column("speed"), ctq = t.column("torque"),
-              cmr = t.column("max_real");
+              cmr = t.column("max_real"), ccl = t.column("class");
     // (sweep, observer) in file order.
     std::vector<std::pair<std::string, std::string>> keys;
     std::map<std::pair<std::string, std::string>, std::vector<const std::vector<std::string>*>> rows;
@@ -246,7 +246,13 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
       const std::string param = (*rs.front())[cp];
       plots::SpectrumSeries s;
       double vmin = 1e300, vmax = -1e300;
+      int missing = 0;
       for (const auto* r : rs) {
+        // A point without an equilibrium has the warm start's spectrum in the CSV: not drawn.
+        if ((*r)[ccl] == "no_equilibrium" || (*r)[ccl] == "out_of_range") {
+          ++missing;
+          continue;
+        }
         s.real.push_back(cell_number(*r, cr));
         s.imag.push_back(cell_number(*r, ci));
         s.parameter.push_back(cell_number(*r, cv));
@@ -255,6 +261,8 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
       std::string where;
       if (param != "speed") where += "\\omega_r = " + (*rs.front())[csp] + ", ";
       if (param != "torque") where += "T_L = " + (*rs.front())[ctq] + " p.u., ";
+      if (missing) where += std::to_string(missing) + " eigenvalues of points without an equilibrium left out, ";
+      if (s.parameter.empty()) vmin = 0, vmax = 1;
       const auto fig = [&](bool zoom) {
         plots::SpectrumFigure f;
         f.title = observer_title(k.second) + ": spectrum along " + param_label(param);
@@ -366,10 +374,12 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
         }
         const std::size_t c = curve[p];
         const double x = cell_number(*r, cr);
-        missing += (*r)[ce] != "1";
+        const bool eq = (*r)[ce] == "1";
+        missing += !eq;
         bias.curves[c].time.push_back(x), growth.curves[c].time.push_back(x);
         bias.curves[c].values.push_back(cell_number(*r, cb));
-        growth.curves[c].values.push_back(cell_number(*r, cm));
+        // Without an equilibrium the CSV's max_real is the warm start's: no value here.
+        growth.curves[c].values.push_back(eq ? cell_number(*r, cm) : std::numeric_limits<double>::quiet_NaN());
       }
       f.subtitle = escaped_markup(facts.study) + " · \\omega_r = " + first[cs] + ", T_L = " + first[ctq] + " p.u. · " +
                    analysis + (missing ? " · gaps: no equilibrium (" + std::to_string(missing) + " points)" : "");
