@@ -1,6 +1,6 @@
-// The map figures of imrobust linearize, built from a result directory's
-// linear_map.csv and manifest.json without drawing them, so that their
-// titles and layout can be checked (tests/engine/linear_figures_test.cpp).
+// The map and mismatch figures of imrobust linearize, built from a result
+// directory's CSVs and manifest.json without drawing them, so that their
+// titles, layout and values can be checked (tests/engine/linear_figures_test.cpp).
 #pragma once
 
 #include <filesystem>
@@ -19,5 +19,12 @@ struct LinearFigure {
 
 // Empty without linear_map.csv (or with fewer than two speeds or torques).
 std::vector<LinearFigure> linear_map_figures(const std::filesystem::path& dir);
+
+// estimation_error_MISMATCH_LABEL.png of each [linear.mismatch]; empty without estimation_error.csv.
+struct LinearTraceFigure {
+  std::string file;
+  imrobust::plots::TraceFigure figure;
+};
+std::vector<LinearTraceFigure> estimation_error_figures(const std::filesystem::path& dir);
 
 }  // namespace imr::engine

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <set>
 #include <string>
@@ -72,6 +73,55 @@ TEST(BaselinesLinearFigures, ThirteenPanelsTitledApartInRowsOfFiveWithoutOverlap
             << file << ": " << labels[i].text << " / " << labels[j].text;
     }
   }
+}
+
+}  // namespace
+
+namespace {
+
+// [linear.mismatch] at the regenerating point, closed loop: model Rs below
+// 0.95 of the plant's leaves no equilibrium, and the CSV's max_real there
+// is the warm start's. The figure draws neither the bias nor max Re(s) at
+// those ratios (a gap), and everything elsewhere.
+TEST(LinearFigures, MismatchFigureLeavesAGapWhereThereIsNoEquilibrium) {
+  const fs::path dir = scratch_dir();
+  imr::test::write_file(dir / "study.toml", R"(
+[study]
+name = "mismatch_gaps"
+[grid]
+speed = [0.05]
+torque = [-0.75]
+[linear]
+analysis = "closed_loop"
+[linear.mismatch]
+speed = 0.05
+torque = -0.75
+params = ["Rs_ratio"]
+values = { from = 0.5, to = 1.5, steps = 21 }
+[[observers]]
+label = "afo_robust"
+k_c = 6.0
+k_f = "sign_hat"
+filter = "s_omega"
+)");
+  const auto r = run_imrobust({"linearize", (dir / "study.toml").string(), "--out", (dir / "o").string(), "--quiet"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto figs = imr::engine::estimation_error_figures(dir / "o");
+  ASSERT_EQ(figs.size(), 1u);
+  ASSERT_EQ(figs[0].figure.panels.size(), 2u);
+  const auto& bias = figs[0].figure.panels[0].curves.at(0);
+  const auto& growth = figs[0].figure.panels[1].curves.at(0);
+  ASSERT_EQ(growth.values.size(), 21u);
+  int gaps = 0;
+  for (std::size_t k = 0; k < growth.values.size(); ++k) {
+    const bool none = !std::isfinite(growth.values[k]);
+    EXPECT_EQ(none, !std::isfinite(bias.values[k])) << "ratio " << growth.time[k];
+    gaps += none;
+    if (growth.time[k] >= 0.95) EXPECT_FALSE(none) << "ratio " << growth.time[k];
+  }
+  EXPECT_GE(gaps, 5);
+  EXPECT_NE(figs[0].figure.subtitle.find("gaps: no equilibrium (" + std::to_string(gaps) + " points)"), std::string::npos)
+      << figs[0].figure.subtitle;
 }
 
 }  // namespace
