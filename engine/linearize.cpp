@@ -52,7 +52,7 @@ const std::vector<std::string>& adaptation_tf_columns() {
 const std::vector<std::string>& estimation_error_columns() {
   static const std::vector<std::string> cols = {"mismatch", "observer", "param", "ratio", "speed", "torque",
                                                 "class", "equilibrium", "speed_bias", "omega_hat", "max_real",
-                                                "dc_sign"};
+                                                "dc_sign", "analysis"};
   return cols;
 }
 
@@ -194,7 +194,7 @@ std::string mismatch_csv_text(const Study& st, const std::vector<MismatchTask>& 
          m.params[tasks[t].param] + "," + n(tasks[t].ratio) + "," + n(m.speed) + "," + n(m.torque) + "," +
          linear_class_name(r.cls) + "," + (eq ? "1" : "0") + "," + maybe(eq, r.speed_bias) + "," +
          maybe(eq, r.omega_hat) + "," + maybe(r.n_eig > 0, r.max_real) + "," + (eq ? std::to_string(r.dc_sign) : "") +
-         "\n";
+         "," + (m.closed_loop ? "closed_loop" : "estimator") + "\n";
   }
   return s;
 }
@@ -311,7 +311,9 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
           const std::string& p = m.params[mm_tasks[t].param];
           (p == "Rs_ratio" ? e.Rs : p == "Rr_ratio" ? e.Rr : p == "Lm_ratio" ? e.Lm : e.Lsigma) = mm_tasks[t].ratio;
           apply_model_error(s, e);
-          results[k] = linearize(s, cfgs[o], {m.speed, m.torque}, opt);
+          LinearOptions mo = opt;
+          mo.analysis = m.closed_loop ? Analysis::closed_loop : Analysis::estimator;
+          results[k] = linearize(s, cfgs[o], {m.speed, m.torque}, mo);
         }
         done[k] = 1;
         finished.fetch_add(1, std::memory_order_relaxed);

@@ -1341,6 +1341,9 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
       LinearMismatch m;
       m.speed = e.number("speed", 0, between(-2, 2));
       m.torque = e.number("torque", 0, between(-2, 2));
+      // The closed loop by default: the estimator analysis keeps an
+      // equilibrium where the sensorless drive has none (kernels/LINEAR.md).
+      m.closed_loop = e.choice("analysis", "closed_loop", {"estimator", "closed_loop"}) == "closed_loop";
       m.params = {"Rs_ratio", "Rr_ratio", "Lm_ratio", "Lsigma_ratio"};
       if (const toml::node* pn = e.node("params")) {
         m.params.clear();

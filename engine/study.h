@@ -96,6 +96,7 @@ struct LinearTfPoint {
 // [[linear.mismatch]]: the equilibrium's speed error along each model/plant ratio.
 struct LinearMismatch {
   double speed = 0, torque = 0;
+  bool closed_loop = true;          // analysis: "closed_loop" (default: it predicts the sensorless drive) or "estimator"
   std::vector<std::string> params;  // SweepParam ratio names
   std::vector<double> values;       // the ratios
   std::string observer;

@@ -599,7 +599,7 @@ inline double equilibrium_omega_hat(const CellMap& c, const VecX& z, DriveState<
       // full-order state's current, flux and speed.
       const Vec2<double> i_meas =
           measure_current<double, false>(c.spec.p.sensors, b.x.plant.i, b.noise_key, 0);
-      ObserverInputs<double> in{i_meas, {0, 0}, b.x.ctrl.u_prev, c.op.speed, c.cfg.Ts};
+      ObserverInputs<double> in{i_meas, {0, 0}, b.x.ctrl.u_prev, c.op.speed, c.cfg.Ts, {0, 0}};
       auto o = b.x.obs;
       const Estimate<double> e = O::template sample<double>(c.cfg, b.p.model, b.p.gains, o, in);
       x.obs = {};

@@ -221,6 +221,99 @@ k_rs = 0.6
   }
 }
 
+// [linear.mismatch] defaults to the closed loop because that is what
+// predicts the sensorless drive: at (0.05, -0.75) the robust AFO (Remark 4's
+// filter) has a stable closed-loop equilibrium for model Rs ratios of 0.95
+// and up, none below, and Monte Carlo on the same ratios (one sample each,
+// Rs as a list) holds 0.95-1.25 and loses everything below. Above 1.25 the
+// drive settles where the linearization says (its speed error is the
+// equilibrium's bias) but its flux estimate is off by more than the lost
+// threshold, so the outcome class calls it lost. The estimator analysis
+// keeps an equilibrium further down.
+TEST(Linearize, MismatchClosedLoopAgreesWithMonteCarloOnTheRsRange) {
+  const fs::path dir = scratch_dir();
+  const std::string observer = R"(
+[[observers]]
+label = "afo_robust"
+k_c = 6.0
+k_f = "sign_hat"
+filter = "s_omega"
+)";
+  std::string ratios;
+  std::vector<double> rs;
+  for (int k = 0; k <= 20; ++k) {
+    rs.push_back(0.5 + 0.05 * k);
+    ratios += (k ? ", " : "") + std::to_string(rs.back());
+  }
+  write_file(dir / "lin.toml", std::string(R"(
+[study]
+name = "mm_lin"
+[grid]
+speed = [0.05]
+torque = [-0.75]
+[[linear.mismatch]]
+speed = 0.05
+torque = -0.75
+params = ["Rs_ratio"]
+values = [)") + ratios + R"(]
+[[linear.mismatch]]
+speed = 0.05
+torque = -0.75
+params = ["Rs_ratio"]
+analysis = "estimator"
+values = [)" + ratios + "]\n" + observer);
+  write_file(dir / "mc.toml", std::string(R"(
+[study]
+name = "mm_mc"
+[grid]
+speed = [0.05]
+torque = [-0.75]
+[mc]
+samples = 21
+[uncertainty]
+Rs = { list = [)") + ratios + "] }\n" + observer);
+  ASSERT_EQ(run_imrobust({"linearize", (dir / "lin.toml").string(), "--out", (dir / "l").string(), "--quiet",
+                          "--no-render"}).status, 0);
+  ASSERT_EQ(run_imrobust({"run", (dir / "mc.toml").string(), "--out", (dir / "m").string(), "--quiet",
+                          "--no-render"}).status, 0);
+  const Rows e = parse_csv(read_file(dir / "l" / "estimation_error.csv"));
+  std::map<int, bool> closed, estimator, simulated;
+  for (const auto& row : e.rows) {
+    const int k = int(std::lround((std::stod(row[e.col("ratio")]) - 0.5) / 0.05));
+    const bool holds = row[e.col("equilibrium")] == "1" && row[e.col("class")] == "stable";
+    (row[e.col("analysis")] == "closed_loop" ? closed : estimator)[k] = holds;
+  }
+  const Rows m = parse_csv(read_file(dir / "m" / "instances.csv"));
+  std::map<int, double> settled_error;
+  for (const auto& row : m.rows)
+    if (row[m.col("observer")] == "afo_robust") {
+      const std::string o = row[m.col("outcome")];
+      const int k = std::stoi(row[m.col("sample")]);
+      simulated[k] = o == "converged" || o == "biased";
+      settled_error[k] = std::stod(row[m.col("speed_err_mean")]);
+    }
+  std::map<int, double> bias;
+  for (const auto& row : e.rows)
+    if (row[e.col("analysis")] == "closed_loop" && row[e.col("equilibrium")] == "1")
+      bias[int(std::lround((std::stod(row[e.col("ratio")]) - 0.5) / 0.05))] = std::stod(row[e.col("speed_bias")]);
+  ASSERT_EQ(closed.size(), 21u);
+  ASSERT_EQ(simulated.size(), 21u);
+  int closed_holds = 0, estimator_holds = 0;
+  for (int k = 0; k <= 20; ++k) {
+    closed_holds += closed[k], estimator_holds += estimator[k];
+    if (k <= 15) {  // braced: EXPECT_* is an if/else inside (-Wdangling-else)
+      EXPECT_EQ(closed[k], simulated[k]) << "Rs ratio " << 0.5 + 0.05 * k;
+    }
+    if (closed[k] && k != 10) {  // at the exact model both are O(1e-6)
+      EXPECT_NEAR(settled_error[k], bias[k], 2e-4) << "Rs ratio " << 0.5 + 0.05 * k;
+    }
+  }
+  EXPECT_FALSE(closed[8]);
+  EXPECT_TRUE(closed[9]);
+  EXPECT_TRUE(closed[20]);
+  EXPECT_GT(estimator_holds, closed_holds + 3) << "the estimator analysis holds ratios the drive does not";
+}
+
 TEST(Linearize, FilesAreByteIdenticalForOneAndTwoThreads) {
   const fs::path dir = scratch_dir();
   write_file(dir / "study.toml", std::string(kMapStudy) + R"(

@@ -31,7 +31,7 @@ TEST(Mras, SteadyStateIsAnEquilibriumOfItsRightHandSide) {
       for (double t : {0.75, -0.75, 0.0}) {
         const SteadyState<double> ss = steady_state(m, w, t, 1.0);
         O::State<double> x = O::start(mc, p, {ss.i, ss.psi, w, 0, 0});
-        const ObserverInputs<double> in{ss.i, ss.u, ss.u, w, p.kp};
+        const ObserverInputs<double> in{ss.i, ss.u, ss.u, w, p.kp, {0, 0}};
         const Estimate<double> e = O::sample<double>(DriveConfig{}, mc, p, x, in);
         const std::string at = std::to_string(w) + ", " + std::to_string(t) + ", omega_c " + std::to_string(wc);
         EXPECT_NEAR(e.omega, w, 1e-14) << at;

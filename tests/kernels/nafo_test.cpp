@@ -50,7 +50,9 @@ TEST(Nafo, SharesTheLeakyAfosEquilibriumAndItsBias) {
       EXPECT_GT(std::fabs(n.speed_bias), 10 * std::fabs(c.speed_bias)) << w << ", " << T;
       EXPECT_GT(std::fabs(n.speed_bias), last) << "the bias grows with the speed: " << w << ", " << T;
       last = std::fabs(n.speed_bias);
-      if (w == 1.0) EXPECT_NEAR(n.speed_bias, -0.032, 0.0015) << T;
+      if (w == 1.0) {  // braced: EXPECT_* is an if/else inside (-Wdangling-else)
+        EXPECT_NEAR(n.speed_bias, -0.032, 0.0015) << T;
+      }
     }
   }
 }

@@ -72,7 +72,7 @@ struct OpenLoop {
   }
   void step(long k) {
     const L zero = splat<L>(0.0), hl = splat<L>(h);
-    ObserverInputs<L> in{plant.i + i_offset, {zero, zero}, voltage(k - 1), zero, hl};
+    ObserverInputs<L> in{plant.i + i_offset, {zero, zero}, voltage(k - 1), zero, hl, {zero, zero}};
     sampled = plant;
     est = O::template sample<L>(cfg, mc, p, x, in);
     in.u = voltage(k);

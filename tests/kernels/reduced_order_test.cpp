@@ -47,7 +47,7 @@ ReducedOrderRsObserver::State<double> on_steady_state(const SteadyState<double>&
   const double phi = ss.omega_s * Ts, sinc = phi == 0 ? 1 : std::sin(0.5 * phi) / (0.5 * phi);
   // What the previous sample held: the mean of the steady-state voltage over it.
   x.u_prev = testing::rotated(sinc * ss.u, -0.5 * phi);
-  const ObserverInputs<double> in{ss.i, {0, 0}, {0, 0}, ss.omega, Ts};
+  const ObserverInputs<double> in{ss.i, {0, 0}, {0, 0}, ss.omega, Ts, {0, 0}};
   e = O::sample<double>(DriveConfig{}, mc, p, x, in);
   return x;
 }
@@ -68,7 +68,7 @@ TEST(ReducedOrder, SteadyStateIsAnEquilibriumOfItsRightHandSide) {
       // Over the coming sample: the mean voltage; the state advances along
       // the rotating steady state, w[k+1] = w[k] e^{j omega_s Ts}.
       const double phi = ss.omega_s * Ts, sinc = phi == 0 ? 1 : std::sin(0.5 * phi) / (0.5 * phi);
-      const ObserverInputs<double> in{ss.i, testing::rotated(sinc * ss.u, 0.5 * phi), {0, 0}, ss.omega, Ts};
+      const ObserverInputs<double> in{ss.i, testing::rotated(sinc * ss.u, 0.5 * phi), {0, 0}, ss.omega, Ts, {0, 0}};
       const O::State<double> d = O::rhs<double>(DriveConfig{}, mc, p, x, in, e);
       const Vec2<double> along = (1 / Ts) * (testing::rotated(x.w, phi) - x.w);
       const std::string at = "Ts " + std::to_string(Ts) + " at " + std::to_string(pt.omega) + ", " + std::to_string(pt.torque);
@@ -94,7 +94,7 @@ TEST(ReducedOrder, LinearizedEstimatorHasTheDesignedPoles) {
     // The continuous voltage model on the steady state, held exactly.
     O::State<double> x0{ss.psi + p.c_l * ss.i, pt.omega, m.Rs, ss.i, ss.u,
                         p.k_v * (ss.u - m.Rs * ss.i) - p.c_l * (ss.omega_s * j(ss.i)), ss.i};
-    const ObserverInputs<double> in{ss.i, ss.u, ss.u, pt.omega, p.h};
+    const ObserverInputs<double> in{ss.i, ss.u, ss.u, pt.omega, p.h, {0, 0}};
     auto f = [&](const Eigen::Vector3d& z) {
       O::State<double> x = x0;
       x.w = x0.w + Vec2<double>{z[0], z[1]};
