@@ -254,7 +254,7 @@ std::vector<LinearTraceFigure> estimation_error_figures(const fs::path& dir) {
         }
         const std::size_t c = curve[p];
         const double x = cell_number(*r, cr);
-        const bool eq = (*r)[ce] == "1";
+        const bool eq = ce >= 0 && std::size_t(ce) < r->size() && (*r)[std::size_t(ce)] == "1";
         missing += !eq;
         bias.curves[c].time.push_back(x), growth.curves[c].time.push_back(x);
         bias.curves[c].values.push_back(cell_number(*r, cb));
@@ -262,8 +262,9 @@ std::vector<LinearTraceFigure> estimation_error_figures(const fs::path& dir) {
         growth.curves[c].values.push_back(eq ? cell_number(*r, cm) : std::numeric_limits<double>::quiet_NaN());
       }
       // The mismatch's own analysis (its key, closed loop by default).
-      const std::string own = ca >= 0 ? (first[ca] == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)")
-                                      : analysis;
+      const std::string own = ca >= 0 && std::size_t(ca) < first.size()
+                                  ? (first[std::size_t(ca)] == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)")
+                                  : analysis;
       f.subtitle = escaped_markup(facts.study) + " · \\omega_r = " + first[cs] + ", T_L = " + first[ctq] + " p.u. · " +
                    own + (missing ? " · gaps: no equilibrium (" + std::to_string(missing) + " points)" : "");
       f.time_axis.label = "model / plant ratio";
@@ -311,7 +312,8 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
       int missing = 0;
       for (const auto* r : rs) {
         // A point without an equilibrium has the warm start's spectrum in the CSV: not drawn.
-        if ((*r)[ccl] == "no_equilibrium" || (*r)[ccl] == "out_of_range") {
+        const std::string cls = ccl >= 0 && std::size_t(ccl) < r->size() ? (*r)[std::size_t(ccl)] : "";
+        if (cls == "no_equilibrium" || cls == "out_of_range") {
           ++missing;
           continue;
         }
