@@ -78,6 +78,25 @@ void add_overlays(plots::MapPanel& panel, const ManifestFacts& o, const std::vec
                   {plots::colors::black, 2.0, plots::Dash::dashed, plots::colors::white.with_alpha(0.8f)});
 }
 
+// A table's rows grouped by the values of two columns, the groups in file
+// order (a column the table lacks reads as empty).
+struct RowGroups {
+  std::vector<std::pair<std::string, std::string>> keys;
+  std::map<std::pair<std::string, std::string>, std::vector<const std::vector<std::string>*>> rows;
+};
+RowGroups group_rows(const CsvTable& t, int a, int b) {
+  const auto at = [](const std::vector<std::string>& row, int c) {
+    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
+  };
+  RowGroups g;
+  for (const auto& row : t.rows) {
+    const auto key = std::make_pair(at(row, a), at(row, b));
+    if (!g.rows.count(key)) g.keys.push_back(key);
+    g.rows[key].push_back(&row);
+  }
+  return g;
+}
+
 std::string analysis_text(const ManifestFacts& facts) {
   return facts.analysis == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)";
 }
@@ -225,13 +244,7 @@ std::vector<LinearTraceFigure> estimation_error_figures(const fs::path& dir) {
     const int ck = t.column("mismatch"), co = t.column("observer"), cp = t.column("param"), cr = t.column("ratio"),
               cb = t.column("speed_bias"), cm = t.column("max_real"), cs = t.column("speed"), ctq = t.column("torque"),
               ce = t.column("equilibrium"), ca = t.column("analysis");
-    std::vector<std::pair<std::string, std::string>> keys;
-    std::map<std::pair<std::string, std::string>, std::vector<const std::vector<std::string>*>> rows;
-    for (const auto& row : t.rows) {
-      const auto key = std::make_pair(row[ck], row[co]);
-      if (!rows.count(key)) keys.push_back(key);
-      rows[key].push_back(&row);
-    }
+    auto [keys, rows] = group_rows(t, ck, co);
     static const std::map<std::string, std::string> names = {
         {"Rs_ratio", "R_s"}, {"Rr_ratio", "R_r"}, {"Lm_ratio", "L_m"}, {"Lsigma_ratio", "L_{\\sigma s}, L_{\\sigma r}"}};
     for (const auto& key : keys) {
@@ -296,14 +309,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
     const int cw = t.column("sweep"), co = t.column("observer"), cp = t.column("param"), cv = t.column("value"),
               cr = t.column("re_s"), ci = t.column("im_s"), csp = t.column("speed"), ctq = t.column("torque"),
               cmr = t.column("max_real"), ccl = t.column("class");
-    // (sweep, observer) in file order.
-    std::vector<std::pair<std::string, std::string>> keys;
-    std::map<std::pair<std::string, std::string>, std::vector<const std::vector<std::string>*>> rows;
-    for (const auto& row : t.rows) {
-      const auto k = std::make_pair(row[cw], row[co]);
-      if (!rows.count(k)) keys.push_back(k);
-      rows[k].push_back(&row);
-    }
+    auto [keys, rows] = group_rows(t, cw, co);  // (sweep, observer) in file order
     for (const auto& k : keys) {
       const auto& rs = rows[k];
       const std::string param = (*rs.front())[cp];
