@@ -239,51 +239,49 @@ std::vector<LinearTraceFigure> estimation_error_figures(const fs::path& dir) {
   if (!fs::exists(dir / "estimation_error.csv")) return figures;
   const ManifestFacts facts = read_manifest_facts(dir);
   const std::string analysis = analysis_text(facts);
-  {
-    const CsvTable t = read_csv_table(dir / "estimation_error.csv");
-    const int ck = t.column("mismatch"), co = t.column("observer"), cp = t.column("param"), cr = t.column("ratio"),
-              cb = t.column("speed_bias"), cm = t.column("max_real"), cs = t.column("speed"), ctq = t.column("torque"),
-              ce = t.column("equilibrium"), ca = t.column("analysis");
-    auto [keys, rows] = group_rows(t, ck, co);
-    static const std::map<std::string, std::string> names = {
-        {"Rs_ratio", "R_s"}, {"Rr_ratio", "R_r"}, {"Lm_ratio", "L_m"}, {"Lsigma_ratio", "L_{\\sigma s}, L_{\\sigma r}"}};
-    for (const auto& key : keys) {
-      plots::TraceFigure f;
-      const auto& first = *rows[key].front();
-      int missing = 0;
-      f.title = observer_title(key.second) + ": steady-state speed error under a model error";
-      plots::TracePanel bias, growth;
-      bias.y_axis.label = "\\hat{\\omega} - \\omega (p.u.)";
-      growth.y_axis.label = "max Re(s) (1/p.u. time)";
-      std::map<std::string, std::size_t> curve;
-      for (const auto* r : rows[key]) {
-        const std::string p = (*r)[cp];
-        if (!curve.count(p)) {
-          curve[p] = bias.curves.size();
-          const auto it = names.find(p);
-          const std::string nm = it == names.end() ? p : it->second;
-          bias.curves.push_back({nm, {}, {}, {}, 1.8, plots::Dash::solid});
-          growth.curves.push_back({nm, {}, {}, {}, 1.8, plots::Dash::solid});
-        }
-        const std::size_t c = curve[p];
-        const double x = cell_number(*r, cr);
-        const bool eq = ce >= 0 && std::size_t(ce) < r->size() && (*r)[std::size_t(ce)] == "1";
-        missing += !eq;
-        bias.curves[c].time.push_back(x), growth.curves[c].time.push_back(x);
-        bias.curves[c].values.push_back(cell_number(*r, cb));
-        // Without an equilibrium the CSV's max_real is the warm start's: no value here.
-        growth.curves[c].values.push_back(eq ? cell_number(*r, cm) : std::numeric_limits<double>::quiet_NaN());
+  const CsvTable t = read_csv_table(dir / "estimation_error.csv");
+  const int ck = t.column("mismatch"), co = t.column("observer"), cp = t.column("param"), cr = t.column("ratio"),
+            cb = t.column("speed_bias"), cm = t.column("max_real"), cs = t.column("speed"), ctq = t.column("torque"),
+            ce = t.column("equilibrium"), ca = t.column("analysis");
+  auto [keys, rows] = group_rows(t, ck, co);
+  static const std::map<std::string, std::string> names = {
+      {"Rs_ratio", "R_s"}, {"Rr_ratio", "R_r"}, {"Lm_ratio", "L_m"}, {"Lsigma_ratio", "L_{\\sigma s}, L_{\\sigma r}"}};
+  for (const auto& key : keys) {
+    plots::TraceFigure f;
+    const auto& first = *rows[key].front();
+    int missing = 0;
+    f.title = observer_title(key.second) + ": steady-state speed error under a model error";
+    plots::TracePanel bias, growth;
+    bias.y_axis.label = "\\hat{\\omega} - \\omega (p.u.)";
+    growth.y_axis.label = "max Re(s) (1/p.u. time)";
+    std::map<std::string, std::size_t> curve;
+    for (const auto* r : rows[key]) {
+      const std::string p = (*r)[cp];
+      if (!curve.count(p)) {
+        curve[p] = bias.curves.size();
+        const auto it = names.find(p);
+        const std::string nm = it == names.end() ? p : it->second;
+        bias.curves.push_back({nm, {}, {}, {}, 1.8, plots::Dash::solid});
+        growth.curves.push_back({nm, {}, {}, {}, 1.8, plots::Dash::solid});
       }
-      // The mismatch's own analysis (its key, closed loop by default).
-      const std::string own = ca >= 0 && std::size_t(ca) < first.size()
-                                  ? (first[std::size_t(ca)] == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)")
-                                  : analysis;
-      f.subtitle = escaped_markup(facts.study) + " · \\omega_r = " + first[cs] + ", T_L = " + first[ctq] + " p.u. · " +
-                   own + (missing ? " · gaps: no equilibrium (" + std::to_string(missing) + " points)" : "");
-      f.time_axis.label = "model / plant ratio";
-      f.panels = {bias, growth};
-      figures.push_back({"estimation_error_" + key.first + "_" + key.second + ".png", std::move(f)});
+      const std::size_t c = curve[p];
+      const double x = cell_number(*r, cr);
+      const bool eq = ce >= 0 && std::size_t(ce) < r->size() && (*r)[std::size_t(ce)] == "1";
+      missing += !eq;
+      bias.curves[c].time.push_back(x), growth.curves[c].time.push_back(x);
+      bias.curves[c].values.push_back(cell_number(*r, cb));
+      // Without an equilibrium the CSV's max_real is the warm start's: no value here.
+      growth.curves[c].values.push_back(eq ? cell_number(*r, cm) : std::numeric_limits<double>::quiet_NaN());
     }
+    // The mismatch's own analysis (its key, closed loop by default).
+    const std::string own = ca >= 0 && std::size_t(ca) < first.size()
+                                ? (first[std::size_t(ca)] == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)")
+                                : analysis;
+    f.subtitle = escaped_markup(facts.study) + " · \\omega_r = " + first[cs] + ", T_L = " + first[ctq] + " p.u. · " +
+                 own + (missing ? " · gaps: no equilibrium (" + std::to_string(missing) + " points)" : "");
+    f.time_axis.label = "model / plant ratio";
+    f.panels = {bias, growth};
+    figures.push_back({"estimation_error_" + key.first + "_" + key.second + ".png", std::move(f)});
   }
   return figures;
 }

@@ -549,36 +549,31 @@ void read_current_input(Section& s, ObserverChoice& o, const ObserverChoice& bas
 // "remark4.toml"): s_omega "laboratory", the NAFO's whole speed "table2".
 void read_filter_bandwidth(Section& s, ObserverChoice& o, const ObserverChoice& base, const Remark4Scale& r4) {
   const toml::node* n = s.node("filter_bandwidth");
-  std::string preset = base.filter_preset;  // empty: the base gave a number
-  if (n) preset = n->is_string() ? "named" : "";
   const std::string reading = s.choice("filter_reading", base.filter_reading, {"bandwidth", "time_constant"});
-  if (preset.empty()) {
+  if (n ? !n->is_string() : base.filter_preset.empty()) {  // a number, given or inherited
     o.filter_preset.clear();
     o.gains.filter_bw = s.number("filter_bandwidth", o.gains.filter_bw, positive());
     if (s.has("filter_reading"))
       s.issue("filter_reading", "applies to a named filter_bandwidth (\"simulation\", \"laboratory\", \"table2\"); a number is the bandwidth itself");
     return;
   }
-  const bool by_place = preset == kFilterByPlace;
-  if (n) {
-    o.filter_preset = s.choice("filter_bandwidth", "laboratory", {"simulation", "laboratory", "table2"});
-  } else {
-    o.filter_preset = preset;
-    if (by_place) {
-      // The name in force is recorded where a filter runs.
-      const std::string name = o.config.filter == FilterPlace::speed ? "table2" : "laboratory";
-      if (o.config.filter != FilterPlace::none) s.out()["filter_bandwidth"] = name;
-      preset = name;
-    } else {
-      s.out()["filter_bandwidth"] = preset;
-    }
-  }
-  const std::string name = n ? o.filter_preset : preset;
+  // Not given and never named: chosen by the place, and so for each entry
+  // that inherits it; the name in force is recorded where a filter runs.
+  const bool by_place = !n && base.filter_preset == kFilterByPlace;
+  const bool filtered = o.config.filter != FilterPlace::none;
+  std::string name;
+  if (n)
+    name = s.choice("filter_bandwidth", "laboratory", {"simulation", "laboratory", "table2"});
+  else if (by_place)
+    name = o.config.filter == FilterPlace::speed ? "table2" : "laboratory";
+  else
+    name = base.filter_preset;
+  o.filter_preset = by_place ? kFilterByPlace : name;
+  if (!n && (!by_place || filtered)) s.out()["filter_bandwidth"] = name;
   o.filter_reading = reading;
   const double inv_ti = name == "simulation" ? 1.0 / (r4.a3 * r4.psi_sq) : name == "laboratory" ? 0.01 * r4.a3 : 0.01;
   o.gains.filter_bw = reading == "bandwidth" ? inv_ti : 1.0 / inv_ti;
-  if (n || !by_place || o.config.filter != FilterPlace::none)
-    s.out()["filter_bandwidth_value"] = o.gains.filter_bw;  // what the kernel runs
+  if (!by_place || filtered) s.out()["filter_bandwidth_value"] = o.gains.filter_bw;  // what the kernel runs
 }
 
 ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::string& default_label,
