@@ -6,7 +6,10 @@ multiscalar controller with its four PIs and the voltage circle, the inverter
 model, the plant by 4 RK4 sub-steps, the observer by RK4 with the measured
 current interpolated from i[k] to i[k+1] (or held at i[k], as the dump's
 `current` says), divergence freezing and the streaming metrics), with the kernel's operation order so the results
-agree to rounding.
+agree to rounding. The literature's gain designs and Kubota's PI speed law
+(design_gain, `gain=`/`pi_law=` in the dump) are written from their
+formulas instead: the second implementation of kernels/README.md's "Gain
+designs".
 
   numpy_peer.py --check DUMP.txt      run the dumped instances (bench/peer_check
                                       --dump) and compare with the kernel's result
@@ -47,7 +50,7 @@ class Drive:
              "obs.omega_filt", "obs.k_f", "ctrl.i_speed", "ctrl.i_x12", "ctrl.i_flux",
              "ctrl.i_x22", "ctrl.u_prev.a", "ctrl.u_prev.b"]
 
-    def __init__(self, cols, nafo, Ts, substeps=4, n=None, interpolated=True):
+    def __init__(self, cols, nafo, Ts, substeps=4, n=None, interpolated=True, gain="paper", pi_law=False):
         rows = len(cols["plant.a1"])
         n = rows if n is None else n
         idx = np.arange(n) % rows
@@ -55,13 +58,15 @@ class Drive:
         self.x = {k: cols["x0." + k][idx].copy() for k in self.STATE}
         z = np.zeros(n)
         self.m = {k: z.copy() for k in ["n1", "n2", "err_sq1", "err_sq2", "speed_err_sum", "torque_err_sum",
-                                        "flux_cross_sum", "flux_dot_sum", "te_sum", "te_sq_sum", "limit_steps"]}
+                                        "flux_cross_sum", "flux_dot_sum", "psi_sq_sum", "psi_hat_sq_sum", "te_sum",
+                                        "te_sq_sum", "limit_steps"]}
         self.m["speed_err_min"] = np.full(n, np.inf)
         self.m["speed_err_max"] = np.full(n, -np.inf)
         self.m["diverged_at"] = np.full(n, np.inf)
         self.active = np.ones(n, dtype=bool)
         self.nafo, self.Ts, self.substeps, self.interpolated = nafo, Ts, substeps, interpolated
         self.nafo_sign = -1.0
+        self.gain, self.pi_law = gain, pi_law
 
     def profile(self, name, t):
         p = self.p
@@ -119,6 +124,9 @@ class Drive:
         if self.nafo:
             x["obs.omega"] = self.nafo_sign * p["gains.gamma"] * (ex0 + kc_term) / (opa * opa + opb * opb)
         omega_hat = x["obs.omega"]
+        gamma_p_a3 = p["gains.gamma_p"] * p["model.a3"]
+        if self.pi_law:  # Kubota's PI law: omega^ = integrator + proportional part on the same bracket
+            omega_hat = x["obs.omega"] - gamma_p_a3 * (ex0 + kc_term)
 
         # Metrics inputs at the sample instant.
         ppa, ppb, pom = x["plant.psi.a"], x["plant.psi.b"], x["plant.omega"]
@@ -211,26 +219,36 @@ class Drive:
         c_alpha, c_psi, c_psi1 = p["gains.c_alpha"], p["gains.c_psi"], p["gains.c_psi1"]
         gamma_a3 = -(p["gains.gamma"] * a3)
         gamma1 = p["gains.gamma1"]
-        nafo = self.nafo
+        nafo, gain, pi_law = self.nafo, self.gain, self.pi_law
 
         def obs_rhs(tau, yia, yib, ypa, ypb, yom):
             if interpolated:
                 ea_, eb_ = yia - (ima + tau * sla), yib - (imb + tau * slb)
             else:
                 ea_, eb_ = yia - ima, yib - imb
-            w3 = a3 * yom
-            dia = a1 * yia + a2 * ypa - w3 * (-ypb) + a4 * uaa - c_alpha * ea_
-            dib = a1 * yib + a2 * ypb - w3 * ypa + a4 * uab - c_alpha * eb_
-            wc = c_psi * yom
-            dpa = a5 * ypa + yom * (-ypb) + a6 * yia - c_psi1 * ea_ - wc * (-eb_)
-            dpb = a5 * ypb + yom * ypa + a6 * yib - c_psi1 * eb_ - wc * ea_
+            bracket = ea_ * ypb - eb_ * ypa
+            w = yom - gamma_p_a3 * (bracket + kc_term) if pi_law else yom
+            w3 = a3 * w
+            dia = a1 * yia + a2 * ypa - w3 * (-ypb) + a4 * uaa
+            dib = a1 * yib + a2 * ypb - w3 * ypa + a4 * uab
+            dpa = a5 * ypa + w * (-ypb) + a6 * yia
+            dpb = a5 * ypb + w * ypa + a6 * yib
+            if gain == "paper":
+                wc = c_psi * w
+                dia, dib = dia - c_alpha * ea_, dib - c_alpha * eb_
+                dpa, dpb = dpa - c_psi1 * ea_ - wc * (-eb_), dpb - c_psi1 * eb_ - wc * ea_
+            else:
+                k_i, k_psi = design_gain(gain, p, w)
+                ci, cp = k_i * (ea_ + 1j * eb_), k_psi * (ea_ + 1j * eb_)
+                dia, dib = dia - ci.real, dib - ci.imag
+                dpa, dpb = dpa - cp.real, dpb - cp.imag
             if nafo:
                 dom = 0.0
             else:
-                dom = gamma_a3 * ((ea_ * ypb - eb_ * ypa) + gamma1 * yom + kc_term)
+                dom = gamma_a3 * (bracket + gamma1 * w + kc_term)
             return dia, dib, dpa, dpb, dom
 
-        y0 = (oia, oib, opa, opb, omega_hat)
+        y0 = (oia, oib, opa, opb, omega_hat if nafo else x["obs.omega"])
         on = rk4(y0, h, obs_rhs)
         if nafo:
             on = on[:4] + (omega_hat,)
@@ -262,9 +280,49 @@ class Drive:
         qa, qb, ra, rb = opa, opb, ppa, ppb  # at the sample instant, like the other metrics
         m["flux_cross_sum"] = m["flux_cross_sum"] + w * (qa * rb - qb * ra)
         m["flux_dot_sum"] = m["flux_dot_sum"] + w * (qa * ra + qb * rb)
+        m["psi_sq_sum"] = m["psi_sq_sum"] + w * (ra * ra + rb * rb)
+        m["psi_hat_sq_sum"] = m["psi_hat_sq_sum"] + w * (qa * qa + qb * qb)
         m["te_sum"] = m["te_sum"] + w * te
         m["te_sq_sum"] = m["te_sq_sum"] + w * te * te
         m["limit_steps"] = m["limit_steps"] + np.where(live & at_limit, 1.0, 0.0)
+
+
+def design_gain(gain, p, w):
+    """The literature's observer gains (complex, on e = i^ - i: di^ -= k_i e,
+    dpsi^ -= k_psi e), written from the designs' statements in the machine's
+    own terms, not from the kernel's expressions (kernels/README.md, "Gain
+    designs", for the sources). w: the speed the model terms use."""
+    a1, a2, a3, a4, a5, a6 = (p[f"model.a{j}"] for j in range(1, 7))
+    lr_lm = 1.0 / p["model.lm_lr"]
+    sg = np.where(w < 0.0, -1.0, 1.0)  # sgn(w), sgn(0) = +1
+    zero = np.zeros_like(w) + 0j
+    if gain == "zero":
+        return zero, zero
+    if gain == "kubota":
+        # Observer poles k times the machine's: trace(A - K C) = k trace(A),
+        # det(A - K C) = k^2 det(A), A = [[a1, a2 - j a3 w], [a6, a5 + j w]].
+        k = p["gains.pole_factor"]
+        r11, r12, r21, r22 = a1 + 0j, a2 - 1j * a3 * w, a6 + 0j, a5 + 1j * w
+        k_i = (1.0 - k) * (r11 + r22)
+        det_a = r11 * r22 - r12 * r21
+        k_psi = r21 - ((r11 - k_i) * r22 - k * k * det_a) / r12
+        return k_i, k_psi
+    # The inverse-Gamma model's gains lambda_s, lambda_R on (i - i^) in the
+    # stator- and rotor-flux equations: i^ = (psi_s - psi_R)/L'sigma with
+    # L'sigma = sigma Ls = 1/a4, psi_R = (Lm/Lr) psi_r.
+    if gain == "inverse_gamma":
+        lam_s = p["gains.lambda_s.a"] + 1j * p["gains.lambda_s.b"] * sg
+        lam_r = p["gains.lambda_r.a"] + 1j * p["gains.lambda_r.b"] * sg
+    elif gain == "hinkkanen_luomi":
+        lam = p["gains.lambda0"] * p["gains.omega_lambda"] / np.maximum(np.abs(w), p["gains.omega_lambda"])
+        lam_s, lam_r = lam * (1.0 + 1j * sg), lam * (-1.0 + 1j * sg)
+    elif gain == "sangwongwanich":
+        rs = -(a1 + a3 * a6) / a4  # from (4): a1 = -(Rs Lr^2 + Rr Lm^2)/(Lr w_sigma)
+        alpha = -a5                # Rr / Lr
+        lam_s, lam_r = -rs + p["gains.kappa"] * (alpha + 1j * w), zero
+    else:
+        raise ValueError(f"unknown gain design {gain!r}")
+    return a4 * (lam_s - lam_r), lr_lm * lam_r
 
 
 def rk4(x, h, f):
@@ -281,7 +339,8 @@ def check(path):
     meta, cols = load(path)
     steps, Ts = int(meta["steps"]), float(meta["Ts"])
     current = meta.get("current", "interpolated")
-    d = Drive(cols, meta["variant"] == "nafo", Ts, interpolated=current == "interpolated")
+    gain, pi_law = meta.get("gain", "paper"), meta.get("pi_law", "0") == "1"
+    d = Drive(cols, meta["variant"] == "nafo", Ts, interpolated=current == "interpolated", gain=gain, pi_law=pi_law)
     for k in range(steps):
         d.step(k)
     worst, exact, total = 0.0, 0, 0
@@ -299,8 +358,10 @@ def check(path):
         exact += int(np.sum(same))
         total += ref.size
     inactive = int(np.sum(~d.active)) + int(np.sum(cols["active"] == 0))
-    ok = worst <= 1e-12 and inactive == 0
-    print(f"peer_check numpy {meta['variant']} current={current} instances={len(cols['plant.a1'])} steps={steps} "
+    # The gain designs are written from their formulas, not in the kernel's
+    # operation order: rounding differs per step, not the result.
+    ok = worst <= (1e-12 if gain == "paper" else 1e-10) and inactive == 0
+    print(f"peer_check numpy {meta['variant']} gain={gain} pi_law={int(pi_law)} current={current} instances={len(cols['plant.a1'])} steps={steps} "
           f"max_rel={worst:.2e} bit_identical={exact}/{total} inactive={inactive} {'OK' if ok else 'FAIL'}")
     return ok
 

@@ -34,7 +34,7 @@ std::vector<std::string> param_names() {
   std::vector<std::string> n;
   auto add = [&](std::vector<std::string> v) { n.insert(n.end(), v.begin(), v.end()); };
   for (const char* c : {"plant.", "model."}) add(names_of(c, {"a1", "a2", "a3", "a4", "a5", "a6", "lm_lr", "inv_J"}));
-  add(names_of("gains.", {"gamma", "gamma1", "c_alpha", "c_psi", "c_psi1", "k_c", "k_f_const", "filter_bw",
+  add(names_of("gains.", {"gamma", "gamma1", "gamma_p", "c_alpha", "c_psi", "c_psi1", "k_c", "k_f_const", "filter_bw",
                           "filter_alpha", "hysteresis", "pole_factor", "lambda_s.a", "lambda_s.b",
                           "lambda_r.a", "lambda_r.b", "lambda0", "omega_lambda", "kappa"}));
   for (const char* c : {"speed.", "x12.", "flux.", "x22."}) add(names_of((std::string("control.") + c).c_str(), {"kp", "ki", "limit"}));
@@ -54,7 +54,8 @@ std::vector<std::string> state_names(const char* pre) {
 }
 std::vector<std::string> metric_names() {
   return names_of("m.", {"n1", "n2", "err_sq1", "err_sq2", "speed_err_sum", "speed_err_min", "speed_err_max",
-                         "torque_err_sum", "flux_cross_sum", "flux_dot_sum", "te_sum", "te_sq_sum", "limit_steps",
+                         "torque_err_sum", "flux_cross_sum", "flux_dot_sum", "psi_sq_sum", "psi_hat_sq_sum", "te_sum",
+                         "te_sq_sum", "limit_steps",
                          "diverged_at"});
 }
 
@@ -65,6 +66,77 @@ void append(std::vector<double>& row, const S& s) {
 }
 
 double rel(double a, double b) { return std::fabs(a - b) / std::max(1.0, std::fabs(b)); }
+
+// PREFIX<name>.txt for bench/numpy_peer.py --check: the kernel's result of
+// every instance beside its parameters and initial state.
+bool write_dump(const std::string& path, const char* variant, const char* gain, const DriveConfig& cfg,
+                const std::vector<InstanceSpec>& specs, const std::vector<Block<L>>& blocks, bool interpolated) {
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return false;
+  std::vector<std::string> names = param_names(), s0 = state_names("x0."), s1 = state_names("x1."), mn = metric_names();
+  static_assert(sizeof(DriveState<double>) == 19 * sizeof(double));
+  static_assert(sizeof(MetricAccum<double>) == 16 * sizeof(double));
+  if (names.size() * sizeof(double) != sizeof(DriveParams<double>)) {
+    std::fprintf(stderr, "peer_check: param_names() names %zu doubles, DriveParams<double> has %zu: "
+                 "a field was added to the parameters without its name here\n",
+                 names.size(), sizeof(DriveParams<double>) / sizeof(double));
+    std::exit(3);
+  }
+  names.insert(names.end(), s0.begin(), s0.end());
+  names.insert(names.end(), s1.begin(), s1.end());
+  names.insert(names.end(), mn.begin(), mn.end());
+  names.push_back("active");
+  std::fprintf(f, "# variant=%s gain=%s pi_law=%d steps=%ld Ts=%.17g current=%s\n", variant, gain,
+               int(cfg.observer.pi_law), kSteps, cfg.Ts, interpolated ? "interpolated" : "held");
+  for (std::size_t c = 0; c < names.size(); ++c) std::fprintf(f, "%s%s", c ? " " : "", names[c].c_str());
+  std::fprintf(f, "\n");
+  for (std::size_t n = 0; n < specs.size(); ++n) {
+    const Block<double> one = make_block<double>({specs[n]});
+    std::vector<double> row;
+    append(row, one.p);
+    append(row, one.x);
+    const Block<L>& b = blocks[n / 16];
+    append(row, get_lane(b.x, int(n % 16)));
+    append(row, get_lane(b.m, int(n % 16)));
+    row.push_back(lane_get(b.active, int(n % 16)) ? 1.0 : 0.0);
+    for (std::size_t c = 0; c < row.size(); ++c) std::fprintf(f, "%s%.17g", c ? " " : "", row[c]);
+    std::fprintf(f, "\n");
+  }
+  std::fclose(f);
+  return true;
+}
+
+// The literature's gain designs (kernels/README.md, "Gain designs") and
+// Kubota's PI speed law, for the numpy peer only (the scalar C++ peer has
+// the paper's gains): half the instances motoring, half regenerating, at
+// speeds 0.15..0.65 p.u. and |T| 0.2..0.7, the model 5 % off in Rs.
+struct Design {
+  const char* name;  // the dump's
+  const char* gain;  // the study key's value
+  GainDesign design;
+  double gamma_p;
+};
+constexpr Design kDesigns[] = {{"zero", "zero", GainDesign::zero, 0},
+                               {"kubota_pi", "kubota", GainDesign::kubota, 0.5},
+                               {"inverse_gamma", "inverse_gamma", GainDesign::inverse_gamma, 0},
+                               {"hinkkanen_luomi", "hinkkanen_luomi", GainDesign::hinkkanen_luomi, 0},
+                               {"sangwongwanich", "sangwongwanich", GainDesign::sangwongwanich, 0}};
+
+InstanceSpec design_instance(const Design& d, int n, double Ts) {
+  InstanceSpec s = paper_instance();
+  const int a = n % 8, b = (n * 5 + 1) % 8;
+  const double omega = 0.15 + 0.5 * a / 7.0, torque = (n % 2 ? -1 : 1) * (0.2 + 0.5 * b / 7.0);
+  s.model_machine.Rs *= 1.05;
+  s.p.control = paper_control(s.model_machine);
+  start_at_operating_point(s, omega, torque, 0.01, 0.01);
+  s.speed = {{0, omega}, {6, omega}, {9, omega + 0.05}};
+  s.torque = {{0, torque}};
+  s.p.gains.gamma_p = d.gamma_p;
+  s.p.gains.lambda_s = {-0.5, 1.0};  // studies/baselines.toml's inverse-Gamma example
+  s.p.gains.lambda_r = {-1.0, 0.0};
+  prepare(s, Ts);
+  return s;
+}
 
 }  // namespace
 
@@ -119,42 +191,24 @@ int main(int argc, char** argv) {
     std::printf("peer_check scalar_cpp %s instances=%d steps=%ld max_rel_state=%.2e max_rel_metric=%.2e inactive=%d %s\n",
                 name.c_str(), kInstances, kSteps, worst_state, worst_metric, inactive, ok ? "OK" : "FAIL");
 
-    if (dump) {
-      const std::string path = std::string(dump) + name + ".txt";
-      FILE* f = std::fopen(path.c_str(), "w");
-      if (!f) return 2;
-      std::vector<std::string> names = param_names(), s0 = state_names("x0."), s1 = state_names("x1."),
-                               mn = metric_names();
-      static_assert(sizeof(DriveState<double>) == 19 * sizeof(double));
-      static_assert(sizeof(MetricAccum<double>) == 14 * sizeof(double));
-      if (names.size() * sizeof(double) != sizeof(DriveParams<double>)) {
-        std::fprintf(stderr, "peer_check: param_names() names %zu doubles, DriveParams<double> has %zu: "
-                     "a field was added to the parameters without its name here\n",
-                     names.size(), sizeof(DriveParams<double>) / sizeof(double));
-        return 3;
-      }
-      names.insert(names.end(), s0.begin(), s0.end());
-      names.insert(names.end(), s1.begin(), s1.end());
-      names.insert(names.end(), mn.begin(), mn.end());
-      names.push_back("active");
-      std::fprintf(f, "# variant=%s steps=%ld Ts=%.17g current=%s\n", variant_name(v), kSteps, cfg.Ts,
-                   interpolated ? "interpolated" : "held");
-      for (std::size_t c = 0; c < names.size(); ++c) std::fprintf(f, "%s%s", c ? " " : "", names[c].c_str());
-      std::fprintf(f, "\n");
-      for (int n = 0; n < kInstances; ++n) {
-        const Block<double> one = make_block<double>({specs[n]});
-        std::vector<double> row;
-        append(row, one.p);
-        append(row, one.x);
-        const Block<L>& b = blocks[n / 16];
-        append(row, get_lane(b.x, n % 16));
-        append(row, get_lane(b.m, n % 16));
-        row.push_back(lane_get(b.active, n % 16) ? 1.0 : 0.0);
-        for (std::size_t c = 0; c < row.size(); ++c) std::fprintf(f, "%s%.17g", c ? " " : "", row[c]);
-        std::fprintf(f, "\n");
-      }
-      std::fclose(f);
-    }
+    if (dump && !write_dump(std::string(dump) + name + ".txt", variant_name(v), "paper", cfg, specs, blocks,
+                            interpolated))
+      return 2;
   }
+  if (dump)
+    for (const Design& d : kDesigns) {
+      DriveConfig cfg = variant_config(Variant::afo);
+      cfg.observer.gain = d.design;
+      cfg.observer.pi_law = d.gamma_p != 0;
+      std::vector<InstanceSpec> specs;
+      for (int n = 0; n < kInstances; ++n) specs.push_back(design_instance(d, n, cfg.Ts));
+      std::vector<Block<L>> blocks;
+      for (int b = 0; b < kInstances / 16; ++b) {
+        blocks.push_back(make_block<L>(std::vector<InstanceSpec>(specs.begin() + 16 * b, specs.begin() + 16 * b + 16)));
+        run_block(blocks.back(), cfg, 0, kSteps);
+      }
+      if (!write_dump(std::string(dump) + "design_" + d.name + ".txt", "afo", d.gain, cfg, specs, blocks, true))
+        return 2;
+    }
   return failures ? 1 : 0;
 }

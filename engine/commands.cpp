@@ -16,6 +16,7 @@
 #include "engine/render.h"
 #include "engine/run_plan.h"
 #include "engine/study.h"
+#include "engine/traces.h"
 
 namespace imr::engine {
 
@@ -201,6 +202,19 @@ void render_results(const fs::path& dir, nlohmann::json& manifest, bool quiet) {
   }
 }
 
+// A one-cell study's map is a single colour: its time series (the first
+// kMaxTracedSamples samples of every observer) and a table say more.
+constexpr int kMaxTracedSamples = 4;
+void add_cell_traces(const RunPlan& p, nlohmann::json& manifest) {
+  const CellTraces t = trace_cell(p.st, p.cells.front(), p.samples, std::nullopt, kMaxTracedSamples);
+  write_atomically(p.dir / "trace.csv", t.trace);
+  write_atomically(p.dir / "table.md", outcome_table_md(p.st, p.cells.front(), t));
+  manifest["files"].push_back("trace.csv");
+  manifest["files"].push_back("table.md");
+  manifest["traces"] = {{"samples", std::min(p.st.samples, kMaxTracedSamples)}, {"trace_every", p.st.trace_every}};
+  write_atomically(p.dir / "manifest.json", manifest.dump(2) + "\n");
+}
+
 }  // namespace
 
 int validate_command(const std::string& study, const std::vector<std::string>& sets) {
@@ -287,6 +301,7 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
     return kExitOk;
   }
   nlohmann::json manifest = write_results(p.dir, p.st, set, run);
+  if (p.cells.size() == 1) add_cell_traces(p, manifest);
   if (a.render && p.st.render) render_results(p.dir, manifest, a.quiet);
   if (!a.quiet && stats.cells_done == 0)
     std::cerr << "imrobust: wrote " << p.dir.string() << "/map.csv from " << records.string()

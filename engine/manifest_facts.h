@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <iomanip>
 #include <sstream>
 #include <string>
@@ -236,6 +237,7 @@ struct ManifestFacts {
   std::string analysis = "estimator";         // imrobust linearize's linear.analysis
   std::map<std::string, std::string> gains;   // observer label -> its gains, for panel titles
   std::map<std::string, std::string> names;   // observer label -> its name from kind and keys
+  std::set<std::string> nafo;                 // the labels of NAFO observers (kind "nafo")
   std::string error_set;                      // the sampled errors, samples and horizon
   std::string drive_errors;                   // the inverter's and current sensors', "" when ideal
   std::string operating_point;                // imrobust simulate's cell ("\\omega = 0.05, T_L = -0.75 p.u."), else ""
@@ -259,6 +261,7 @@ inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
       {
         f.gains[ob.value("label", "")] = manifest_detail::gains_text(ob);
         f.names[ob.value("label", "")] = manifest_detail::observer_name(ob);
+        if (ob.value("kind", "afo") == "nafo") f.nafo.insert(ob.value("label", ""));
       }
     f.error_set = manifest_detail::error_set_text(s);
     f.drive_errors = manifest_detail::drive_errors_text(s);

@@ -76,7 +76,7 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
     r.torque = cell.torque;
     r.omega = cell.omega;
     r.samples = int(n_samples);
-    std::vector<double> err_ss, ripple, signed_err, torque_err, flux_err, growth, speed_true, omega_s;
+    std::vector<double> err_ss, ripple, signed_err, torque_err, flux_err, flux_mag, growth, speed_true, omega_s;
     for (std::size_t s = 0; s < n_samples; ++s) {
       const InstanceResult& x = res.sensorless[o * n_samples + s];
       ++r.outcome_count[int(x.m.outcome)];
@@ -89,6 +89,7 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
         signed_err.push_back(x.m.speed_err_mean);
         torque_err.push_back(x.m.torque_err_mean);
         flux_err.push_back(x.m.flux_angle_err);
+        flux_mag.push_back(x.m.flux_mag_err);
       }
       if (!is_unstable(x.m.outcome) && x.psi_sq > 0) {
         speed_true.push_back(x.speed_true);
@@ -96,6 +97,10 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
       }
     }
     r.p_unstable = double(r.unstable) / double(r.samples);
+    const int lost = r.outcome_count[int(Outcome::diverged)] + r.outcome_count[int(Outcome::limit)];
+    r.p_lost = double(lost) / double(r.samples);
+    r.p_oscillating = double(r.outcome_count[int(Outcome::oscillating)]) / double(r.samples);
+    r.flux_mag_err_mean = mean(flux_mag);
     wilson95(r.unstable, r.samples, r.p_lo, r.p_hi);
     r.err_ss_mean = mean(err_ss);
     r.err_ss_p95 = percentile(err_ss, 0.95);
@@ -118,7 +123,7 @@ const std::vector<std::string>& map_columns() {
       "speed", "torque", "samples", "unstable", "p_unstable", "err_ss_mean", "err_ss_p95", "err_ss_max",
       "te_ripple_mean", "observer", "omega", "p_unstable_lo", "p_unstable_hi", "converged", "biased", "oscillating",
       "limit", "diverged", "err_signed_mean", "torque_err_mean", "flux_angle_err_mean", "growth_median",
-      "speed_true", "omega_s", "feasible"};
+      "speed_true", "omega_s", "feasible", "p_lost", "p_oscillating", "flux_mag_err_mean"};
   return cols;
 }
 
@@ -140,7 +145,8 @@ std::string map_row(const CellSummary& r) {
   for (int k = 0; k < kOutcomeCount; ++k) s.append(",").append(std::to_string(r.outcome_count[k]));
   s += ",";
   s += n(r.err_signed_mean) + "," + n(r.torque_err_mean) + "," + n(r.flux_angle_err_mean) + "," +
-       n(r.growth_median) + "," + n(r.speed_true) + "," + n(r.omega_s) + "," + (r.feasible ? "1" : "0") + "\n";
+       n(r.growth_median) + "," + n(r.speed_true) + "," + n(r.omega_s) + "," + (r.feasible ? "1" : "0") + "," +
+       n(r.p_lost) + "," + n(r.p_oscillating) + "," + n(r.flux_mag_err_mean) + "\n";
   return s;
 }
 
@@ -199,7 +205,7 @@ const std::string& instances_header() {
   static const std::string h =
       header({"observer", "cell", "speed", "torque", "sample", "outcome", "decided_at", "speed_err_mean",
               "speed_err_max", "speed_err_pp", "growth_rate", "torque_err_mean", "flux_angle_err", "te_mean",
-              "te_ripple", "limit_fraction", "final_error", "speed_true"});
+              "te_ripple", "limit_fraction", "final_error", "speed_true", "flux_mag_err"});
   return h;
 }
 
@@ -215,7 +221,8 @@ std::string instance_row(const Study& st, const std::string& label, const Cell& 
          "," + outcome_name(m.outcome) + "," + n(m.decided_at / st.omega_base) + "," + n(m.speed_err_mean) + "," +
          n(m.speed_err_max) + "," + n(m.speed_err_pp) + "," + n(m.growth_rate) + "," + n(m.torque_err_mean) + "," +
          n(m.flux_angle_err) + "," + n(m.te_mean) + "," + n(m.te_ripple) + "," + n(m.limit_fraction) + "," +
-         n(m.final_error) + "," + n(frozen ? std::numeric_limits<double>::quiet_NaN() : x.speed_true) + "\n";
+         n(m.final_error) + "," + n(frozen ? std::numeric_limits<double>::quiet_NaN() : x.speed_true) + "," +
+         n(m.flux_mag_err) + "\n";
 }
 
 double estimated_run_bytes(const Study& st) {

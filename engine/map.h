@@ -19,6 +19,8 @@ struct CellSummary {
   double err_ss_mean = 0, err_ss_p95 = 0, err_ss_max = 0;  // of each sample's max |omega_hat - omega| in the window
   double te_ripple_mean = 0;
   double err_signed_mean = 0, torque_err_mean = 0, flux_angle_err_mean = 0, growth_median = 0;
+  double p_lost = 0, p_oscillating = 0;  // p_unstable by kind: lost (diverged or at a limit), oscillating
+  double flux_mag_err_mean = 0;          // of |psi_hat|/|psi| - 1, the samples that did not diverge
   double speed_true = 0, omega_s = 0;
   bool feasible = true;
 };

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <initializer_list>
 #include <iostream>
@@ -53,6 +54,33 @@ plots::GridField field_of(const Table& t, const ObserverMap& m, const std::vecto
   return f;
 }
 
+// The NAFO's structural speed bias ((48) is the leaky AFO at its
+// equilibrium, kernels/README.md "The NAFO"): a subtitle line per NAFO
+// whose stable cells are biased beyond 1 %, from the map's own mean signed
+// speed errors.
+std::string nafo_bias_lines(const Table& t, const std::vector<ObserverMap>& maps, const ManifestFacts& ov) {
+  const int c_err = t.column("err_signed_mean"), c_w = t.column("omega"), c_p = t.column("p_unstable");
+  if (c_err < 0 || c_w < 0 || c_p < 0) return "";
+  std::string out;
+  for (const ObserverMap& m : maps) {
+    if (!ov.nafo.count(m.label)) continue;
+    double from = kNaN, worst = 0, worst_w = 0;
+    for (const auto& [key, row] : m.cells) {
+      if (std::size_t(std::max({c_err, c_w, c_p})) >= row.size() || to_number(row[std::size_t(c_p)]) != 0) continue;
+      const double e = to_number(row[std::size_t(c_err)]), w = to_number(row[std::size_t(c_w)]);
+      if (!(std::fabs(e) > 0.01)) continue;
+      if (!(std::fabs(w) >= from)) from = std::fabs(w);
+      if (std::fabs(e) > std::fabs(worst)) worst = e, worst_w = w;
+    }
+    if (std::isnan(from)) continue;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, ": speed estimate biased beyond 1%% from |\\omega| = %.3g p.u. (%+.3g at \\omega = %.3g), (48)'s own bias",
+                  from, worst, worst_w);
+    out += "\n" + escaped_markup(m.label) + buf;
+  }
+  return out;
+}
+
 void add_overlays(plots::MapPanel& panel, const ManifestFacts& o, const std::vector<double>& xs,
                   const std::vector<double>& ys, const plots::GridField& feasible) {
   add_drive_lines(panel, o.lines, xs, ys,
@@ -95,13 +123,14 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       std::sort(v->begin(), v->end());
       v->erase(std::unique(v->begin(), v->end()), v->end());
     }
-    if (!maps.empty()) {
+    // One cell is not a map (a single colour): `run` writes its traces and table.md instead.
+    if (!maps.empty() && (xs.size() > 1 || ys.size() > 1)) {
       const std::string x_label = ov.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega (p.u.)";
       const std::string y_label = "torque T (p.u.)";
       // The main image: every observer side by side on one colour scale.
       plots::MapFigure panels;
       panels.title = "Probability of instability";
-      panels.subtitle = run_map_subtitle(ov, maps.size());
+      panels.subtitle = run_map_subtitle(ov, maps.size()) + nafo_bias_lines(t, maps, ov);
       panels.x_axis.label = x_label;
       panels.y_axis.label = y_label;
       panels.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
@@ -114,6 +143,30 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       }
       const plots::ImageOptions size = wrap_panels(panels);
       save(renderer.render(panels, size), "map.png");
+
+      // p_unstable by kind: lost (diverged or at a limit) above, oscillating
+      // below, one column per observer, on the main map's colour scale.
+      if (t.column("p_lost") >= 0 && t.column("p_oscillating") >= 0) {
+        plots::MapFigure kinds;
+        kinds.title = "Lost and oscillating";
+        kinds.subtitle = panels.subtitle;
+        kinds.x_axis.label = x_label;
+        kinds.y_axis.label = y_label;
+        kinds.color_scale = {plots::ColormapKind::viridis, "probability", 0, 1, {}};
+        for (const char* column : {"p_lost", "p_oscillating"})
+          for (const ObserverMap& m : maps) {
+            plots::MapPanel p;
+            p.title = run_panel_title(ov, m.label) + (column == std::string("p_lost") ? ": lost" : ": oscillating");
+            p.field = field_of(t, m, xs, ys, column);
+            add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
+            kinds.panels.push_back(std::move(p));
+          }
+        const int cols = int(std::min<std::size_t>(maps.size(), 6));
+        const int rows = (int(kinds.panels.size()) + cols - 1) / cols;
+        kinds.columns = cols;
+        save(renderer.render(kinds, {.width = 420 + 460 * cols, .height = 620 + 540 * (rows - 1), .scale = 1}),
+             "outcomes.png");
+      }
 
       // One image per observer and quantity.
       struct Quantity {

@@ -46,13 +46,21 @@ bool run_job(const WorkPlan& plan, const WorkGroup& grp, std::size_t first_slot,
   // even for long horizons (a stopped block is dropped whole). Slices are
   // multiples of 32 steps, where the kernel checks for an all-diverged
   // block, so the result is the same as one call over the horizon.
+  // A plant step (the same sample for every instance of a study) ends a
+  // slice; the plant's coefficients change between two calls.
   constexpr long kSlice = 4096;
+  const long step_at = plan.spec_of(grp.slots[first_slot]).plant_step_at;
   long end = 0;
-  for (long first = 0; first < plan.steps; first += kSlice) {
+  for (long first = 0; first < plan.steps;) {
     if (first > 0 && plan.stop && plan.stop->load(std::memory_order_relaxed)) return false;
-    const long n = std::min(kSlice, plan.steps - first);
+    if (first == step_at)
+      for (std::size_t lane = 0; lane < W; ++lane)
+        step_plant_lane(*block, int(lane), plan.spec_of(grp.slots[first_slot + std::min(lane, count - 1)]));
+    long n = std::min(kSlice, plan.steps - first);
+    if (first < step_at && step_at < first + n) n = step_at - first;
     end = run_block_of<O>(*block, grp.config, first, n, means);
     if (end < first + n || none_of(block->active)) break;
+    first += n;
   }
   if (plan.steps_executed) *plan.steps_executed += (long long)(end) * (long long)(count);
   for (std::size_t lane = 0; lane < count; ++lane) {

@@ -197,6 +197,12 @@ InstanceSpec make_instance(const Study& st, const Cell& cell, std::size_t cell_i
   InstanceSpec spec = base_instance(st);
   const auto r = [&](Quantity q) { return draw.q[int(q)]; };
   (st.perturb_model ? spec.model_machine : spec.plant_machine) = drawn_machine(st, draw);
+  if (st.plant_step_at >= 0) {
+    // The drawn plant from the step on; nominal (and started so) before it.
+    spec.plant_after = spec.plant_machine;
+    spec.plant_machine = st.machine;
+    spec.plant_step_at = st.plant_step_at;
+  }
   // The torque limit is a limit on x12* in the drive's own (model) terms.
   spec.p.control.speed.limit = st.control.speed.limit;
   InverterParams<double>& inv = spec.p.inverter;

@@ -1,5 +1,6 @@
 // `imrobust simulate`: one cell, its samples (or one), every observer, with
 // the time series of the paper's figures written to trace.csv.
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -8,6 +9,7 @@
 #include "engine/output.h"
 #include "engine/render.h"
 #include "engine/samples.h"
+#include "engine/traces.h"
 
 namespace imr::engine {
 
@@ -33,6 +35,66 @@ struct TraceRows {
 
 }  // namespace
 
+CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
+                      std::optional<int> only_sample, int max_samples) {
+  const std::size_t n_samples = std::size_t(st.samples);
+  CellTraces out;
+  out.sensorless.resize(st.observers.size() * n_samples);
+  out.trace =
+      "observer,sample,t,omega,omega_hat,omega_ref,te,te_hat,s_omega,s_filt,psi_sq,psi_hat_sq,i_err_a,i_err_b,u_a,"
+      "u_b\n";
+  auto simulate_one = [&](const DriveConfig& cfg, const InstanceSpec& spec, const std::string& label,
+                          const std::string& sample, InstanceResult& r) {
+    with_observer(cfg.observer, [&]<class O>() {
+      BlockFor<double, O> blk{};
+      load_lane<O>(blk, 0, spec);
+      TraceRows sink{label + "," + sample + ",", 1.0 / st.omega_base, st.trace_every, &out.trace};
+      // A plant step splits the run in two calls (as the block runner does).
+      const long at = spec.plant_step_at >= 0 && spec.plant_step_at < st.steps ? spec.plant_step_at : 0;
+      long end = run_block_of<O>(blk, cfg, 0, at, sink);
+      if (end == at) {
+        if (spec.plant_step_at == at) step_plant_lane(blk, 0, spec);
+        end = run_block_of<O>(blk, cfg, at, st.steps - at, sink);
+      }
+      out.steps_executed += end;
+      r.m = lane_metrics(blk, 0, cfg, st.steps, st.thresholds);
+      r.done = true;
+    });
+  };
+  for (std::size_t o = 0; o < st.observers.size(); ++o) {
+    const DriveConfig cfg = block_config(st, st.observers[o]);
+    for (std::size_t s = 0; s < n_samples && s < std::size_t(max_samples); ++s) {
+      if (only_sample && std::size_t(*only_sample) != s) continue;
+      simulate_one(cfg, make_instance(st, cell, 0, samples[s], s, st.observers[o]), st.observers[o].label,
+                   std::to_string(s), out.sensorless[o * n_samples + s]);
+    }
+  }
+  simulate_one(sensored_config(st), make_sensored_instance(st, cell, 0), "sensored", "nominal", out.sensored);
+  return out;
+}
+
+std::string outcome_table_md(const Study& st, const Cell& cell, const CellTraces& t) {
+  const auto n = [](double x) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", x);
+    return std::string(buf);
+  };
+  std::string s = "# " + st.name + " at speed " + n(cell.speed_given) + ", torque " + n(cell.torque) + " p.u.\n\n" +
+                  "| observer | sample | outcome | mean speed error | max speed error | torque ripple | flux magnitude "
+                  "error | flux angle error (rad) |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  const std::size_t n_samples = std::size_t(st.samples);
+  for (std::size_t o = 0; o < st.observers.size(); ++o)
+    for (std::size_t k = 0; k < n_samples; ++k) {
+      const InstanceResult& r = t.sensorless[o * n_samples + k];
+      if (!r.done) continue;
+      const LaneMetrics& m = r.m;
+      s += "| " + st.observers[o].label + " | " + std::to_string(k) + " | " + outcome_name(m.outcome) + " | " +
+           n(m.speed_err_mean) + " | " + n(m.speed_err_max) + " | " + n(m.te_ripple) + " | " + n(m.flux_mag_err) +
+           " | " + n(m.flux_angle_err) + " |\n";
+    }
+  return s;
+}
+
 int simulate_command(const SimulateArgs& a) {
   std::vector<std::string> sets = a.sets;
   // The cell is given on the command line: a one-cell grid, validated like any override.
@@ -56,34 +118,14 @@ int simulate_command(const SimulateArgs& a) {
     const std::vector<SampleDraw> samples = draw_samples(st);
     const Cell& cell = cells.front();
     const std::size_t n_samples = std::size_t(st.samples);
-    CellResults res;
-    res.sensorless.resize(st.observers.size() * n_samples);
     RunStats stats;
-    std::string trace =
-        "observer,sample,t,omega,omega_hat,omega_ref,te,te_hat,s_omega,s_filt,psi_sq,psi_hat_sq,i_err_a,i_err_b,u_a,"
-        "u_b\n";
     const auto t0 = std::chrono::steady_clock::now();
-    auto simulate_one = [&](const DriveConfig& cfg, const InstanceSpec& spec, const std::string& label,
-                            const std::string& sample, InstanceResult& r) {
-      with_observer(cfg.observer, [&]<class O>() {
-        BlockFor<double, O> blk{};
-        load_lane<O>(blk, 0, spec);
-        TraceRows sink{label + "," + sample + ",", 1.0 / st.omega_base, st.trace_every, &trace};
-        const long end = run_block_of<O>(blk, cfg, 0, st.steps, sink);
-        stats.steps_executed += end;
-        r.m = lane_metrics(blk, 0, cfg, st.steps, st.thresholds);
-        r.done = true;
-      });
-    };
-    for (std::size_t o = 0; o < st.observers.size(); ++o) {
-      const DriveConfig cfg = block_config(st, st.observers[o]);
-      for (std::size_t s = 0; s < n_samples; ++s) {
-        if (a.sample && std::size_t(*a.sample) != s) continue;
-        simulate_one(cfg, make_instance(st, cell, 0, samples[s], s, st.observers[o]), st.observers[o].label,
-                     std::to_string(s), res.sensorless[o * n_samples + s]);
-      }
-    }
-    simulate_one(sensored_config(st), make_sensored_instance(st, cell, 0), "sensored", "nominal", res.sensored);
+    const CellTraces traced = trace_cell(st, cell, samples, a.sample, st.samples);
+    stats.steps_executed = traced.steps_executed;
+    CellResults res;
+    res.sensorless = traced.sensorless;
+    res.sensored = traced.sensored;
+    const std::string& trace = traced.trace;
     stats.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     stats.threads = 1;
     std::string instances = instances_header();

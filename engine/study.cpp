@@ -619,6 +619,13 @@ ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::
   }
   g.gamma = s.number("gamma", g.gamma, positive());
   g.gamma1 = s.number("gamma1", g.gamma1, nonnegative());
+  // Kubota's PI speed law: the proportional gain on (21)'s bracket.
+  g.gamma_p = s.number("gamma_p", g.gamma_p, nonnegative());
+  c.pi_law = g.gamma_p != 0;
+  if (c.pi_law && c.kind == ObserverKind::nafo)
+    s.issue("gamma_p", "a proportional part of the AFO's speed law (21); the NAFO's speed (48) is algebraic");
+  else if (c.pi_law && g.gamma1 != 0)
+    s.issue("gamma_p", "the PI speed law is offered without the leakage gamma1 (gamma1 = " + number_text(g.gamma1) + ")");
   g.c_alpha = s.number("c_alpha", g.c_alpha, nonnegative());
   g.c_psi = s.number("c_psi", g.c_psi, any_finite());
   g.c_psi1 = s.number("c_psi1", g.c_psi1, any_finite());
@@ -1135,6 +1142,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
   }
 
   double torque_limit_pu = 0.9;
+  double step_at_s = 0;  // uncertainty.step_at (s), converted once [run] has Ts
   {  // [inverter], [sensors]
     Section s = top.sub("inverter");
     InverterParams<double>& v = st.inverter;
@@ -1164,6 +1172,11 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     const std::string side = s.choice("side", "model", {"model", "plant"});
     st.perturb_model = side == "model";
     st.copper_alpha = s.number("copper_alpha", 0.00393, nonnegative());
+    if (s.has("step_at")) {
+      step_at_s = s.number("step_at", 0.0, positive());
+      if (st.perturb_model)
+        s.issue("step_at", "steps the machine's parameters during the run: it needs side = \"plant\" (the drive's model is set once)");
+    }
     Section inv = s.sub("inverter");
     Section sen = s.sub("sensors");
     for (int q = 0; q < kQuantityCount; ++q) {
@@ -1243,6 +1256,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     if (steps > 1e8) s.issue("duration", "absurd horizon: " + format_number(steps) + " samples (> 1e8)");
     st.steps = long(std::llround(std::min(steps, 1e8)));
     if (st.steps < 8) s.issue("duration", "the horizon must cover at least 8 samples of Ts");
+    if (step_at_s > 0) st.plant_step_at = long(std::llround(std::min(step_at_s / st.Ts_s, 1e8)));
     s.finish();
   }
 
@@ -1255,6 +1269,9 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     t.limit_fraction = s.number("limit_fraction", t.limit_fraction, between(0, 1));
     t.growth = s.number("growth", t.growth, positive());
     t.lost = s.number("lost", t.lost, positive());
+    t.flux_bias = s.number("flux_bias", t.flux_bias, positive());
+    t.flux_lost = s.number("flux_lost", t.flux_lost, positive());
+    if (t.flux_lost <= t.flux_bias) s.issue("flux_lost", "must be above flux_bias (" + number_text(t.flux_bias) + "): a flux error that loses the drive also biases it");
     st.feasible_torque = s.number("feasible_torque", 0.05, positive());
     st.feasible_speed = s.number("feasible_speed", 0.05, positive());
     st.base_config.diverge_error = t.diverge_error;
@@ -1443,6 +1460,11 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
              "run.duration", "the metrics window (the final " + format_number(st.window * 100) +
                                  "%) starts before the last profile point at " +
                                  format_number(last_knot / st.omega_base) + " s");
+    if (st.plant_step_at >= 0 && step_at_s >= st.duration_s * (1 - st.window))
+      cx.add(root["uncertainty"]["step_at"].node(), "uncertainty.step_at",
+             "the metrics window (the final " + format_number(st.window * 100) + "%, from " +
+                 format_number(st.duration_s * (1 - st.window)) + " s) must start after the step at " +
+                 format_number(step_at_s) + " s");
     const double cells = double(st.grid_speed.size()) * double(st.grid_torque.size());
     if (cells > 1e6) cx.add(root["grid"].node(), "grid", "absurd grid: " + format_number(cells) + " cells (> 1e6)");
     const double window_steps = std::floor(double(st.steps) * st.window);

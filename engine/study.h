@@ -125,6 +125,9 @@ struct Study {
 
   Distribution uncertainty[kQuantityCount];
   bool perturb_model = true;  // false: the plant is perturbed, the model stays nominal
+  // The plant's errors applied at this sample instead of from the start
+  // (uncertainty.step_at; -1: from the start, the plant side only).
+  long plant_step_at = -1;
   double copper_alpha = 0.00393;
 
   std::vector<double> grid_speed, grid_torque;  // as written (grid_speed may be stator frequency, see speed_axis)

@@ -57,7 +57,7 @@ struct FullOrder {
   // The speed-law inputs held over the sample: current error, (29), the sign
   // rules and the filters; the NAFO's speed (48).
   template <class L>
-  [[gnu::always_inline]] static Estimate<L> sample(const DriveConfig& cfg, const Coeffs<L>&, const Params<L>& g,
+  [[gnu::always_inline]] static Estimate<L> sample(const DriveConfig& cfg, const Coeffs<L>& mc, const Params<L>& g,
                                                    State<L>& o, const ObserverInputs<L>& in) {
     const ObserverConfig& oc = cfg.observer;
     const Vec2<L> e0 = o.i - in.i_meas;
@@ -80,6 +80,12 @@ struct FullOrder {
         o.omega = o.omega_filt;
       } else {
         o.omega = alg;
+      }
+    }
+    if constexpr (kKind == ObserverKind::afo) {
+      if (oc.pi_law) {
+        const L s_used0 = filt_s ? o.s_filt : s0;
+        return {o.i, o.psi, pi_speed(oc, mc, g, o, ex0, in, s_used0), s0, o.s_filt};
       }
     }
     return {o.i, o.psi, o.omega, s0, o.s_filt};
@@ -108,6 +114,9 @@ struct FullOrder {
     L om = y.omega;
     L s_used = filt_s ? e0.s_filt : e0.s_omega;
     if (!held) s_used = filt_s ? y.s_filt : s_now;
+    if constexpr (kKind == ObserverKind::afo) {
+      if (oc.pi_law) om = pi_speed(oc, mc, g, y, cross_error(e, y.psi), in, s_used);
+    }
     if constexpr (kKind == ObserverKind::nafo) {
       if (!held) {
         const L kc_term = g.k_c * detail::kf_multiplier(oc, g, y.omega_filt, in.omega_ref, y.k_f) * s_used;
@@ -200,6 +209,16 @@ struct FullOrder {
   }
 
  private:
+  // Kubota's PI law: the speed the model and the controller use is the
+  // integrator plus the proportional part on the same bracket (k_f from the
+  // integrator's speed where it is omega_hat, to keep the law explicit).
+  template <class L>
+  [[gnu::always_inline]] static L pi_speed(const ObserverConfig& oc, const Coeffs<L>& mc, const Params<L>& g,
+                                           const State<L>& y, const L& ex, const ObserverInputs<L>& in,
+                                           const L& s_used) {
+    const L kc_term = g.k_c * detail::kf_multiplier(oc, g, y.omega, in.omega_ref, y.k_f) * s_used;
+    return y.omega - (g.gamma_p * mc.a3) * (ex + kc_term);
+  }
   template <class L>
   [[gnu::always_inline]] static L speed_law(const ObserverConfig& oc, const Coeffs<L>& mc, const Params<L>& g,
                                             const State<L>& y, const Vec2<L>& e, const ObserverInputs<L>& in,

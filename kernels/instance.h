@@ -23,6 +23,12 @@ struct InstanceSpec {
   // `keys`), from which load_lane makes its parameters for the model machine.
   std::array<double, kMaxObserverKeys> observer_keys{};
   double Ts = 0;  // set by prepare()
+  // A change of the plant during the run (Table III steps Rs and Rr in
+  // operation): from sample `plant_step_at` on (-1: never) the plant is
+  // `plant_after`. The runner applies it between two calls of the step
+  // (step_plant_lane); the step itself never tests the time.
+  long plant_step_at = -1;
+  MachineParams<double> plant_after = table1_pu();
 };
 
 // Table II gains and MODEL.md defaults.
@@ -30,6 +36,7 @@ inline ObserverGains<double> paper_gains() {
   ObserverGains<double> g{};
   g.gamma = 0.8;
   g.gamma1 = 0;
+  g.gamma_p = 0;
   g.c_alpha = 1.0;
   g.c_psi = 0.2;
   g.c_psi1 = 0;
@@ -174,6 +181,13 @@ void load_lane(Block<L, OS, OP>& b, int lane, const InstanceSpec& s) {
   reset(m0);
   set_lane(b.m, lane, m0);
 }
+// The stepped plant of the spec into lane `lane` (its coefficients only:
+// the state goes on from where it is).
+template <class L, template <class> class OS, template <class> class OP>
+void step_plant_lane(Block<L, OS, OP>& b, int lane, const InstanceSpec& s) {
+  set_lane(b.p.plant, lane, coefficients(s.plant_after));
+}
+
 template <class L>
 void load_lane(Block<L>& b, int lane, const InstanceSpec& s) {
   load_lane<FullOrderAfo>(b, lane, s);

@@ -38,12 +38,16 @@ struct ObserverConfig {
   // the working reading takes k_f = sgn(bracket) (sign +1).
   int kf_rule_sign = 1;
   double sgn_zero = 1.0;        // value of sgn(0) for every sign rule
+  // The AFO's speed law is PI (gamma_p != 0): the speed used is the
+  // integrator plus -gamma_p a3 times (21)'s bracket (Kubota et al. 1993).
+  bool pi_law = false;
   bool controller_uses_estimated_current = false;
 };
 
 template <class L>
 struct ObserverGains {
   L gamma, gamma1;          // (21)/(23)
+  L gamma_p;                // a proportional part on (21)'s bracket (Kubota's PI law); 0: none
   L c_alpha, c_psi, c_psi1; // (19)-(20)
   L k_c;                    // (28)/(48)
   L k_f_const;              // k_f in KfMode::constant

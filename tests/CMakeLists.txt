@@ -14,3 +14,11 @@ if(TARGET peer_check)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench/peers_match_kernel.sh $<TARGET_FILE:peer_check>
             ${PROJECT_SOURCE_DIR}/bench/numpy_peer.py)
 endif()
+
+# The estimator analysis of every gain design against a continuous-time
+# numpy linearization written from the designs' formulas (and its
+# convergence as Ts is halved).
+if(TARGET imrobust)
+  add_test(NAME kernels.estimator_matches_numpy
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/kernels/estimator_peer.py $<TARGET_FILE:imrobust>)
+endif()

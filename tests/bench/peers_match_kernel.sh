@@ -2,7 +2,8 @@
 # The benchmark's peers must compute what the kernel computes, or their
 # speed ratios mean nothing: peer_check runs the hand-written scalar C++
 # peer against the kernel on 64 instances and dumps them; the numpy peer
-# reruns the dumps. Usage: peers_match_kernel.sh PEER_CHECK NUMPY_PEER_PY
+# reruns the dumps (and the five dumps of the literature's gain designs and
+# Kubota's PI law, which only the numpy peer implements). Usage: peers_match_kernel.sh PEER_CHECK NUMPY_PEER_PY
 set -euo pipefail
 peer_check=$1 numpy_peer=$2
 dir=$(mktemp -d)
@@ -11,4 +12,4 @@ trap 'rm -rf "$dir"' EXIT
 for dump in "$dir"/dump_*.txt; do
   /usr/bin/python3 -W ignore::RuntimeWarning "$numpy_peer" --check "$dump"
 done
-[ "$(ls "$dir"/dump_*.txt | wc -l)" -eq 6 ]
+[ "$(ls "$dir"/dump_*.txt | wc -l)" -eq 11 ]

@@ -330,3 +330,113 @@ TEST(Render, NoMapIsBadUsage) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string step_study(const char* rs, bool stepped) {
+  return std::string(R"(
+[study]
+name = "plant_step"
+[uncertainty]
+side = "plant"
+Rs = { list = [)") + rs + "] }\n" + (stepped ? "step_at = 1.0\n" : "") + R"(
+[grid]
+speed = [0.5]
+torque = [0.5]
+[mc]
+samples = 1
+[run]
+duration = 2.0
+[[observers]]
+label = "afo"
+k_c = 0.0
+)";
+}
+
+}  // namespace
+
+// uncertainty.step_at: the plant runs nominal until the step, then with the
+// drawn parameters (Table III steps Rs in operation). Before the step the
+// trace is the nominal run's to the bit; after it the drive settles where
+// the error present from the start leaves it (the steady state does not
+// remember how it got there).
+TEST(PlantStep, PlantIsNominalBeforeTheStepAndSettlesLikeTheErrorFromStart) {
+  const fs::path dir = imr::test::scratch_dir();
+  const std::pair<const char*, std::string> runs[] = {{"nominal", step_study("1.0", false)},
+                                                      {"stepped", step_study("2.85", true)},
+                                                      {"start", step_study("2.85", false)}};
+  for (const auto& [name, text] : runs) {
+    imr::test::write_file(dir / (std::string(name) + ".toml"), text);
+    const auto r = run_imrobust({"simulate", (dir / (std::string(name) + ".toml")).string(), "--speed", "0.5",
+                                 "--torque", "0.5", "--out", (dir / name).string(), "--quiet", "--no-render",
+                                 "--set", "output.trace_every=1"});
+    ASSERT_EQ(r.status, 0) << name << ": " << r.err;
+  }
+  const auto nominal = read_csv(dir / "nominal" / "trace.csv"), stepped = read_csv(dir / "stepped" / "trace.csv");
+  ASSERT_EQ(nominal.size(), stepped.size());
+  std::size_t before = 0, differ_after = 0;
+  for (std::size_t k = 0; k < nominal.size(); ++k) {
+    if (nominal[k].at("observer") != "afo") continue;
+    const double t = std::stod(nominal[k].at("t"));
+    if (t < 1.0 - 1e-9) {
+      ++before;
+      EXPECT_EQ(nominal[k].at("omega_hat"), stepped[k].at("omega_hat")) << "t = " << t;
+      EXPECT_EQ(nominal[k].at("i_err_a"), stepped[k].at("i_err_a")) << "t = " << t;
+    } else if (t > 1.01) {
+      differ_after += nominal[k].at("omega_hat") != stepped[k].at("omega_hat");
+    }
+  }
+  EXPECT_GT(before, 6000u);
+  EXPECT_GT(differ_after, 6000u);
+  auto mean_error = [&](const char* name) {
+    for (const Row& r : read_csv(dir / name / "instances.csv"))
+      if (r.at("observer") == "afo") return std::stod(r.at("speed_err_mean"));
+    ADD_FAILURE() << name;
+    return 0.0;
+  };
+  EXPECT_GT(std::fabs(mean_error("stepped")), 1e-3);  // the error is felt
+  EXPECT_NEAR(mean_error("stepped"), mean_error("start"), 2e-4);
+}
+
+TEST(PlantStep, NeedsThePlantSideAndAWindowAfterIt) {
+  const fs::path dir = imr::test::scratch_dir();
+  std::string model = step_study("2.85", true);
+  model.replace(model.find("side = \"plant\""), 14, "side = \"model\"");
+  imr::test::write_file(dir / "model.toml", model);
+  auto r = run_imrobust({"validate", (dir / "model.toml").string()});
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("uncertainty.step_at"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("side = \"plant\""), std::string::npos) << r.err;
+  imr::test::write_file(dir / "late.toml", step_study("2.85", true));
+  r = run_imrobust({"validate", (dir / "late.toml").string(), "--set", "uncertainty.step_at=1.8"});
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("must start after the step at 1.8 s"), std::string::npos) << r.err;
+}
+
+// A one-cell study's map would be one colour: run writes the cell's traces
+// (every observer, the first samples) and table.md, and draws no map.
+TEST(OneCellRun, WritesTracesAndATableInsteadOfAMap) {
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "one.toml", step_study("2.85", true));
+  const auto r = run_imrobust({"run", (dir / "one.toml").string(), "--out", (dir / "out").string(), "--quiet"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto trace = read_csv(dir / "out" / "trace.csv");
+  std::size_t afo = 0, sensored = 0;
+  for (const Row& row : trace) afo += row.at("observer") == "afo", sensored += row.at("observer") == "sensored";
+  EXPECT_GT(afo, 1000u);
+  EXPECT_EQ(afo, sensored);
+  const std::string table = read_file(dir / "out" / "table.md");
+  EXPECT_NE(table.find("| afo | 0 | "), std::string::npos) << table;
+  // The table's outcome is map.csv's.
+  const auto map = read_csv(dir / "out" / "map.csv");
+  ASSERT_EQ(map.size(), 1u);
+  const std::string outcome = map[0].at("converged") == "1" ? "converged" : map[0].at("biased") == "1" ? "biased" : "?";
+  EXPECT_NE(table.find("| afo | 0 | " + outcome + " |"), std::string::npos) << table;
+  EXPECT_FALSE(fs::exists(dir / "out" / "map.png"));
+  const auto j = nlohmann::json::parse(read_file(dir / "out" / "manifest.json"));
+  const auto files = j["files"].dump();
+  EXPECT_NE(files.find("table.md"), std::string::npos) << files;
+  if (imr::engine::rendering_available()) {
+    EXPECT_TRUE(fs::exists(dir / "out" / "trace_afo_0.png"));
+  }
+}

@@ -11,6 +11,7 @@ add_executable(kernels_test
   generic_observer_test.cpp
   observer_step_test.cpp
   nafo_test.cpp
+  outcome_test.cpp
 )
 target_link_libraries(kernels_test PRIVATE imrobust_kernels GTest::gtest_main)
 gtest_discover_tests(kernels_test TEST_PREFIX "kernels." DISCOVERY_TIMEOUT 60)

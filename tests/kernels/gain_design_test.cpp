@@ -374,3 +374,71 @@ TEST(GainDesign, ContinuousEstimatorMatrixMatchesTheKernel) {
 
 }  // namespace
 }  // namespace imr
+
+namespace imr {
+namespace {
+
+// Kubota's PI speed law (ObserverGains::gamma_p, ObserverConfig::pi_law):
+// the speed the drive is given at a sample is the integrator plus
+// -gamma_p a3 times (21)'s bracket, and the integrator is (21) as before.
+TEST(PiSpeedLaw, EstimateIsTheIntegratorPlusTheProportionalPart) {
+  InstanceSpec s = paper_instance();
+  s.p.gains.gamma_p = 0.5;
+  prepare(s, DriveConfig{}.Ts);
+  DriveConfig cfg;
+  cfg.observer.pi_law = true;
+  ObserverState<double> o{};
+  o.i = {0.6, 0.3};
+  o.psi = {0.9, 0.2};
+  o.omega = 0.4;
+  o.k_f = 1;
+  ObserverInputs<double> in{{0.5, 0.35}, {0, 0}, {0, 0}, 0.4, cfg.Ts, {0, 0}};
+  const Estimate<double> e = FullOrderAfo::sample<double>(cfg, s.p.model, s.p.gains, o, in);
+  const double bracket = cross_error(Vec2<double>{0.1, -0.05}, o.psi);
+  EXPECT_NEAR(e.omega, 0.4 - 0.5 * s.p.model.a3 * bracket, 1e-15);
+  EXPECT_EQ(o.omega, 0.4);  // the integrator is the state
+  cfg.observer.pi_law = false;
+  EXPECT_EQ(FullOrderAfo::sample<double>(cfg, s.p.model, s.p.gains, o, in).omega, 0.4);
+}
+
+// With the proportional part, Kubota's design still holds motoring and keeps
+// the low-speed regenerating band of the integral law (the band is the
+// adaptation loop's DC gain, which a proportional part does not change).
+TEST(PiSpeedLaw, KubotaWithPiHoldsMotoringAndKeepsTheRegeneratingBand) {
+  auto estimator = [](double gamma_p, double w, double T) {
+    InstanceSpec s = paper_instance();
+    s.p.gains.gamma_p = gamma_p;
+    DriveConfig cfg;
+    cfg.observer.gain = GainDesign::kubota;
+    cfg.observer.pi_law = gamma_p != 0;
+    prepare(s, cfg.Ts);
+    return linearize(s, cfg, OperatingPoint{w, T});
+  };
+  for (const auto& [w, T] : std::vector<std::pair<double, double>>{{0.3, 0.5}, {0.9, 0.5}, {0.5, -0.3}}) {
+    EXPECT_LT(estimator(0.5, w, T).max_real, -0.01) << w << " " << T;
+  }
+  const LinearResult band = estimator(0.5, 0.1, -0.74), integral = estimator(0, 0.1, -0.74);
+  EXPECT_GT(band.max_real, 1e-3);
+  EXPECT_EQ(band.dc_sign, integral.dc_sign);
+  EXPECT_LT(band.dc_sign, 0);
+  // In simulation (sensorless, dynamometer), motoring converges.
+  for (const auto& [w, T] : std::vector<std::pair<double, double>>{{0.3, 0.5}, {0.9, 0.5}}) {
+    InstanceSpec s = paper_instance();
+    s.p.gains.gamma_p = 0.5;
+    start_at_operating_point(s, w, T, 0.02, 0.02);
+    DriveConfig cfg;
+    cfg.observer.gain = GainDesign::kubota;
+    cfg.observer.pi_law = true;
+    prepare(s, cfg.Ts);
+    const long steps = long(300.0 / cfg.Ts);
+    set_window(cfg, steps, 0.25);
+    Block<double> b = make_block<double>({s});
+    run_block(b, cfg, 0, steps);
+    const LaneMetrics m = lane_metrics(b, 0, cfg, steps, OutcomeThresholds{});
+    EXPECT_EQ(m.outcome, Outcome::converged) << w;
+    EXPECT_LT(m.final_error, 1e-3) << w;
+  }
+}
+
+}  // namespace
+}  // namespace imr
