@@ -33,7 +33,7 @@ A4 = LR / W_SIGMA
 A5 = -RR / LR
 A6 = RR * LM / LR
 GAMMA = 0.8      # Table II
-TOL_TS = 5e-3    # 1/p.u. time: the sampled estimator's max Re(s) against the continuous one at 150 us
+TOL_TS = 1e-4    # 1/p.u. time: the sampled estimator's max Re(s) against the continuous one at 150 us (3.2e-5 measured)
 
 # label, study keys, the gain as a function of the model's speed w.
 def sgn(w):

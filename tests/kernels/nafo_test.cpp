@@ -59,26 +59,33 @@ TEST(Nafo, SharesTheLeakyAfosEquilibriumAndItsBias) {
 
 // Table III's reversal (1 -> -1 p.u. in 1 s, unloaded) loses the NAFO as it
 // brakes through low speed (studies/table3_reversal.toml: frozen at 2.53 s,
-// the speed passing zero at 2.5 s). The braking is regeneration: about -0.4
-// p.u. of torque at positive speed, and there the NAFO's sensorless loop
-// (speed mode, Remark 4's speed filter at Table II's 1/T_i = 0.01) has an
-// unstable slow oscillation, max Re(s) up to +0.009 per p.u. time at
-// 0.15-0.25 rad per p.u. time, from about 0.08 to 0.33 p.u.; the robust AFO
-// is stable at the same points (-0.016 .. -0.02), which is why it reverses.
-LinearResult speed_mode_point(bool nafo, double speed, double torque) {
+// the speed reference passing zero at 2.5 s). In speed mode the NAFO's
+// sensorless loop with Remark 4's speed filter at Table II's 1/T_i = 0.01 has
+// an unstable slow oscillation from about 0.08 to 0.33 p.u. at every torque
+// (max Re(s) +0.003 to +0.010 per p.u. time); the robust AFO is stable there.
+// None of the paper's other filters holds both ends: unfiltered, on s_omega
+// (0.054) or on the speed at the simulation's 0.184 the loop is unstable at
+// 1 p.u. (kernels/README.md, "The NAFO").
+enum class NafoFilter { table2_speed, simulation_speed, laboratory_s_omega, none };
+LinearResult speed_mode_point(bool nafo, double speed, double torque, NafoFilter f = NafoFilter::table2_speed) {
   DriveConfig cfg;
   cfg.mode = ControlMode::speed;
   cfg.observer.kf = KfMode::sign_hat;
   InstanceSpec s = paper_instance();
   s.p.gains.k_c = 6;
+  const double a3 = coefficients(table1_pu()).a3;
   if (nafo) {
     cfg.observer.kind = ObserverKind::nafo;
-    cfg.observer.filter = FilterPlace::speed;
     s.p.gains.gamma = 1;
-    s.p.gains.filter_bw = 0.01;
+    switch (f) {
+      case NafoFilter::table2_speed: cfg.observer.filter = FilterPlace::speed, s.p.gains.filter_bw = 0.01; break;
+      case NafoFilter::simulation_speed: cfg.observer.filter = FilterPlace::speed, s.p.gains.filter_bw = 1 / a3; break;
+      case NafoFilter::laboratory_s_omega: cfg.observer.filter = FilterPlace::s_omega, s.p.gains.filter_bw = 0.01 * a3; break;
+      case NafoFilter::none: cfg.observer.filter = FilterPlace::none; break;
+    }
   } else {
     cfg.observer.filter = FilterPlace::s_omega;
-    s.p.gains.filter_bw = 0.01 * coefficients(table1_pu()).a3;
+    s.p.gains.filter_bw = 0.01 * a3;
   }
   prepare(s, cfg.Ts);
   LinearOptions o;
@@ -86,22 +93,29 @@ LinearResult speed_mode_point(bool nafo, double speed, double torque) {
   return linearize(s, cfg, OperatingPoint{speed, torque}, o);
 }
 
-TEST(Nafo, ReversalsBrakingIsAnUnstableRegionOfItsLoop) {
+TEST(Nafo, SpeedFilteredLoopIsUnstableAtLowSpeedWhichTheReversalCrosses) {
   double worst = -1;
-  for (double w : {0.1, 0.15, 0.2, 0.25, 0.3}) {
-    const LinearResult n = speed_mode_point(true, w, -0.4), a = speed_mode_point(false, w, -0.4);
-    ASSERT_TRUE(n.equilibrium && a.equilibrium) << w;
-    EXPECT_EQ(n.cls, LinearClass::unstable) << w << ": " << n.max_real;
-    EXPECT_LT(a.max_real, -0.01) << w;
-    worst = std::max(worst, n.max_real);
-    // A slow oscillation, not the sampling's: well below the observer modes.
-    EXPECT_GT(n.least_damping_freq, 0.1) << w;
-    EXPECT_LT(n.least_damping_freq, 0.3) << w;
+  for (double T : {-0.4, 0.0, 0.4})
+    for (double w : {0.1, 0.2, 0.3}) {
+      const LinearResult n = speed_mode_point(true, w, T), a = speed_mode_point(false, w, T);
+      ASSERT_TRUE(n.equilibrium && a.equilibrium) << w << ", " << T;
+      EXPECT_EQ(n.cls, LinearClass::unstable) << w << ", " << T << ": " << n.max_real;
+      EXPECT_LT(a.max_real, -0.01) << w << ", " << T;
+      worst = std::max(worst, n.max_real);
+      if (T == -0.4) {  // braced: EXPECT_* is an if/else inside
+        // A slow oscillation, well below the observer's own modes.
+        EXPECT_GT(n.least_damping_freq, 0.1) << w;
+        EXPECT_LT(n.least_damping_freq, 0.3) << w;
+      }
+    }
+  EXPECT_GT(worst, 0.008);
+  for (double w : {0.5, 1.0}) EXPECT_LT(speed_mode_point(true, w, -0.4).max_real, -0.03) << w;
+  // The paper's other filters: stable at low speed or not, lost at 1 p.u.
+  for (NafoFilter f : {NafoFilter::none, NafoFilter::laboratory_s_omega, NafoFilter::simulation_speed}) {
+    EXPECT_GT(speed_mode_point(true, 1.0, -0.4, f).max_real, 0.03) << int(f);
+    EXPECT_LT(speed_mode_point(false, 1.0, -0.4).max_real, -0.03);
   }
-  EXPECT_GT(worst, 0.007);
-  // Motoring and at higher braking speed the same loop is stable.
-  for (double w : {0.5, 1.0}) EXPECT_LT(speed_mode_point(true, w, -0.4).max_real, -0.01) << w;
-  EXPECT_LT(speed_mode_point(true, 0.2, 0.4).max_real, 0.0);
+  EXPECT_LT(speed_mode_point(true, 0.2, -0.4, NafoFilter::none).max_real, -0.03);
 }
 
 }  // namespace
