@@ -217,8 +217,13 @@ std::string instance_row(const Study& st, const std::string& label, const Cell& 
   // A frozen lane's plant means depend on when its block stopped (a block
   // stops once all its lanes are frozen), so they are not reported.
   const bool frozen = m.outcome == Outcome::diverged && m.decided_at < double(st.steps) * st.base_config.Ts;
+  // The sensored run's observer only watches (no adaptation): its errors
+  // say nothing of the drive, whose outcome is whether it reached the cell
+  // (the feasibility of map.csv).
+  const bool watch = label == "sensored";
+  const char* outcome = watch ? (feasible(st, cell, x) ? "reached" : "not_reached") : outcome_name(m.outcome);
   return label + "," + std::to_string(cell_index) + "," + n(cell.speed_given) + "," + n(cell.torque) + "," + sample +
-         "," + outcome_name(m.outcome) + "," + n(m.decided_at / st.omega_base) + "," + n(m.speed_err_mean) + "," +
+         "," + outcome + "," + n(m.decided_at / st.omega_base) + "," + n(m.speed_err_mean) + "," +
          n(m.speed_err_max) + "," + n(m.speed_err_pp) + "," + n(m.growth_rate) + "," + n(m.torque_err_mean) + "," +
          n(m.flux_angle_err) + "," + n(m.te_mean) + "," + n(m.te_ripple) + "," + n(m.limit_fraction) + "," +
          n(m.final_error) + "," + n(frozen ? std::numeric_limits<double>::quiet_NaN() : x.speed_true) + "," +
