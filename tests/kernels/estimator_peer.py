@@ -8,6 +8,11 @@ is Table I's, the coefficients are (4)-(5), the gains are written from their
 designs' statements (kernels/README.md, "Gain designs"), the Jacobian is a
 central difference.
 
+It also checks Remark 4's verdict (studies/README.md, "remark4.toml"): the
+robust AFO (k_c = 6 sgn w^) unstable at rated speed without the s_omega
+filter and stable with it at the laboratory's 1/T_i = 0.01 a3, in continuous
+time as in the kernel.
+
 The sampled system converges to the continuous one as Ts is halved; the test
 asserts that as well: at 150 us the largest gap in max Re(s) is below
 `TOL_TS`, and at 75 us it is at most half of it (second order: about a
@@ -74,6 +79,16 @@ DESIGNS = [
 ]
 GAMMA_P = {"kubota_pi": 0.5}
 
+# Remark 4's verdict, a second time: the robust AFO (28), k_c = 6, k_f =
+# sgn(w^), unfiltered and with s_omega low-pass filtered at the laboratory's
+# 1/T_i = 0.01 a3 (studies/README.md, "remark4.toml"): unstable at rated
+# speed without the filter, stable with it. label, study keys, filter bandwidth.
+ROBUST = [
+    ("robust_none", 'k_c = 6.0\nk_f = "sign_hat"', None),
+    ("robust_lab", 'k_c = 6.0\nk_f = "sign_hat"\nfilter = "s_omega"\nfilter_bandwidth = "laboratory"', 0.01 * A3),
+]
+ROBUST_POINTS = [(0.9, 0.5), (1.0, -0.75), (-0.9, 0.5), (0.3, 0.5)]
+
 # Motoring and regenerating, low and high speed.
 POINTS = [(0.3, 0.5), (0.8, 0.3), (0.3, -0.5), (0.1, -0.74), (0.6, -0.6)]
 
@@ -102,27 +117,56 @@ def estimator_rhs(x, omega, torque, gain, gamma_p):
     return np.array([di.real, di.imag, dp.real, dp.imag, dw])
 
 
-def continuous_max_real(omega, torque, gain, gamma_p):
-    i, psi, _ = steady_state(omega, torque)
-    x0 = np.array([i.real, i.imag, psi.real, psi.imag, omega])
-    assert np.abs(estimator_rhs(x0, omega, torque, gain, gamma_p)).max() < 1e-12
+def robust_rhs(x, omega, torque, bw):
+    """(28) with the paper's gains (19)-(20): dw^/dt = -gamma a3 (e x psi^ +
+    k_c sgn(w^) s), s = e . psi^ (29) or its low-pass s_f (Remark 4); x =
+    (i^, psi^, w^[, s_f]) in the plant's flux frame."""
+    i, psi, w1 = steady_state(omega, torque)
+    u = (1j * w1 * i - A1 * i - (A2 - 1j * A3 * omega) * psi) / A4
+    ih, ph, w = complex(x[0], x[1]), complex(x[2], x[3]), x[4]
+    e = ih - i
+    cross_e, s_omega = (e.conjugate() * ph).imag, (e.conjugate() * ph).real
+    s_used = s_omega if bw is None else x[5]
+    di = A1 * ih + (A2 - 1j * A3 * w) * ph + A4 * u - 1.0 * e - 1j * w1 * ih
+    dp = A6 * ih + (A5 + 1j * w) * ph - 0.2j * w * e - 1j * w1 * ph
+    dw = -GAMMA * A3 * (cross_e + 6.0 * sgn(w) * s_used)
+    out = [di.real, di.imag, dp.real, dp.imag, dw]
+    if bw is not None:
+        out.append(bw * (s_omega - x[5]))
+    return np.array(out)
+
+
+def jacobian_max_real(f, x0):
+    assert np.abs(f(x0)).max() < 1e-12
     h = 1e-6
-    jac = np.column_stack([(estimator_rhs(x0 + h * d, omega, torque, gain, gamma_p)
-                            - estimator_rhs(x0 - h * d, omega, torque, gain, gamma_p)) / (2 * h)
-                           for d in np.eye(5)])
+    jac = np.column_stack([(f(x0 + h * d) - f(x0 - h * d)) / (2 * h) for d in np.eye(len(x0))])
     return float(np.linalg.eigvals(jac).real.max())
 
 
-def kernel_max_real(imrobust, workdir, ts):
-    study = os.path.join(workdir, f"estimator_{ts:g}.toml")
-    speeds = sorted({p[0] for p in POINTS})
-    torques = sorted({p[1] for p in POINTS})
+def continuous_max_real(omega, torque, gain, gamma_p):
+    i, psi, _ = steady_state(omega, torque)
+    x0 = np.array([i.real, i.imag, psi.real, psi.imag, omega])
+    return jacobian_max_real(lambda x: estimator_rhs(x, omega, torque, gain, gamma_p), x0)
+
+
+def robust_max_real(omega, torque, bw):
+    i, psi, _ = steady_state(omega, torque)
+    x0 = [i.real, i.imag, psi.real, psi.imag, omega] + ([] if bw is None else [0.0])
+    return jacobian_max_real(lambda x: robust_rhs(x, omega, torque, bw), np.array(x0))
+
+
+def kernel_max_real(imrobust, workdir, ts, observers=None, points=None, tag="designs"):
+    observers = observers or [(label, "k_c = 0.0\n" + keys) for label, keys, _ in DESIGNS]
+    points = points or POINTS
+    study = os.path.join(workdir, f"estimator_{tag}_{ts:g}.toml")
+    speeds = sorted({p[0] for p in points})
+    torques = sorted({p[1] for p in points})
     with open(study, "w") as f:
         f.write(f'[study]\nname = "estimator_peer"\n[grid]\nspeed = {speeds}\ntorque = {torques}\n'
                 f'[run]\nTs = {ts!r}\n[linear]\nanalysis = "estimator"\n')
-        for label, keys, _ in DESIGNS:
-            f.write(f'[[observers]]\nlabel = "{label}"\nk_c = 0.0\n{keys}\n')
-    out = os.path.join(workdir, f"out_{ts:g}")
+        for label, keys in observers:
+            f.write(f'[[observers]]\nlabel = "{label}"\n{keys}\n')
+    out = os.path.join(workdir, f"out_{tag}_{ts:g}")
     subprocess.run([imrobust, "linearize", study, "--out", out, "--quiet", "--no-render"], check=True)
     got = {}
     with open(os.path.join(out, "linear_map.csv")) as f:
@@ -133,8 +177,11 @@ def kernel_max_real(imrobust, workdir, ts):
 
 def main():
     imrobust = sys.argv[1]
+    robust_obs = [(label, keys) for label, keys, _ in ROBUST]
     with tempfile.TemporaryDirectory() as d:
         k1, k2 = kernel_max_real(imrobust, d, 150e-6), kernel_max_real(imrobust, d, 75e-6)
+        r1 = kernel_max_real(imrobust, d, 150e-6, robust_obs, ROBUST_POINTS, "robust")
+        r2 = kernel_max_real(imrobust, d, 75e-6, robust_obs, ROBUST_POINTS, "robust")
     worst1 = worst2 = 0.0
     ok = True
     for label, _, gain in DESIGNS:
@@ -144,7 +191,24 @@ def main():
             worst1, worst2 = max(worst1, abs(g1)), max(worst2, abs(g2))
             print(f"{label:16s} ({w:+.2f}, {t:+.2f}): continuous {c:+.6f}  Ts {c + g1:+.6f} ({g1:+.1e})  "
                   f"Ts/2 {c + g2:+.6f} ({g2:+.1e})")
-    ok = worst1 <= TOL_TS and worst2 <= 0.5 * worst1
+    # The robust AFO: the speed law's inputs are held over the sample
+    # (observer.inputs = "held", a DSP's order), so its gap is first order
+    # in Ts; the verdicts are the continuous system's.
+    rworst1 = rworst2 = 0.0
+    verdicts = True
+    for label, _, bw in ROBUST:
+        for (w, t) in ROBUST_POINTS:
+            c = robust_max_real(w, t, bw)
+            g1, g2 = r1[(label, w, t)] - c, r2[(label, w, t)] - c
+            rworst1, rworst2 = max(rworst1, abs(g1)), max(rworst2, abs(g2))
+            rated = abs(w) >= 0.8
+            want_unstable = rated and bw is None
+            verdicts &= (c > 0) == want_unstable and (c + g1 > 0) == want_unstable
+            print(f"{label:16s} ({w:+.2f}, {t:+.2f}): continuous {c:+.6f}  Ts {c + g1:+.6f} ({g1:+.1e})  "
+                  f"Ts/2 {c + g2:+.6f} ({g2:+.1e})")
+    print(f"estimator_peer: robust AFO worst gap {rworst1:.2e} at Ts, {rworst2:.2e} at Ts/2; "
+          f"unfiltered unstable and filtered stable at rated speed: {verdicts}")
+    ok = worst1 <= TOL_TS and worst2 <= 0.5 * worst1 and verdicts and rworst2 <= 0.6 * rworst1
     print(f"estimator_peer: worst gap {worst1:.2e} at Ts, {worst2:.2e} at Ts/2 (ratio {worst1 / max(worst2, 1e-300):.2f}) "
           f"{'OK' if ok else 'FAIL'}")
     sys.exit(0 if ok else 1)
