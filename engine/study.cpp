@@ -933,6 +933,11 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     if (text) {
       doc = *text;
     } else {
+      // A directory opens as an empty stream on Linux, which would parse as
+      // the empty study (every default).
+      std::error_code ec;
+      if (std::filesystem::is_directory(path, ec))
+        throw StudyError({StudyIssue{path, 0, 0, "", "is a directory, not a study file"}});
       std::ifstream in(path, std::ios::binary);
       if (!in) throw StudyError({StudyIssue{path, 0, 0, "", "cannot open the study file"}});
       std::stringstream buf;
@@ -1003,10 +1008,21 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
 
   {  // [study]
     Section s = top.sub("study");
-    const std::string stem = std::filesystem::path(path).stem().string();
-    st.name = s.string("name", stem.empty() ? "study" : stem);
-    if (st.name.empty() || st.name.find_first_of("/\\") != std::string::npos)
-      s.issue("name", "the name becomes a directory: non-empty and without slashes");
+    // The name becomes a directory (out/<name>) and a file prefix: a safe
+    // alphabet, never "." or "..", no control characters. A file name
+    // outside it gives its safe spelling as the default.
+    const auto safe_char = [](char c) {
+      return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
+             c == '.';
+    };
+    std::string stem = std::filesystem::path(path).stem().string();
+    for (char& c : stem)
+      if (!safe_char(c)) c = '_';
+    if (stem.empty() || stem[0] == '.') stem = "study";
+    st.name = s.string("name", stem);
+    if (st.name.empty() || st.name.size() > 100 || st.name[0] == '.' ||
+        !std::all_of(st.name.begin(), st.name.end(), safe_char))
+      s.issue("name", "the name becomes a directory: 1 to 100 letters, digits, '_', '-' or '.', not starting with '.'");
     st.description = s.string("description", "");
     s.finish();
   }

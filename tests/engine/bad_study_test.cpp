@@ -166,7 +166,42 @@ const BadInput kBadInputs[] = {
      "observer.filter_reading", 3, nullptr, "named filter_bandwidth"},
     {"shift_angle_swept_gain", "[observer]\nshift_angle = 20\n[[linear.sweep]]\nparam = \"gamma\"\nvalues = [0.5]\n",
      {}, "linear.sweep[0].param", 4, nullptr, "shift_angle"},
+    // Study names become directories (issue 15, item 7).
+    {"name_dot_dot", "[study]\nname = \"..\"\n", {}, "study.name", 2, nullptr, "not starting with '.'"},
+    {"name_dot", "[study]\nname = \".\"\n", {}, "study.name", 2, nullptr, "becomes a directory"},
+    {"name_newline", "[study]\nname = \"a\\nb\"\n", {}, "study.name", 2, nullptr, "becomes a directory"},
+    {"name_control", "[study]\nname = \"a\\u0007b\"\n", {}, "study.name", 2, nullptr, "becomes a directory"},
+    {"name_nul", "[study]\nname = \"a\\u0000b\"\n", {}, "study.name", 2, nullptr, "becomes a directory"},
+    {"name_space", "[study]\nname = \"my study\"\n", {}, "study.name", 2, nullptr, "becomes a directory"},
+    {"plant_step_model_side", "[uncertainty]\nstep_at = 1.0\n", {}, "uncertainty.step_at", 2, nullptr, "side = \"plant\""},
+    {"gamma_p_nafo", "[observer]\nkind = \"nafo\"\ngamma_p = 0.5\n", {}, "observer.gamma_p", 3, nullptr, "algebraic"},
+    {"flux_lost_below_bias", "[thresholds]\nflux_lost = 0.01\n", {}, "thresholds.flux_lost", 2, nullptr,
+     "above flux_bias"},
 };
+
+// A directory given as the study file is refused (it opened as an empty
+// stream and ran the defaults; issue 15, item 4).
+TEST(BadStudyFile, DirectoryIsRefusedByRunAndValidate) {
+  const fs::path dir = imr::test::scratch_dir();
+  const fs::path out = dir / "out";
+  for (const char* cmd : {"run", "validate"}) {
+    std::vector<std::string> args = {cmd, dir.string()};
+    if (std::string(cmd) == "run") args.insert(args.end(), {"--out", out.string(), "--quiet", "--no-render"});
+    const auto r = run_imrobust(args);
+    EXPECT_EQ(r.status, 2) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find("is a directory, not a study file"), std::string::npos) << cmd << ": " << r.err;
+  }
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// A file name outside the safe alphabet gives its safe spelling as the name.
+TEST(BadStudyFile, UnsafeFileNameGivesASafeDefaultName) {
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "my study.toml", "[mc]\nsamples = 1\n");
+  const auto r = run_imrobust({"validate", (dir / "my study.toml").string()});
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("study 'my_study'"), std::string::npos) << r.out;
+}
 
 INSTANTIATE_TEST_SUITE_P(Inputs, BadStudy, ::testing::ValuesIn(kBadInputs),
                          [](const auto& info) { return std::string(info.param.name); });
