@@ -9,6 +9,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "engine/csv_table.h"
 #include "engine/linearize.h"
 #include "engine/map.h"
 #include "engine/output.h"
@@ -40,7 +41,9 @@ std::optional<Study> load_or_report(const std::string& path, const std::vector<s
     if (path.empty()) {
       s.text = default_study_text();
     } else {
-      if (!std::ifstream(path, std::ios::binary)) return load_study(path, sets);  // reports the unreadable file
+      std::error_code ec;
+      if (fs::is_directory(path, ec) || !std::ifstream(path, std::ios::binary))
+        return load_study(path, sets);  // reports the directory or the unreadable file
       s.text = read_text(path);
     }
     Study st = load_study(s.path, sets, s.text);
@@ -411,10 +414,34 @@ int render_command(const std::string& dir) {
     std::cerr << dir << ": no map.csv, trace.csv or linear_map.csv to render\n";
     return kExitBadInput;
   }
+  // What render reads must be what the engine wrote: a damaged file is bad
+  // input (exit 2, file and line), not a crash or a silent half-picture.
   try {
+    const fs::path manifest = fs::path(dir) / "manifest.json";
+    if (!fs::exists(manifest)) {
+      std::cerr << manifest.string() << ": missing (the study's facts for the titles and lines)\n";
+      return kExitBadInput;
+    }
+    try {
+      (void)nlohmann::json::parse(read_text(manifest));
+    } catch (const nlohmann::json::exception& e) {
+      std::cerr << manifest.string() << ": not JSON: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+    for (const char* f : {"map.csv", "trace.csv", "linear_map.csv", "spectra.csv", "estimation_error.csv",
+                          "adaptation_tf.csv"}) {
+      const fs::path p = fs::path(dir) / f;
+      if (fs::exists(p) && read_csv_table(p).rows.empty()) {
+        std::cerr << p.string() << ": a header and no rows\n";
+        return kExitBadInput;
+      }
+    }
     render_directory(dir, false);
     if (linear) render_linear_directory(dir, false);
     return kExitOk;
+  } catch (const CsvError& e) {
+    std::cerr << e.what() << "\n";
+    return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "imrobust: error: " << e.what() << "\n";
     return kExitFailure;

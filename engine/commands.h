@@ -46,7 +46,8 @@ struct SimulateArgs {
   bool quiet = false;
   bool render = true;
 };
-int simulate_command(const SimulateArgs& a);
+// `stop` (the first SIGINT/SIGTERM): exit 130 with nothing written.
+int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop = nullptr);
 
 // Linearized stability (engine/linearize.cpp): linear_map.csv over the grid
 // for every observer, spectra.csv for [linear.sweep], manifest.json, PNGs.

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <stdexcept>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -31,13 +32,26 @@ inline std::vector<std::string> split_csv_line(const std::string& line) {
   return v;
 }
 
+// A file the engine wrote that is not as it writes it (edited, cut short):
+// the message names the file and the line.
+struct CsvError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Every row has the header's number of fields, or CsvError: a reader
+// indexes the fields by the header's columns.
 inline CsvTable read_csv_table(const std::filesystem::path& p) {
   std::ifstream in(p);
   CsvTable t;
   std::string line;
   if (std::getline(in, line)) t.columns = split_csv_line(line);
-  while (std::getline(in, line))
-    if (!line.empty()) t.rows.push_back(split_csv_line(line));
+  for (long n = 2; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    t.rows.push_back(split_csv_line(line));
+    if (t.rows.back().size() != t.columns.size())
+      throw CsvError(p.string() + ":" + std::to_string(n) + ": " + std::to_string(t.rows.back().size()) +
+                     " fields, the header has " + std::to_string(t.columns.size()));
+  }
   return t;
 }
 

@@ -107,7 +107,7 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   if (*sim_cmd) {
     if (sample >= 0) sim.sample = sample;
     sim.render = !sim_no_render;
-    return simulate_command(sim);
+    return simulate_command(sim, &g_stop);
   }
   if (*lin_cmd) {
     lin.render = !lin_no_render;

@@ -36,7 +36,7 @@ struct TraceRows {
 }  // namespace
 
 CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
-                      std::optional<int> only_sample, int max_samples) {
+                      std::optional<int> only_sample, int max_samples, const std::atomic<bool>* stop) {
   const std::size_t n_samples = std::size_t(st.samples);
   CellTraces out;
   out.sensorless.resize(st.observers.size() * n_samples);
@@ -49,27 +49,37 @@ CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<Sampl
       BlockFor<double, O> blk{};
       load_lane<O>(blk, 0, spec);
       TraceRows sink{label + "," + sample + ",", 1.0 / st.omega_base, st.trace_every, &out.trace};
-      // A plant step splits the run in two calls (as the block runner does).
-      const long at = spec.plant_step_at >= 0 && spec.plant_step_at < st.steps ? spec.plant_step_at : 0;
-      long end = run_block_of<O>(blk, cfg, 0, at, sink);
-      if (end == at) {
-        if (spec.plant_step_at == at) step_plant_lane(blk, 0, spec);
-        end = run_block_of<O>(blk, cfg, at, st.steps - at, sink);
+      // In slices, to see a stop request; a plant step ends a slice and
+      // changes the plant between two calls (as the block runner does).
+      constexpr long kSlice = 4096;
+      long end = 0;
+      for (long first = 0; first < st.steps;) {
+        if (stop && stop->load(std::memory_order_relaxed)) {
+          out.stopped = true;
+          return;
+        }
+        if (first == spec.plant_step_at) step_plant_lane(blk, 0, spec);
+        long n = std::min(kSlice, st.steps - first);
+        if (first < spec.plant_step_at && spec.plant_step_at < first + n) n = spec.plant_step_at - first;
+        end = run_block_of<O>(blk, cfg, first, n, sink);
+        if (end < first + n) break;
+        first += n;
       }
       out.steps_executed += end;
       r.m = lane_metrics(blk, 0, cfg, st.steps, st.thresholds);
       r.done = true;
     });
   };
-  for (std::size_t o = 0; o < st.observers.size(); ++o) {
+  for (std::size_t o = 0; o < st.observers.size() && !out.stopped; ++o) {
     const DriveConfig cfg = block_config(st, st.observers[o]);
-    for (std::size_t s = 0; s < n_samples && s < std::size_t(max_samples); ++s) {
+    for (std::size_t s = 0; s < n_samples && s < std::size_t(max_samples) && !out.stopped; ++s) {
       if (only_sample && std::size_t(*only_sample) != s) continue;
       simulate_one(cfg, make_instance(st, cell, 0, samples[s], s, st.observers[o]), st.observers[o].label,
                    std::to_string(s), out.sensorless[o * n_samples + s]);
     }
   }
-  simulate_one(sensored_config(st), make_sensored_instance(st, cell, 0), "sensored", "nominal", out.sensored);
+  if (!out.stopped)
+    simulate_one(sensored_config(st), make_sensored_instance(st, cell, 0), "sensored", "nominal", out.sensored);
   return out;
 }
 
@@ -95,7 +105,7 @@ std::string outcome_table_md(const Study& st, const Cell& cell, const CellTraces
   return s;
 }
 
-int simulate_command(const SimulateArgs& a) {
+int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
   std::vector<std::string> sets = a.sets;
   // The cell is given on the command line: a one-cell grid, validated like any override.
   sets.push_back("grid.speed=[" + number_text(a.speed) + "]");
@@ -113,19 +123,23 @@ int simulate_command(const SimulateArgs& a) {
   }
   try {
     const fs::path dir = a.out.empty() ? fs::path("out") / st.name / "simulate" : fs::path(a.out);
-    fs::create_directories(dir);
     const std::vector<Cell> cells = make_cells(st);
     const std::vector<SampleDraw> samples = draw_samples(st);
     const Cell& cell = cells.front();
     const std::size_t n_samples = std::size_t(st.samples);
     RunStats stats;
     const auto t0 = std::chrono::steady_clock::now();
-    const CellTraces traced = trace_cell(st, cell, samples, a.sample, st.samples);
+    const CellTraces traced = trace_cell(st, cell, samples, a.sample, st.samples, stop);
+    if (traced.stopped) {
+      std::cerr << "imrobust: interrupted: nothing written\n";
+      return kExitInterrupted;
+    }
     stats.steps_executed = traced.steps_executed;
     CellResults res;
     res.sensorless = traced.sensorless;
     res.sensored = traced.sensored;
     const std::string& trace = traced.trace;
+    fs::create_directories(dir);
     stats.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     stats.threads = 1;
     std::string instances = instances_header();

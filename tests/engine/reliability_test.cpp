@@ -373,3 +373,79 @@ TEST(Memory, TenTimesTheCellsNeedAtMostOneAndAHalfTimesThePeak) {
 }
 
 }  // namespace
+
+// simulate sees the first SIGINT/SIGTERM (it ran to the end and exited 0;
+// issue 15, item 6): exit 130 within a second, nothing written.
+struct SimulateInterrupt : ::testing::TestWithParam<int> {};
+
+TEST_P(SimulateInterrupt, StopsWithNothingWritten) {
+  const fs::path dir = imr::test::scratch_dir();
+  // One cell, 8 samples of 600 s: tens of seconds of scalar-lane work.
+  write_file(dir / "long.toml", "[grid]\nspeed = [0.3]\ntorque = [0.5]\n[mc]\nsamples = 8\n[run]\nduration = 600.0\n"
+                                "[output]\ntrace_every = 100000\n");
+  const fs::path out = dir / "sim";
+  const int pid = imr::test::spawn_imrobust({"simulate", (dir / "long.toml").string(), "--speed", "0.3", "--torque",
+                                             "0.5", "--out", out.string(), "--no-render"},
+                                            dir / "stdout", dir / "stderr");
+  ASSERT_GT(pid, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(pid, GetParam()), 0);
+  const int status = imr::test::wait_imrobust(pid);
+  const double stop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(status, 130) << read_file(dir / "stderr");
+  EXPECT_LT(stop_s, 5.0);
+  EXPECT_NE(read_file(dir / "stderr").find("interrupted: nothing written"), std::string::npos);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+INSTANTIATE_TEST_SUITE_P(Signals, SimulateInterrupt, ::testing::Values(SIGINT, SIGTERM),
+                         [](const ::testing::TestParamInfo<int>& i) { return std::string(sigabbrev_np(i.param)); });
+
+// render reads files the engine wrote; damaged ones are bad input with the
+// file and line (they crashed it or drew phantom panels; issue 15, item 1).
+TEST(RenderInput, DamagedCsvOrManifestIsExitTwoWithFileAndLine) {
+  const fs::path dir = imr::test::scratch_dir();
+  write_file(dir / "study.toml", "[grid]\nspeed = [0.05, 0.1]\ntorque = [-0.5, 0.5]\n[mc]\nsamples = 1\n[run]\nduration = 0.5\n");
+  const fs::path good = dir / "good";
+  ASSERT_EQ(run_imrobust({"run", (dir / "study.toml").string(), "--out", good.string(), "--quiet", "--no-render"}).status, 0);
+  const std::string map = read_file(good / "map.csv");
+  const std::string header = map.substr(0, map.find('\n') + 1);
+  const std::string rows = map.substr(header.size());
+  const std::string first_row = rows.substr(0, rows.find('\n') + 1);
+  struct Case {
+    const char* name;
+    std::string map_csv;
+    bool manifest;
+    const char* expect;
+  };
+  const Case cases[] = {
+      {"short_row", header + first_row + first_row + "0.05,-0.5,1\n", true, "map.csv:4: 3 fields"},
+      {"long_row", header + first_row + first_row.substr(0, first_row.size() - 1) + ",7\n", true, "map.csv:3:"},
+      {"header_only", header, true, "a header and no rows"},
+      {"no_manifest", map, false, "manifest.json: missing"},
+  };
+  for (const Case& c : cases) {
+    const fs::path d = dir / c.name;
+    fs::create_directories(d);
+    write_file(d / "map.csv", c.map_csv);
+    if (c.manifest) fs::copy_file(good / "manifest.json", d / "manifest.json");
+    const auto r = run_imrobust({"render", d.string()});
+    EXPECT_EQ(r.status, 2) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_FALSE(fs::exists(d / "map.png")) << c.name;
+  }
+  fs::create_directories(dir / "bad_json");
+  write_file(dir / "bad_json" / "map.csv", map);
+  write_file(dir / "bad_json" / "manifest.json", "{\"study\": ");
+  const auto r = run_imrobust({"render", (dir / "bad_json").string()});
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("manifest.json: not JSON"), std::string::npos) << r.err;
+  // A short trace.csv row too.
+  fs::create_directories(dir / "trace");
+  fs::copy_file(good / "manifest.json", dir / "trace" / "manifest.json");
+  write_file(dir / "trace" / "trace.csv", "observer,sample,t,omega\nafo,0,0,0.1\nafo,0\n");
+  const auto t = run_imrobust({"render", (dir / "trace").string()});
+  EXPECT_EQ(t.status, 2) << t.err;
+  EXPECT_NE(t.err.find("trace.csv:3: 2 fields, the header has 4"), std::string::npos) << t.err;
+}
