@@ -1,5 +1,6 @@
 // `imrobust simulate`: one cell, its samples (or one), every observer, with
 // the time series of the paper's figures written to trace.csv.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -106,6 +107,12 @@ std::string outcome_table_md(const Study& st, const Cell& cell, const CellTraces
 }
 
 int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
+  // The cell comes from the command line: say so, not as an internal --set.
+  for (const auto& [flag, v] : {std::pair{"--speed", a.speed}, std::pair{"--torque", a.torque}})
+    if (!(std::fabs(v) <= 10)) {
+      std::cerr << "imrobust: " << flag << " " << v << ": must be a finite number within +-10 p.u.\n";
+      return kExitBadInput;
+    }
   std::vector<std::string> sets = a.sets;
   // The cell is given on the command line: a one-cell grid, validated like any override.
   sets.push_back("grid.speed=[" + number_text(a.speed) + "]");

@@ -351,6 +351,15 @@ std::vector<double> read_axis(Section& s, const std::string& key, const std::vec
       return def;
     }
   }
+  // Physically absurd (a finite 1e300 ran to all-NaN results): the grid is
+  // in p.u. of the rated speed and torque.
+  constexpr double kGridLimit = 10;
+  for (double x : v)
+    if (!(std::fabs(x) <= kGridLimit)) {
+      cx.add(n, path, "value " + format_number(x) + " is beyond +-" + format_number(kGridLimit) +
+                          " p.u. (the grid is in p.u. of rated speed and torque)");
+      return def;
+    }
   s.out()[key] = v;
   return v;
 }
@@ -1054,7 +1063,10 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     const MachineParams<double> pu = table1_pu();
     // SI: R in ohm -> R/Z_b; L in henry -> omega_b*L/Z_b. Defaults stay p.u.
     const double r_scale = units == "si" ? 1.0 / z_base : 1.0, l_scale = units == "si" ? omega_b / z_base : 1.0;
-    auto param = [&](const char* key, double pu_default, double scale) {
+    // In p.u. within a few orders of a real machine's (Table I: R ~ 0.03,
+    // L ~ 2): outside, the drive's model is not a machine, and finite
+    // absurd values ran to all-NaN maps.
+    auto param = [&](const char* key, double pu_default, double scale, double lo, double hi) {
       const double given = s.number(key, pu_default / scale, positive());
       const double pu = given * scale;
       // An SI value over an extreme base can leave the double range in p.u.
@@ -1062,13 +1074,18 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
         s.issue(key, "is " + format_number(pu) + " in p.u. with this base: give a base that keeps it finite and > 0");
         return pu_default;
       }
+      if (!(pu >= lo && pu <= hi)) {
+        s.issue(key, "is " + format_number(pu) + " p.u., outside " + format_number(lo) + " .. " + format_number(hi) +
+                         " p.u. (Table I's is " + format_number(pu_default) + ")");
+        return pu_default;
+      }
       return pu;
     };
-    st.machine.Rs = param("Rs", pu.Rs, r_scale);
-    st.machine.Rr = param("Rr", pu.Rr, r_scale);
-    st.machine.Lm = param("Lm", pu.Lm, l_scale);
-    st.machine.Ls = param("Ls", pu.Ls, l_scale);
-    st.machine.Lr = param("Lr", pu.Lr, l_scale);
+    st.machine.Rs = param("Rs", pu.Rs, r_scale, 1e-5, 10);
+    st.machine.Rr = param("Rr", pu.Rr, r_scale, 1e-5, 10);
+    st.machine.Lm = param("Lm", pu.Lm, l_scale, 1e-3, 1000);
+    st.machine.Ls = param("Ls", pu.Ls, l_scale, 1e-3, 1000);
+    st.machine.Lr = param("Lr", pu.Lr, l_scale, 1e-3, 1000);
     // The pole pairs only convert an SI inertia: 1430 rpm at 50 Hz makes Table I's machine 4-pole.
     const double pole_pairs = double(s.integer("pole_pairs", 2, 1, 64));
     if (units == "si" && !s.has("J")) {

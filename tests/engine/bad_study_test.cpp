@@ -94,6 +94,12 @@ const BadInput kBadInputs[] = {
     {"si_value_overflows_in_pu", "[machine]\nunits = \"si\"\nbase.impedance = 1e-300\nRs = 1e300\n", {},
      "machine.Rs", 4, nullptr, "in p.u."},
     {"zero_resistance", "[machine]\nRr = 0.0\n", {}, "machine.Rr", 2, nullptr, "must be > 0"},
+    // Finite but absurd (issue 15, item 9): ran to all-NaN results.
+    {"absurd_resistance", "[machine]\nRs = 1e308\n", {}, "machine.Rs", 2, nullptr, "outside 1e-05 .. 10 p.u."},
+    {"absurd_inductance", "[machine]\nLm = 1e-9\nLs = 1e-9\nLr = 1e-9\n", {}, "machine.Lm", 2, nullptr, "outside"},
+    {"absurd_grid_speed", "[grid]\nspeed = [0.1, 1e300]\n", {}, "grid.speed", 2, nullptr, "beyond +-10 p.u."},
+    {"absurd_grid_torque", "[grid]\ntorque = { from = -50.0, to = 0.0, steps = 3 }\n", {}, "grid.torque", 2, nullptr,
+     "beyond +-10 p.u."},
     {"negative_inductance", "[machine]\nLs = -2.04\n", {}, "machine.Ls", 2, nullptr, "must be > 0"},
     // Uncertainty that would draw impossible machines or values.
     {"lm_uniform_150_percent", "[uncertainty]\nLm = { uniform = 1.5 }\n", {}, "uncertainty.Lm.uniform", 2, nullptr,
@@ -248,3 +254,18 @@ TEST(BadUsage, UnknownOptionExitsTwo) {
 }
 
 }  // namespace
+
+// simulate's cell from the command line (issue 15, item 9): a NaN or an
+// absurd value named as the flag, not as an internal --set.
+TEST(BadStudyFile, SimulateCellFlagsAreChecked) {
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "s.toml", "[mc]\nsamples = 1\n");
+  for (const char* v : {"nan", "1e308", "-11"}) {
+    const auto r = run_imrobust({"simulate", (dir / "s.toml").string(), "--speed", v, "--torque", "0.5", "--out",
+                                 (dir / "o").string(), "--quiet"});
+    EXPECT_EQ(r.status, 2) << v << ": " << r.err;
+    EXPECT_NE(r.err.find("--speed"), std::string::npos) << v << ": " << r.err;
+    EXPECT_EQ(r.err.find("--set["), std::string::npos) << v << ": " << r.err;
+  }
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
