@@ -19,6 +19,6 @@ endif()
 # numpy linearization written from the designs' formulas (and its
 # convergence as Ts is halved).
 if(TARGET imrobust)
-  add_test(NAME kernels.estimator_matches_numpy
+  add_test(NAME peers.estimator_matches_numpy
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/kernels/estimator_peer.py $<TARGET_FILE:imrobust>)
 endif()
