@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "engine/csv_table.h"
+#include "engine/durable.h"
 #include "engine/linearize.h"
 #include "engine/map.h"
 #include "engine/output.h"
@@ -243,6 +244,12 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   p.cells = make_cells(p.st);
   DirState state;
   try {
+    lock_output_dir(p.dir);
+  } catch (const std::exception& e) {
+    std::cerr << "imrobust: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  try {
     state = prepare_out_dir(p.dir, study_id(p.st), p.st.resolved, p.shard, p.cells.size(), a.resume, a.force, a.quiet);
   } catch (const Refusal& e) {
     std::cerr << "imrobust: " << e.what() << "\n";
@@ -387,6 +394,11 @@ int merge_command(const MergeArgs& a) {
     const fs::path dir = default_dir(a.out, fs::path("out") / st.name);
     for (const std::string& d : a.dirs)
       if (fs::exists(dir) && fs::equivalent(dir, d)) throw Refusal("--out " + dir.string() + " is one of the shards");
+    try {
+      lock_output_dir(dir);
+    } catch (const std::runtime_error& e) {
+      throw Refusal(e.what());
+    }
     prepare_out_dir(dir, h0.id, st.resolved, Shard{}, n_cells, false, a.force, a.quiet);
     const auto t0 = std::chrono::steady_clock::now();
     nlohmann::json manifest = write_results(dir, st, set, {});
@@ -409,6 +421,16 @@ int merge_command(const MergeArgs& a) {
 }
 
 int render_command(const std::string& dir) {
+  // render rewrites the PNGs: not while another process writes the directory.
+  std::error_code ec;
+  if (fs::is_directory(dir, ec)) {
+    try {
+      lock_output_dir(dir);
+    } catch (const std::exception& e) {
+      std::cerr << "imrobust: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
   const bool linear = fs::exists(fs::path(dir) / "linear_map.csv") || fs::exists(fs::path(dir) / "spectra.csv");
   if (!fs::exists(fs::path(dir) / "map.csv") && !fs::exists(fs::path(dir) / "trace.csv") && !linear) {
     std::cerr << dir << ": no map.csv, trace.csv or linear_map.csv to render\n";

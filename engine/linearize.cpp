@@ -4,6 +4,7 @@
 // speed; sweep, observer, value, eigenvalue), so they are byte-identical for
 // any number of threads.
 #include "engine/linearize.h"
+#include "engine/durable.h"
 
 #include <atomic>
 #include <chrono>
@@ -233,6 +234,12 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
   }
   try {
     const fs::path dir = a.out.empty() ? fs::path("out") / st.name : fs::path(a.out);
+    try {
+      lock_output_dir(dir);
+    } catch (const std::exception& e) {
+      std::cerr << "imrobust: " << e.what() << "\n";
+      return kExitBadInput;
+    }
     fs::create_directories(dir);
     const LinearOptions opt = options_of(st);
     const std::vector<Cell> cells = make_cells(st);

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "engine/commands.h"
+#include "engine/durable.h"
 #include "engine/map.h"
 #include "engine/output.h"
 #include "engine/render.h"
@@ -146,7 +147,12 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
     res.sensorless = traced.sensorless;
     res.sensored = traced.sensored;
     const std::string& trace = traced.trace;
-    fs::create_directories(dir);
+    try {
+      lock_output_dir(dir);
+    } catch (const std::exception& e) {
+      std::cerr << "imrobust: " << e.what() << "\n";
+      return kExitBadInput;
+    }
     stats.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     stats.threads = 1;
     std::string instances = instances_header();

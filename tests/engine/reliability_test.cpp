@@ -449,3 +449,28 @@ TEST(RenderInput, DamagedCsvOrManifestIsExitTwoWithFileAndLine) {
   EXPECT_EQ(t.status, 2) << t.err;
   EXPECT_NE(t.err.find("trace.csv:3: 2 fields, the header has 4"), std::string::npos) << t.err;
 }
+
+// One writer per output directory (issue 15, item 2): while a run writes
+// DIR, a second run (--resume or --force), render, merge or linearize into
+// DIR is refused at once with exit 2, naming the writer's PID, and the
+// first run's records are untouched; the lock goes with the process.
+TEST_F(LongRun, SecondWriterIsRefusedNamingTheFirst) {
+  const fs::path out = dir / "out";
+  const int pid = start(out, 1);
+  for (const std::vector<std::string>& extra : {std::vector<std::string>{"--resume"}, std::vector<std::string>{"--force"}}) {
+    const auto r = run_imrobust(run_args(study, out, extra));
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("is being written by another imrobust (pid " + std::to_string(pid) + ")"), std::string::npos)
+        << r.err;
+  }
+  const auto rr = run_imrobust({"render", out.string()});
+  EXPECT_EQ(rr.status, 2) << rr.err;
+  EXPECT_NE(rr.err.find("is being written"), std::string::npos) << rr.err;
+  const auto lin = run_imrobust({"linearize", study.string(), "--out", out.string(), "--quiet", "--no-render"});
+  EXPECT_EQ(lin.status, 2) << lin.err;
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  EXPECT_EQ(imr::test::wait_imrobust(pid), 130);
+  // The first run's records are whole: its resume finishes them.
+  const auto resumed = run_imrobust(run_args(study, out, {"--resume"}));
+  EXPECT_EQ(resumed.status, 0) << resumed.err;
+}
