@@ -87,4 +87,27 @@ std::string read_file(const fs::path& p) {
   return s.str();
 }
 
+std::vector<CsvRow> read_csv(const std::filesystem::path& p) {
+  using Row = CsvRow;
+  std::istringstream in(read_file(p));
+  std::string line;
+  std::vector<std::string> cols;
+  std::vector<Row> rows;
+  auto split = [](const std::string& s) {
+    std::vector<std::string> v;
+    std::string cell;
+    std::istringstream ss(s);
+    while (std::getline(ss, cell, ',')) v.push_back(cell);
+    return v;
+  };
+  if (std::getline(in, line)) cols = split(line);
+  while (std::getline(in, line)) {
+    const auto v = split(line);
+    Row r;
+    for (std::size_t k = 0; k < cols.size() && k < v.size(); ++k) r[cols[k]] = v[k];
+    rows.push_back(r);
+  }
+  return rows;
+}
+
 }  // namespace imr::test

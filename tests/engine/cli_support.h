@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -28,5 +29,9 @@ std::filesystem::path scratch_dir();
 
 void write_file(const std::filesystem::path& p, const std::string& text);
 std::string read_file(const std::filesystem::path& p);
+
+// A CSV file the engine wrote, one map per row from the header's columns.
+using CsvRow = std::map<std::string, std::string>;
+std::vector<CsvRow> read_csv(const std::filesystem::path& p);
 
 }  // namespace imr::test

@@ -17,29 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 using imr::test::read_file;
 using imr::test::run_imrobust;
-using Row = std::map<std::string, std::string>;
-
-std::vector<Row> read_csv(const fs::path& p) {
-  std::istringstream in(read_file(p));
-  std::string line;
-  std::vector<std::string> cols;
-  std::vector<Row> rows;
-  auto split = [](const std::string& s) {
-    std::vector<std::string> v;
-    std::string cell;
-    std::istringstream ss(s);
-    while (std::getline(ss, cell, ',')) v.push_back(cell);
-    return v;
-  };
-  if (std::getline(in, line)) cols = split(line);
-  while (std::getline(in, line)) {
-    const auto v = split(line);
-    Row r;
-    for (std::size_t k = 0; k < cols.size() && k < v.size(); ++k) r[cols[k]] = v[k];
-    rows.push_back(r);
-  }
-  return rows;
-}
+using imr::test::read_csv;
+using Row = imr::test::CsvRow;
 
 // observer[/sample][@torque] -> outcome of a shipped study's run.
 std::map<std::string, Row> run_study(const std::string& name, const std::vector<std::string>& extra = {}) {
