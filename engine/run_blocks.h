@@ -3,11 +3,13 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "engine/run.h"
+#include "engine/slices.h"
 #include "kernels/observers.h"
 
 namespace imr::engine {
@@ -35,33 +37,26 @@ template <class L, class O>
 bool run_job(const WorkPlan& plan, const WorkGroup& grp, std::size_t first_slot, std::size_t count) {
   constexpr std::size_t W = std::size_t(width_v<L>);
   auto block = std::make_unique<BlockFor<L, O>>();
+  // The lanes' specs are kept for a plant step (made once: spec_of draws).
+  std::vector<InstanceSpec> specs;
+  specs.reserve(W);
   for (std::size_t lane = 0; lane < W; ++lane) {
     // Missing lanes repeat the last instance; their results are dropped.
-    const std::size_t slot = grp.slots[first_slot + std::min(lane, count - 1)];
-    load_lane<O>(*block, int(lane), plan.spec_of(slot));
+    specs.push_back(plan.spec_of(grp.slots[first_slot + std::min(lane, count - 1)]));
+    load_lane<O>(*block, int(lane), specs.back());
   }
   WindowMeans<L> means;
   means.window_start = grp.config.window_start;
-  // The horizon in slices so a stop request is seen within milliseconds
-  // even for long horizons (a stopped block is dropped whole). Slices are
-  // multiples of 32 steps, where the kernel checks for an all-diverged
-  // block, so the result is the same as one call over the horizon.
-  // A plant step (the same sample for every instance of a study) ends a
-  // slice; the plant's coefficients change between two calls.
-  constexpr long kSlice = 4096;
-  const long step_at = plan.spec_of(grp.slots[first_slot]).plant_step_at;
-  long end = 0;
-  for (long first = 0; first < plan.steps;) {
-    if (first > 0 && plan.stop && plan.stop->load(std::memory_order_relaxed)) return false;
-    if (first == step_at)
-      for (std::size_t lane = 0; lane < W; ++lane)
-        step_plant_lane(*block, int(lane), plan.spec_of(grp.slots[first_slot + std::min(lane, count - 1)]));
-    long n = std::min(kSlice, plan.steps - first);
-    if (first < step_at && step_at < first + n) n = step_at - first;
-    end = run_block_of<O>(*block, grp.config, first, n, means);
-    if (end < first + n || none_of(block->active)) break;
-    first += n;
-  }
+  // The horizon in slices (engine/slices.h) so a stop request is seen
+  // within milliseconds even for long horizons; a stopped block is dropped
+  // whole.
+  const long end = run_in_slices<O>(
+      *block, grp.config, plan.steps, specs.front().plant_step_at, means,
+      [&] {
+        for (std::size_t lane = 0; lane < W; ++lane) step_plant_lane(*block, int(lane), specs[lane]);
+      },
+      [&](long first) { return first == 0 || !plan.stop || !plan.stop->load(std::memory_order_relaxed); });
+  if (end < 0) return false;
   if (plan.steps_executed) *plan.steps_executed += (long long)(end) * (long long)(count);
   for (std::size_t lane = 0; lane < count; ++lane) {
     const std::size_t slot = grp.slots[first_slot + lane];

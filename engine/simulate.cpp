@@ -11,6 +11,7 @@
 #include "engine/output.h"
 #include "engine/render.h"
 #include "engine/samples.h"
+#include "engine/slices.h"
 #include "engine/traces.h"
 
 namespace imr::engine {
@@ -51,21 +52,12 @@ CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<Sampl
       BlockFor<double, O> blk{};
       load_lane<O>(blk, 0, spec);
       TraceRows sink{label + "," + sample + ",", 1.0 / st.omega_base, st.trace_every, &out.trace};
-      // In slices, to see a stop request; a plant step ends a slice and
-      // changes the plant between two calls (as the block runner does).
-      constexpr long kSlice = 4096;
-      long end = 0;
-      for (long first = 0; first < st.steps;) {
-        if (stop && stop->load(std::memory_order_relaxed)) {
-          out.stopped = true;
-          return;
-        }
-        if (first == spec.plant_step_at) step_plant_lane(blk, 0, spec);
-        long n = std::min(kSlice, st.steps - first);
-        if (first < spec.plant_step_at && spec.plant_step_at < first + n) n = spec.plant_step_at - first;
-        end = run_block_of<O>(blk, cfg, first, n, sink);
-        if (end < first + n) break;
-        first += n;
+      const long end = run_in_slices<O>(
+          blk, cfg, st.steps, spec.plant_step_at, sink, [&] { step_plant_lane(blk, 0, spec); },
+          [&](long) { return !stop || !stop->load(std::memory_order_relaxed); });
+      if (end < 0) {
+        out.stopped = true;
+        return;
       }
       out.steps_executed += end;
       r.m = lane_metrics(blk, 0, cfg, st.steps, st.thresholds);
