@@ -77,11 +77,13 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
     r.omega = cell.omega;
     r.samples = int(n_samples);
     std::vector<double> err_ss, ripple, signed_err, torque_err, flux_err, flux_mag, growth, speed_true, omega_s;
+    int lost = 0;  // diverged or at a limit (is_lost)
     for (std::size_t s = 0; s < n_samples; ++s) {
       const InstanceResult& x = res.sensorless[o * n_samples + s];
       ++r.outcome_count[int(x.m.outcome)];
       growth.push_back(x.m.growth_rate);
       if (is_unstable(x.m.outcome)) ++r.unstable;
+      if (is_lost(x.m.outcome)) ++lost;
       // A diverged lane froze early: its window statistics are truncated.
       if (x.m.outcome != Outcome::diverged) {
         err_ss.push_back(x.m.speed_err_max);
@@ -97,7 +99,6 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
       }
     }
     r.p_unstable = double(r.unstable) / double(r.samples);
-    const int lost = r.outcome_count[int(Outcome::diverged)] + r.outcome_count[int(Outcome::limit)];
     r.p_lost = double(lost) / double(r.samples);
     r.p_oscillating = double(r.outcome_count[int(Outcome::oscillating)]) / double(r.samples);
     r.flux_mag_err_mean = mean(flux_mag);

@@ -44,10 +44,14 @@ inline std::string trace_title(const ManifestFacts& facts, const std::string& la
 // A panel's title needs its 460 px: more than six panels wrap into rows of
 // equal length (studies/baselines.toml has thirteen: rows of five). Sets the figure's
 // columns and returns the image size for its panels.
+// The image size of a figure of `columns` x `rows` map panels.
+inline imrobust::plots::ImageOptions panels_image(int columns, int rows) {
+  return {.width = 420 + 460 * columns, .height = 620 + 540 * (rows - 1), .scale = 1};
+}
 inline imrobust::plots::ImageOptions wrap_panels(imrobust::plots::MapFigure& figure) {
   const int count = int(figure.panels.size()), rows = count > 6 ? (count + 5) / 6 : 1;
   figure.columns = (count + rows - 1) / rows;
-  return {.width = 420 + 460 * figure.columns, .height = 620 + 540 * (rows - 1), .scale = 1};
+  return panels_image(figure.columns, rows);
 }
 
 }  // namespace imr::engine

@@ -164,8 +164,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         const int cols = int(std::min<std::size_t>(maps.size(), 6));
         const int rows = (int(kinds.panels.size()) + cols - 1) / cols;
         kinds.columns = cols;
-        save(renderer.render(kinds, {.width = 420 + 460 * cols, .height = 620 + 540 * (rows - 1), .scale = 1}),
-             "outcomes.png");
+        save(renderer.render(kinds, panels_image(cols, rows)), "outcomes.png");
       }
 
       // One image per observer and quantity.
