@@ -67,6 +67,16 @@ void append(std::vector<double>& row, const S& s) {
 
 double rel(double a, double b) { return std::fabs(a - b) / std::max(1.0, std::fabs(b)); }
 
+// The instances through the kernel, double x16, kSteps samples.
+std::vector<Block<L>> run_kernel(const std::vector<InstanceSpec>& specs, const DriveConfig& cfg) {
+  std::vector<Block<L>> blocks;
+  for (std::size_t b = 0; b < specs.size() / 16; ++b) {
+    blocks.push_back(make_block<L>(std::vector<InstanceSpec>(specs.begin() + long(16 * b), specs.begin() + long(16 * b + 16))));
+    run_block(blocks.back(), cfg, 0, kSteps);
+  }
+  return blocks;
+}
+
 // PREFIX<name>.txt for bench/numpy_peer.py --check: the kernel's result of
 // every instance beside its parameters and initial state.
 bool write_dump(const std::string& path, const char* variant, const char* gain, const DriveConfig& cfg,
@@ -155,11 +165,7 @@ int main(int argc, char** argv) {
     for (int n = 0; n < kInstances; ++n) specs.push_back(population_instance(v, n, cfg.Ts));
 
     // The kernel, double x16.
-    std::vector<Block<L>> blocks;
-    for (int b = 0; b < kInstances / 16; ++b) {
-      blocks.push_back(make_block<L>(std::vector<InstanceSpec>(specs.begin() + 16 * b, specs.begin() + 16 * b + 16)));
-      run_block(blocks.back(), cfg, 0, kSteps);
-    }
+    const std::vector<Block<L>> blocks = run_kernel(specs, cfg);
     // The scalar peer.
     double worst_state = 0, worst_metric = 0;
     int inactive = 0;
@@ -202,11 +208,7 @@ int main(int argc, char** argv) {
       cfg.observer.pi_law = d.gamma_p != 0;
       std::vector<InstanceSpec> specs;
       for (int n = 0; n < kInstances; ++n) specs.push_back(design_instance(d, n, cfg.Ts));
-      std::vector<Block<L>> blocks;
-      for (int b = 0; b < kInstances / 16; ++b) {
-        blocks.push_back(make_block<L>(std::vector<InstanceSpec>(specs.begin() + 16 * b, specs.begin() + 16 * b + 16)));
-        run_block(blocks.back(), cfg, 0, kSteps);
-      }
+      const std::vector<Block<L>> blocks = run_kernel(specs, cfg);
       if (!write_dump(std::string(dump) + "design_" + d.name + ".txt", "afo", d.gain, cfg, specs, blocks, true))
         return 2;
     }
