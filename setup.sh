@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev libtbb-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libosmesa6-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
-  libfreetype-dev libpng-dev fonts-dejavu-core
+  libfreetype-dev libpng-dev zlib1g-dev fonts-dejavu-core
   libopenmpi-dev openmpi-bin
   python3 python3-numpy
   llvm

@@ -1,6 +1,7 @@
 # The engine: studies -> samples -> blocks -> maps -> files, and the imrobust CLI.
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
 
 # studies/default.toml is the built-in study: embedded at configure time so
 # `imrobust run` without a file runs exactly that file.
@@ -23,7 +24,9 @@ add_library(imrobust_engine STATIC
   map.cpp
   output.cpp
   records.cpp
+  record_lines.cpp
   durable.cpp
+  out_dir.cpp
   commands.cpp
   simulate.cpp
   linearize.cpp
@@ -31,6 +34,7 @@ add_library(imrobust_engine STATIC
 )
 target_include_directories(imrobust_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(imrobust_engine PUBLIC imrobust_kernels TBB::tbb nlohmann_json::nlohmann_json)
+target_link_libraries(imrobust_engine PRIVATE ZLIB::ZLIB)
 target_compile_definitions(imrobust_engine PRIVATE
   IMROBUST_VERSION="${PROJECT_VERSION}"
   IMROBUST_FLAGS_STRING="${IMROBUST_FLAGS_STRING}")

@@ -13,6 +13,7 @@
 #include "engine/durable.h"
 #include "engine/linearize.h"
 #include "engine/map.h"
+#include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/records.h"
 #include "engine/render.h"
@@ -81,9 +82,11 @@ struct DirState {
 
 // Checks DIR against the study `id` and shard, creates it and proves it
 // writable; clears it when forced. Throws Refusal when it may not be used.
-DirState prepare_out_dir(const fs::path& dir, const std::string& id, const nlohmann::json& study, const Shard& shard,
-                         std::size_t n_cells, bool resume, bool force, bool quiet) {
+DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nlohmann::json& study, const Shard& shard,
+                         bool resume, bool force, bool drop_damaged, bool quiet) {
   DirState state;
+  const std::string& id = shape.study_id;
+  const std::size_t n_cells = shape.cells;
   std::error_code ec;
   const bool existed = fs::exists(dir, ec);
   if (existed && !fs::is_directory(dir, ec)) throw Refusal(dir.string() + " is not a directory");
@@ -95,7 +98,11 @@ DirState prepare_out_dir(const fs::path& dir, const std::string& id, const nlohm
   if (existed && fs::exists(dir / "manifest.json")) {
     try {
       const nlohmann::json m = nlohmann::json::parse(read_text(dir / "manifest.json"));
-      if (m.value("command", "") == "run") {
+      if (m.value("command", "") != "run") {
+        const DirResults theirs = read_dir_results(dir);
+        other = results_text(theirs);
+        old_files.insert(old_files.end(), theirs.files.begin(), theirs.files.end());  // what --force replaces
+      } else {
         for (const auto& f : m.value("files", nlohmann::json::array()))
           if (f.is_string() && f.get<std::string>().find('/') == std::string::npos) old_files.push_back(f);
         const std::string mid = identity_id({{"study", m.at("study")}, {"build", m.at("build")}});
@@ -127,7 +134,14 @@ DirState prepare_out_dir(const fs::path& dir, const std::string& id, const nlohm
     else if (h && !force) {
       RecordSet set;
       try {
-        add_records(set, records, n_cells, &state.keep);
+        if (drop_damaged && resume)
+          if (const std::size_t dropped = drop_damaged_records(records, shape); dropped > 0 && !quiet)
+            std::cerr << "imrobust: dropped " << dropped << " damaged record" << (dropped == 1 ? "" : "s") << " from "
+                      << records.string() << "; their cells are computed again\n";
+        add_records(set, records, shape, &state.keep);
+      } catch (const DamagedRecords& e) {
+        throw Refusal(std::string(e.what()) +
+                      "; --resume --drop-damaged computes the damaged cells again, --force discards every record");
       } catch (const std::exception& e) {
         throw Refusal(std::string(e.what()) + "; --force discards these records");
       }
@@ -137,6 +151,14 @@ DirState prepare_out_dir(const fs::path& dir, const std::string& id, const nlohm
       complete = set.count == shard.owned(n_cells);
     }
   }
+  // Files a run writes, in a directory without a manifest or records: a
+  // user's own, not to be replaced unasked.
+  if (existed && other.empty() && !fs::exists(dir / "manifest.json") && !fs::exists(records))
+    for (const char* f : {"map.csv", "observers.csv", "samples.csv", "instances.csv"})
+      if (fs::exists(dir / f)) {
+        other = std::string("a ") + f + " that no manifest.json of imrobust claims";
+        break;
+      }
   const std::string here = dir.string() + " holds ";
   if (!other.empty() && !force)
     throw Refusal(here + other + ", not this study's (id " + id + ")" + (resume ? ": cannot resume" : "") +
@@ -161,18 +183,10 @@ DirState prepare_out_dir(const fs::path& dir, const std::string& id, const nlohm
     throw Refusal(here + "unfinished results of this study (" + std::to_string(state.recorded) + " of " +
                   std::to_string(shard.owned(n_cells)) + " cells); --resume finishes them, --force starts over");
   }
-  fs::create_directories(dir, ec);
-  if (ec) throw Refusal("cannot create the output directory " + dir.string() + ": " + ec.message());
-  {
-    const fs::path probe = dir / (".imrobust-probe-" + std::to_string(::getpid()));
-    std::ofstream f(probe);
-    const bool ok = bool(f << "x") && bool(f.flush());
-    f.close();
-    fs::remove(probe, ec);
-    if (!ok) {
-      if (!existed) fs::remove(dir, ec);
-      throw Refusal("the output directory " + dir.string() + " is not writable");
-    }
+  try {
+    create_writable_dir(dir);
+  } catch (const OutDirRefusal& e) {
+    throw Refusal(e.what());
   }
   if (force && existed) {
     for (const std::string& f : old_files) fs::remove(dir / f, ec);
@@ -250,7 +264,8 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
     return kExitBadInput;
   }
   try {
-    state = prepare_out_dir(p.dir, study_id(p.st), p.st.resolved, p.shard, p.cells.size(), a.resume, a.force, a.quiet);
+    p.shape = record_shape(p.st);
+    state = prepare_out_dir(p.dir, p.shape, p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged, a.quiet);
   } catch (const Refusal& e) {
     std::cerr << "imrobust: " << e.what() << "\n";
     return kExitBadInput;
@@ -260,7 +275,7 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   p.keep = 0;
   if (state.records) {
     RecordSet done;
-    add_records(done, p.dir / kRecordsFile, p.cells.size());
+    add_records(done, p.dir / kRecordsFile, p.shape);
     for (std::size_t c = 0; c < p.cells.size(); ++c) p.recorded[c] = done.has(c);
     p.keep = state.keep;
     if (!a.quiet)
@@ -281,7 +296,7 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
                const std::string& resume_prefix) {
   const fs::path records = p.dir / kRecordsFile;
   RecordSet set;
-  add_records(set, records, p.cells.size());
+  add_records(set, records, p.shape);
   const std::size_t owned = p.shard.owned(p.cells.size());
   nlohmann::json run = run_section(p.st, p.cells.size(), stats);
   run["cells_computed"] = stats.cells_done;
@@ -380,11 +395,19 @@ int merge_command(const MergeArgs& a) {
     if (study_id(st) != h0.id)
       throw Refusal("the shards were computed by another build of imrobust (study id " + h0.id + ", this build gives " +
                     study_id(st) + ")");
-    const std::size_t n_cells = st.grid_speed.size() * st.grid_torque.size();
+    const RecordShape shape = record_shape(st);
+    const std::size_t n_cells = shape.cells;
     RecordSet set;
     for (std::size_t i = 0; i < headers.size(); ++i) {
       const std::size_t before = set.count;
-      add_records(set, fs::path(a.dirs[i]) / kRecordsFile, n_cells);
+      try {
+        add_records(set, fs::path(a.dirs[i]) / kRecordsFile, shape);
+      } catch (const DamagedRecords& e) {
+        std::string cmd = "imrobust run " + shell_quote(h0.source.path);
+        for (const std::string& kv : h0.source.sets) cmd += " --set " + shell_quote(kv);
+        throw Refusal(std::string(e.what()) + "; to compute its damaged cells again run\n  " + cmd + " --shard " +
+                      headers[i].shard.text() + " --out " + shell_quote(a.dirs[i]) + " --resume --drop-damaged");
+      }
       const std::size_t owned = headers[i].shard.owned(n_cells);
       if (set.count - before != owned)
         throw Refusal(a.dirs[i] + ": shard " + headers[i].shard.text() + " is unfinished (" +
@@ -399,7 +422,7 @@ int merge_command(const MergeArgs& a) {
     } catch (const std::runtime_error& e) {
       throw Refusal(e.what());
     }
-    prepare_out_dir(dir, h0.id, st.resolved, Shard{}, n_cells, false, a.force, a.quiet);
+    prepare_out_dir(dir, shape, st.resolved, Shard{}, false, a.force, false, a.quiet);
     const auto t0 = std::chrono::steady_clock::now();
     nlohmann::json manifest = write_results(dir, st, set, {});
     manifest["run"] = {{"merged_shards", h0.shard.n},
@@ -445,18 +468,17 @@ int render_command(const std::string& dir) {
       return kExitBadInput;
     }
     try {
-      (void)nlohmann::json::parse(read_text(manifest));
+      if (!nlohmann::json::parse(read_text(manifest)).is_object()) {
+        std::cerr << manifest.string() << ": not a JSON object\n";
+        return kExitBadInput;
+      }
     } catch (const nlohmann::json::exception& e) {
       std::cerr << manifest.string() << ": not JSON: " << e.what() << "\n";
       return kExitBadInput;
     }
-    for (const char* f : {"map.csv", "trace.csv", "linear_map.csv", "spectra.csv", "estimation_error.csv",
-                          "adaptation_tf.csv"}) {
-      const fs::path p = fs::path(dir) / f;
-      if (fs::exists(p) && read_csv_table(p).rows.empty()) {
-        std::cerr << p.string() << ": a header and no rows\n";
-        return kExitBadInput;
-      }
+    for (const RenderedCsv& kind : rendered_csvs()) {
+      const fs::path p = fs::path(dir) / kind.file;
+      if (fs::exists(p)) check_rendered_csv(read_csv_table(p), kind, p.string());
     }
     render_directory(dir, false);
     if (linear) render_linear_directory(dir, false);

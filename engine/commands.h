@@ -20,6 +20,7 @@ struct RunArgs {
   bool render = true;
   bool resume = false;  // continue from DIR/cells.jsonl
   bool force = false;   // replace whatever results DIR holds
+  bool drop_damaged = false;  // with resume: drop damaged records, compute their cells again
   std::string shard;    // "K/N": only that share of the cells, records only
   std::vector<std::string> argv;  // the command line as typed, for the resume hint
 };
@@ -45,6 +46,7 @@ struct SimulateArgs {
   std::vector<std::string> sets;
   bool quiet = false;
   bool render = true;
+  bool force = false;  // replace another command's results in DIR
 };
 // `stop` (the first SIGINT/SIGTERM): exit 130 with nothing written.
 int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop = nullptr);
@@ -53,11 +55,12 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop = null
 // for every observer, spectra.csv for [linear.sweep], manifest.json, PNGs.
 struct LinearizeArgs {
   std::string study;
-  std::string out;  // empty: out/<study name>
+  std::string out;  // empty: out/<study name>/linear
   int threads = 0;
   std::vector<std::string> sets;
   bool quiet = false;
   bool render = true;
+  bool force = false;  // replace another command's results in DIR
 };
 int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop);
 

@@ -20,6 +20,7 @@
 
 #include "engine/commands.h"
 #include "engine/map.h"
+#include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/render.h"
 #include "engine/samples.h"
@@ -222,6 +223,12 @@ std::string spectra_csv_text(const Study& st, const std::vector<SweepTask>& task
 
 }  // namespace
 
+static const std::vector<std::string>& linearize_files() {
+  static const std::vector<std::string> files = {"linear_map.csv", "spectra.csv", "estimation_error.csv",
+                                                 "adaptation_tf.csv", "manifest.json"};
+  return files;
+}
+
 int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
   Study st;
   try {
@@ -233,14 +240,16 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
     return kExitBadInput;
   }
   try {
-    const fs::path dir = a.out.empty() ? fs::path("out") / st.name : fs::path(a.out);
+    // Beside a run's results of the same study, not over them.
+    const fs::path dir = a.out.empty() ? fs::path("out") / st.name / "linear" : fs::path(a.out);
     try {
+      check_output_dir(dir, "linearize", linearize_files(), a.force);
       lock_output_dir(dir);
+      claim_output_dir(dir, "linearize", linearize_files(), a.force);
     } catch (const std::exception& e) {
       std::cerr << "imrobust: " << e.what() << "\n";
       return kExitBadInput;
     }
-    fs::create_directories(dir);
     const LinearOptions opt = options_of(st);
     const std::vector<Cell> cells = make_cells(st);
     const std::size_t n_obs = st.observers.size(), n_cells = cells.size();

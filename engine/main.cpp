@@ -40,6 +40,10 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   CLI::Option* resume_opt =
       run_cmd->add_flag("--resume", run.resume, "compute only the cells missing from DIR/cells.jsonl");
   run_cmd->add_flag("--force", run.force, "replace whatever results the output directory holds")->excludes(resume_opt);
+  run_cmd
+      ->add_flag("--drop-damaged", run.drop_damaged,
+                 "with --resume: drop the records that fail their checks and compute their cells again")
+      ->needs(resume_opt);
   run_cmd->add_option("--shard", run.shard, "K/N: compute only shard K of N (records only; see merge)");
 
   MergeArgs merge;
@@ -65,6 +69,7 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   sim_cmd->add_option("--torque", sim.torque, "torque of the cell (p.u.)")->required();
   sim_cmd->add_option("--sample", sample, "only this sample (default: all)")->check(CLI::NonNegativeNumber);
   sim_cmd->add_option("--out", sim.out, "output directory (default out/<study name>/simulate)");
+  sim_cmd->add_flag("--force", sim.force, "replace another command's results in the output directory");
   sim_cmd->add_option("--set", sim.sets, "override a study key: KEY=VALUE")->take_all();
   sim_cmd->add_flag("--quiet", sim.quiet, "no messages on stderr");
   bool sim_no_render = false;
@@ -73,7 +78,8 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   LinearizeArgs lin;
   CLI::App* lin_cmd = app.add_subcommand("linearize", "linearized stability: linear_map.csv, spectra.csv of sweeps");
   lin_cmd->add_option("study", lin.study, "study file (TOML)")->required();
-  lin_cmd->add_option("--out", lin.out, "output directory (default out/<study name>)");
+  lin_cmd->add_option("--out", lin.out, "output directory (default out/<study name>/linear)");
+  lin_cmd->add_flag("--force", lin.force, "replace another command's results in the output directory");
   lin_cmd->add_option("--threads", lin.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 4096));
   lin_cmd->add_option("--set", lin.sets, "override a study key: KEY=VALUE with a TOML value")->take_all();
   lin_cmd->add_flag("--quiet", lin.quiet, "no messages on stderr");

@@ -243,12 +243,11 @@ struct ManifestFacts {
   std::string operating_point;                // imrobust simulate's cell ("\\omega = 0.05, T_L = -0.75 p.u."), else ""
 };
 
-inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
+// The facts of a manifest's text; what it lacks keeps the paper's values.
+inline ManifestFacts manifest_facts(const std::string& text) {
   ManifestFacts f;
-  std::ifstream in(dir / "manifest.json");
-  if (!in) return f;
   try {
-    const nlohmann::json j = nlohmann::json::parse(in);
+    const nlohmann::json j = nlohmann::json::parse(text);
     f.study = j.value("study_name", f.study);
     if (j.contains("linear")) f.analysis = j["linear"].value("analysis", f.analysis);
     const nlohmann::json& s = j.at("study");
@@ -275,6 +274,14 @@ inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
     // An old or hand-made manifest: draw with the paper's values.
   }
   return f;
+}
+
+inline ManifestFacts read_manifest_facts(const std::filesystem::path& dir) {
+  std::ifstream in(dir / "manifest.json", std::ios::binary);
+  if (!in) return ManifestFacts{};
+  std::ostringstream text;
+  text << in.rdbuf();
+  return manifest_facts(text.str());
 }
 
 namespace manifest_detail {

@@ -13,6 +13,7 @@
 #include "engine/durable.h"
 #include "engine/map.h"
 #include "engine/output.h"
+#include "engine/record_lines.h"
 
 namespace imr::engine {
 
@@ -33,20 +34,35 @@ std::size_t Shard::owned(std::size_t n_cells) const {
 
 std::string header_line(const Study& st, const StudySource& src, const Shard& shard) {
   json j;
-  j["imrobust_records"] = 1;
+  j["imrobust_records"] = kRecordsVersion;
   j["study_id"] = study_id(st);
   j["study_name"] = st.name;
   j["shard"] = {shard.k, shard.n};
   j["cells"] = st.grid_speed.size() * st.grid_torque.size();
   j["source"] = {{"path", src.path}, {"sets", src.sets}, {"text", src.text}};
   j["identity"] = study_identity(st);
-  return j.dump() + "\n";
+  return sealed_line(j.dump());
+}
+
+RecordShape record_shape(const Study& st) {
+  RecordShape shape;
+  shape.study_id = study_id(st);
+  for (const Cell& c : make_cells(st)) {
+    shape.speed_text.push_back(number_text(c.speed_given));
+    shape.torque_text.push_back(number_text(c.torque));
+  }
+  shape.cells = shape.speed_text.size();
+  for (const ObserverChoice& o : st.observers) shape.labels.push_back(o.label);
+  shape.samples = st.samples;
+  shape.instances = st.write_instances;
+  return shape;
 }
 
 std::string cell_record(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
                         const CellResults& r) {
   json j;
   j["cell"] = r.cell;
+  j["study"] = study_id(st);
   json map = json::array();
   for (const CellSummary& s : summarize_cell(st, cell, samples, r)) map.push_back(map_row(s));
   j["map"] = std::move(map);
@@ -60,7 +76,7 @@ std::string cell_record(const Study& st, const Cell& cell, const std::vector<Sam
     j["instances"] = std::move(rows);
     j["sensored"] = instance_row(st, "sensored", cell, r.cell, "nominal", r.sensored);
   }
-  return j.dump() + "\n";
+  return sealed_line(j.dump());
 }
 
 namespace {
@@ -68,8 +84,14 @@ namespace {
 RecordHeader parse_header(const fs::path& file, const std::string& line) {
   RecordHeader h;
   try {
-    const json j = json::parse(line);
-    if (j.at("imrobust_records").get<int>() != 1) throw std::runtime_error("unknown records version");
+    const int version = json::parse(line).at("imrobust_records").get<int>();
+    if (version != 1 && version != kRecordsVersion)
+      throw std::runtime_error("records format " + std::to_string(version) + ", this imrobust reads " +
+                               std::to_string(kRecordsVersion));
+    // Format 1 (no checksums) is still read far enough to be recognised as
+    // an earlier build's results, which are computed again, never resumed.
+    const json j = json::parse(version == 1 ? line : unsealed_json(line));
+    h.version = version;
     h.id = j.at("study_id").get<std::string>();
     h.study_name = j.at("study_name").get<std::string>();
     h.shard.k = j.at("shard").at(0).get<int>();
@@ -94,18 +116,32 @@ RecordHeader read_header(const fs::path& file) {
   return parse_header(file, line);
 }
 
-RecordHeader add_records(RecordSet& set, const fs::path& file, std::size_t n_cells, std::uint64_t* good_size) {
+namespace {
+
+// Reads the records of `file` line by line. A line that fails its checks is
+// either the last one (torn by a crash: left out) or damage, passed to
+// `damaged` with its line number and reason.
+template <class Damaged>
+RecordHeader scan_records(RecordSet& set, const fs::path& file, const RecordShape& shape, std::uint64_t* good_size,
+                          std::vector<std::string>* good_lines, Damaged damaged) {
   std::ifstream in(file, std::ios::binary);
   std::string line;
   if (!in || !std::getline(in, line) || in.eof())
     throw std::runtime_error(file.string() + ": cannot read the records header");
   const RecordHeader h = parse_header(file, line);
-  if (h.cells != n_cells)
+  if (h.version != kRecordsVersion)
+    throw std::runtime_error(file.string() + ": records of an earlier imrobust (format " + std::to_string(h.version) +
+                             ", without checksums): compute them again with --force");
+  if (h.id != shape.study_id)
+    throw std::runtime_error(file.string() + ": records of study '" + h.study_name + "' (id " + h.id +
+                             "), not this study's (id " + shape.study_id + ")");
+  if (h.cells != shape.cells)
     throw std::runtime_error(file.string() + ": records of " + std::to_string(h.cells) + " cells, the study has " +
-                             std::to_string(n_cells));
+                             std::to_string(shape.cells));
+  if (good_lines) good_lines->push_back(line + "\n");
   if (set.where.empty()) {
-    set.where.resize(n_cells);
-    set.map_rows.resize(n_cells);
+    set.where.resize(shape.cells);
+    set.map_rows.resize(shape.cells);
   }
   const int index = int(set.files.size());
   set.files.push_back(file);
@@ -113,29 +149,47 @@ RecordHeader add_records(RecordSet& set, const fs::path& file, std::size_t n_cel
   for (long number = 2;; ++number) {
     if (!std::getline(in, line)) break;
     const bool whole = !in.eof();  // ends with its newline
-    json j;
     try {
       if (!whole) throw std::runtime_error("no newline");
-      j = json::parse(line);
-      const std::size_t cell = j.at("cell").get<std::size_t>();
-      if (cell >= n_cells || !h.shard.owns(cell))
-        throw std::runtime_error("cell " + std::to_string(cell) + " is not in shard " + h.shard.text());
-      if (!set.has(cell)) {
-        set.where[cell] = {index, offset};
-        set.map_rows[cell] = j.at("map").get<std::vector<std::string>>();
+      CheckedRecord r = check_record(line, shape);
+      if (!h.shard.owns(r.cell))
+        throw std::runtime_error("cell " + std::to_string(r.cell) + " is not in shard " + h.shard.text());
+      if (!set.has(r.cell)) {
+        set.where[r.cell] = {index, offset};
+        set.map_rows[r.cell] = std::move(r.map_rows);
         ++set.count;
+        if (good_lines) good_lines->push_back(line + "\n");
       }
     } catch (const std::exception& e) {
       // A crash can tear the last line only; anything else is damage.
-      std::string rest;
-      if (!whole || !std::getline(in, rest)) break;
-      throw std::runtime_error(file.string() + ":" + std::to_string(number) + ": damaged record (" + e.what() + ")");
+      if (!whole || in.peek() == std::ifstream::traits_type::eof()) break;
+      damaged(number, std::string(e.what()));
     }
     offset = std::uint64_t(in.tellg());
     good = offset;
   }
   if (good_size) *good_size = good;
   return h;
+}
+
+}  // namespace
+
+RecordHeader add_records(RecordSet& set, const fs::path& file, const RecordShape& shape, std::uint64_t* good_size) {
+  return scan_records(set, file, shape, good_size, nullptr, [&](long number, const std::string& why) {
+    throw DamagedRecords(file.string() + ":" + std::to_string(number) + ": damaged record (" + why + ")");
+  });
+}
+
+std::size_t drop_damaged_records(const fs::path& file, const RecordShape& shape) {
+  RecordSet set;
+  std::vector<std::string> lines;
+  std::size_t dropped = 0;
+  scan_records(set, file, shape, nullptr, &lines, [&](long, const std::string&) { ++dropped; });
+  if (dropped == 0) return 0;
+  write_atomically(file, [&](std::ostream& out) {
+    for (const std::string& l : lines) out << l;
+  });
+  return dropped;
 }
 
 RecordWriter::RecordWriter(const fs::path& file, const std::string& header, std::uint64_t keep_size) : file_(file) {

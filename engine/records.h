@@ -15,11 +15,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/record_lines.h"
 #include "engine/run.h"
 
 namespace imr::engine {
 
 inline constexpr const char* kRecordsFile = "cells.jsonl";
+// 2: every line sealed by a CRC-32 (engine/record_lines.h), every record
+// naming its study.
+inline constexpr int kRecordsVersion = 2;
 
 // What a record is valid for: the resolved study and the build facts. Two
 // runs agree on every number iff their identities are equal.
@@ -45,6 +49,7 @@ struct StudySource {
 
 // The first line of a records file.
 struct RecordHeader {
+  int version = 0;
   std::string id;
   Shard shard;
   std::size_t cells = 0;  // of the whole study
@@ -53,6 +58,9 @@ struct RecordHeader {
   nlohmann::json study;  // the resolved study, without the build
 };
 std::string header_line(const Study& st, const StudySource& src, const Shard& shard);
+
+// What every record of the study must look like.
+RecordShape record_shape(const Study& st);
 
 // One finished cell as a record line (with its newline).
 std::string cell_record(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
@@ -76,12 +84,24 @@ struct RecordSet {
 // Reads a records file's header; throws std::runtime_error naming the file.
 RecordHeader read_header(const std::filesystem::path& file);
 
-// Adds a records file to `set` (sized for `n_cells`), returns its header and
-// the size of its complete lines (a line torn by a crash is left out).
-// Throws on a damaged line before the last or a record of a cell outside the
-// header's shard; a cell recorded twice keeps one record (they are equal).
-RecordHeader add_records(RecordSet& set, const std::filesystem::path& file, std::size_t n_cells,
+// A records file with a damaged line before the last: its checksum, study,
+// cell or rows are not as the engine writes them.
+struct DamagedRecords : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Adds a records file of the study to `set`, returns its header and the
+// size of its complete lines (a line torn by a crash is left out). Every
+// record is checked (check_record) before it is used. Throws DamagedRecords,
+// naming the file and line, on a damaged line before the last or a record
+// of a cell outside the header's shard; std::runtime_error on a header of
+// another study or format. A cell recorded twice keeps its first record.
+RecordHeader add_records(RecordSet& set, const std::filesystem::path& file, const RecordShape& shape,
                          std::uint64_t* good_size = nullptr);
+
+// Rewrites `file` (atomically) without its damaged and torn lines, so that
+// --resume computes those cells again; returns how many were dropped.
+std::size_t drop_damaged_records(const std::filesystem::path& file, const RecordShape& shape);
 
 // Appends records to DIR/cells.jsonl; safe to call from several threads.
 class RecordWriter {

@@ -20,6 +20,7 @@ struct RunPlan {
   StudySource src;
   Shard shard;
   std::filesystem::path dir;
+  RecordShape shape;  // what its records must look like
   std::vector<Cell> cells;
   std::vector<SampleDraw> samples;
   std::vector<char> recorded;  // per cell: already in DIR/cells.jsonl

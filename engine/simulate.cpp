@@ -8,6 +8,7 @@
 #include "engine/commands.h"
 #include "engine/durable.h"
 #include "engine/map.h"
+#include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/render.h"
 #include "engine/samples.h"
@@ -121,8 +122,15 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
     std::cerr << "imrobust: --sample " << *a.sample << " is outside 0.." << st.samples - 1 << "\n";
     return kExitBadInput;
   }
+  const fs::path dir = a.out.empty() ? fs::path("out") / st.name / "simulate" : fs::path(a.out);
+  const std::vector<std::string> writes = {"trace.csv", "instances.csv", "manifest.json"};
   try {
-    const fs::path dir = a.out.empty() ? fs::path("out") / st.name / "simulate" : fs::path(a.out);
+    check_output_dir(dir, "simulate", writes, a.force);  // before the work; nothing created yet
+  } catch (const OutDirRefusal& e) {
+    std::cerr << "imrobust: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  try {
     const std::vector<Cell> cells = make_cells(st);
     const std::vector<SampleDraw> samples = draw_samples(st);
     const Cell& cell = cells.front();
@@ -141,6 +149,7 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
     const std::string& trace = traced.trace;
     try {
       lock_output_dir(dir);
+      claim_output_dir(dir, "simulate", writes, a.force);
     } catch (const std::exception& e) {
       std::cerr << "imrobust: " << e.what() << "\n";
       return kExitBadInput;

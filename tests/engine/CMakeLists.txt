@@ -7,6 +7,7 @@ add_executable(engine_test
   study_test.cpp
   linearize_test.cpp
   reliability_test.cpp
+  records_test.cpp
   paper_test.cpp
 )
 target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)

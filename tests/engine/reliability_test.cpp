@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
+#include "engine/record_lines.h"
 #include "test_studies.h"
 
 namespace {
@@ -209,7 +210,10 @@ TEST_F(OutDir, ThisStudyFromAnotherBuildIsComputedAgainButNeverResumed) {
   nlohmann::json h = nlohmann::json::parse(records.substr(0, eol));
   h["study_id"] = "0123456789abcdef";
   h["identity"]["build"]["flags"] = "-O0 (an older build)";
-  imr::test::write_file(out / "cells.jsonl", h.dump() + records.substr(eol));
+  h.erase("crc32");
+  std::string header = imr::engine::sealed_line(h.dump());
+  header.pop_back();
+  imr::test::write_file(out / "cells.jsonl", header + records.substr(eol));
 
   const auto resumed = run_imrobust(run_args(study, out, {"--resume"}));
   EXPECT_EQ(resumed.status, 2);
@@ -424,6 +428,11 @@ TEST(RenderInput, DamagedCsvOrManifestIsExitTwoWithFileAndLine) {
       {"long_row", header + first_row + first_row.substr(0, first_row.size() - 1) + ",7\n", true, "map.csv:3:"},
       {"header_only", header, true, "a header and no rows"},
       {"no_manifest", map, false, "manifest.json: missing"},
+      // A speed that is not a number sorted the grid with NaN (undefined
+      // behaviour in std::sort).
+      {"nan_speed", header + first_row + "x" + first_row.substr(first_row.find(',')), true,
+       "map.csv:3: speed = 'x' (a finite number expected)"},
+      {"no_torque_column", "speed,samples\n0.05,1\n", true, "map.csv:1: no column 'torque'"},
   };
   for (const Case& c : cases) {
     const fs::path d = dir / c.name;
@@ -473,4 +482,77 @@ TEST_F(LongRun, SecondWriterIsRefusedNamingTheFirst) {
   // The first run's records are whole: its resume finishes them.
   const auto resumed = run_imrobust(run_args(study, out, {"--resume"}));
   EXPECT_EQ(resumed.status, 0) << resumed.err;
+}
+
+// One output-directory contract for every command (issue 15, item 5):
+// simulate and linearize replaced a finished run's manifest.json and
+// instances.csv and redrew its maps, and a file as --out was a raw
+// filesystem error (exit 1). Now another command's results, or files of
+// ours that no manifest claims, are refused with exit 2 and kept, unless
+// --force; a command replaces only its own.
+TEST(OutputContract, NoCommandWritesOverAnothersResultsUnlessForced) {
+  const fs::path dir = imr::test::scratch_dir();
+  const fs::path study = dir / "study.toml";
+  write_file(study, "[study]\nname = \"contract\"\n[grid]\nspeed = [0.05, 0.1]\ntorque = [-0.5, 0.5]\n[mc]\n"
+                    "samples = 2\n[run]\nduration = 0.2\n");
+  const fs::path run = dir / "run";
+  ASSERT_EQ(run_imrobust(run_args(study, run)).status, 0);
+  const std::string manifest = read_file(run / "manifest.json"), instances = read_file(run / "instances.csv");
+  const std::vector<std::string> sim = {"simulate", study.string(), "--speed", "0.05", "--torque", "0.5", "--quiet",
+                                        "--no-render", "--out"};
+  const std::vector<std::string> lin = {"linearize", study.string(), "--quiet", "--no-render", "--out"};
+  const auto with = [](std::vector<std::string> a, std::vector<std::string> extra) {
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  for (const auto& cmd : {sim, lin}) {
+    const auto r = run_imrobust(with(cmd, {run.string()}));
+    EXPECT_EQ(r.status, 2) << cmd[0] << ": " << r.err;
+    EXPECT_NE(r.err.find("holds the results of imrobust run of study 'contract'; choose another --out, or --force"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(read_file(run / "manifest.json"), manifest) << cmd[0];
+    EXPECT_EQ(read_file(run / "instances.csv"), instances) << cmd[0];
+    // A file as --out: exit 2 with the reason, as for run.
+    write_file(dir / "a_file", "x");
+    const auto f = run_imrobust(with(cmd, {(dir / "a_file").string()}));
+    EXPECT_EQ(f.status, 2) << f.err;
+    EXPECT_NE(f.err.find("a_file is not a directory"), std::string::npos) << f.err;
+    EXPECT_EQ(f.err.find("filesystem error"), std::string::npos) << f.err;
+  }
+  // A command replaces its own results; run refuses another command's.
+  const fs::path s = dir / "sim";
+  ASSERT_EQ(run_imrobust(with(sim, {s.string()})).status, 0);
+  ASSERT_EQ(run_imrobust(with(sim, {s.string()})).status, 0);
+  const auto r = run_imrobust(run_args(study, s));
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("holds the results of imrobust simulate"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(s / "trace.csv"));
+  // --force replaces them: simulate's files go, the run's come.
+  ASSERT_EQ(run_imrobust(run_args(study, s, {"--force"})).status, 0);
+  EXPECT_FALSE(fs::exists(s / "trace.csv"));
+  EXPECT_EQ(read_file(s / "instances.csv"), instances);
+  const auto forced = run_imrobust(with(lin, {run.string(), "--force"}));
+  ASSERT_EQ(forced.status, 0) << forced.err;
+  EXPECT_FALSE(fs::exists(run / "map.csv"));
+  EXPECT_FALSE(fs::exists(run / "cells.jsonl"));
+  EXPECT_TRUE(fs::exists(run / "linear_map.csv"));
+  // A user's own map.csv or trace.csv, no manifest: kept unless forced.
+  for (const auto& [file, cmd] : {std::pair<std::string, std::vector<std::string>>{"map.csv", run_args(study, dir / "mine")},
+                                  {"trace.csv", with(sim, {(dir / "mine2").string()})}}) {
+    const fs::path d = cmd[0] == "run" ? dir / "mine" : dir / "mine2";
+    fs::create_directories(d);
+    write_file(d / file, "my own\n");
+    const auto u = run_imrobust(cmd);
+    EXPECT_EQ(u.status, 2) << u.err;
+    EXPECT_NE(u.err.find("a " + file + " that no manifest.json of imrobust claims"), std::string::npos) << u.err;
+    EXPECT_EQ(read_file(d / file), "my own\n");
+  }
+  // The default directories: linearize's beside run's, not in it.
+  ASSERT_EQ(std::system(("cd " + dir.string() + " && " + IMROBUST_EXE + " run study.toml --quiet --no-render && " +
+                         IMROBUST_EXE + " linearize study.toml --quiet --no-render")
+                            .c_str()),
+            0);
+  EXPECT_EQ(nlohmann::json::parse(read_file(dir / "out/contract/manifest.json"))["command"], "run");
+  EXPECT_EQ(nlohmann::json::parse(read_file(dir / "out/contract/linear/manifest.json"))["command"], "linearize");
 }
