@@ -188,6 +188,7 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
   } catch (const OutDirRefusal& e) {
     throw Refusal(e.what());
   }
+  remove_stale_scratch(dir);
   if (force && existed) {
     for (const std::string& f : old_files) fs::remove(dir / f, ec);
     state = DirState{};
@@ -206,18 +207,21 @@ std::optional<Shard> parse_shard(const std::string& text) {
   return s;
 }
 
-// Draws the images of a finished result directory; the CSVs are the result,
-// so an image that cannot be drawn (no GL, no font) is only a warning.
-void render_results(const fs::path& dir, nlohmann::json& manifest, bool quiet) {
-  try {
-    const std::vector<std::string> pngs = render_directory(dir, quiet);
-    if (!pngs.empty()) {
-      for (const std::string& p : pngs) manifest["files"].push_back(p);
-      write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
-    }
-  } catch (const std::exception& e) {
-    std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
-  }
+// Draws the images of a finished result directory (draw_into_manifest).
+bool render_results(const fs::path& dir, nlohmann::json& manifest, bool quiet) {
+  return draw_into_manifest(dir, manifest, [&] { return render_directory(dir, quiet); });
+}
+
+// The CSVs of a drive that worked nowhere are written (they are what was
+// computed), but its maps would be NaN: a failure, said so.
+bool fails_everywhere(const fs::path& dir) {
+  if (!drive_fails_everywhere(read_csv_table(dir / "map.csv"))) return false;
+  std::cerr << "imrobust: error: the drive worked nowhere: every sample of every observer was lost (diverged or "
+               "at a limit) and no cell's sensored drive reached its point, so every map would be NaN (none drawn; "
+            << (dir / "map.csv").string()
+            << " has the rows). Check the machine's parameters, the control's gains and run.Ts against the "
+               "ranges in studies/README.md\n";
+  return true;
 }
 
 // A one-cell study's map is a single colour: its time series (the first
@@ -327,7 +331,8 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
   }
   nlohmann::json manifest = write_results(p.dir, p.st, set, run);
   if (p.cells.size() == 1) add_cell_traces(p, manifest);
-  if (a.render && p.st.render) render_results(p.dir, manifest, a.quiet);
+  if (fails_everywhere(p.dir)) return kExitFailure;
+  if (a.render && p.st.render && !render_results(p.dir, manifest, a.quiet)) return kExitFailure;
   if (!a.quiet && stats.cells_done == 0)
     std::cerr << "imrobust: wrote " << p.dir.string() << "/map.csv from " << records.string()
               << " (nothing left to compute)\n";
@@ -428,7 +433,8 @@ int merge_command(const MergeArgs& a) {
     manifest["run"] = {{"merged_shards", h0.shard.n},
                        {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
     write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
-    if (a.render && st.render) render_results(dir, manifest, a.quiet);
+    if (fails_everywhere(dir)) return kExitFailure;
+    if (a.render && st.render && !render_results(dir, manifest, a.quiet)) return kExitFailure;
     if (!a.quiet) std::cerr << "imrobust: merged " << a.dirs.size() << " shards into " << dir.string() << "\n";
     return kExitOk;
   } catch (const Refusal& e) {

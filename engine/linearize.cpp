@@ -486,18 +486,8 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
       std::cerr << "imrobust: interrupted; finished cells are in " << (dir / "linear_map.csv").string() << "\n";
       return kExitInterrupted;
     }
-    if (a.render && st.render) {
-      // The CSVs are the result; an image that cannot be drawn is a warning.
-      try {
-        const std::vector<std::string> pngs = render_linear_directory(dir, a.quiet);
-        if (!pngs.empty()) {
-          for (const std::string& p : pngs) j["files"].push_back(p);
-          write_atomically(dir / "manifest.json", j.dump(2) + "\n");
-        }
-      } catch (const std::exception& e) {
-        std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
-      }
-    }
+    if (a.render && st.render && !draw_into_manifest(dir, j, [&] { return render_linear_directory(dir, a.quiet); }))
+      return kExitFailure;
     if (!a.quiet)
       for (std::size_t o = 0; o < n_obs; ++o)
         std::cerr << "imrobust: " << st.observers[o].label << ": headline min |omega_s| at T = -0.74 over the tolerance set: "

@@ -21,6 +21,7 @@
 #include "engine/linearize.h"
 #include "engine/manifest_facts.h"
 #include "engine/panels.h"
+#include "engine/render.h"
 #include "plots/renderer.h"
 
 namespace imr::engine {
@@ -294,7 +295,11 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   const ManifestFacts facts = read_manifest_facts(dir);
   plots::Renderer renderer;
   const auto save = [&](const plots::RenderedFigure& r, const std::string& name) {
-    plots::write_png(dir / name, r.image);
+    try {
+      plots::write_png(dir / name, r.image);
+    } catch (const std::exception& e) {
+      throw ImageWriteError(e.what(), written);
+    }
     written.push_back(name);
     if (!quiet) std::cerr << "imrobust: drew " << (dir / name).string() << "\n";
   };

@@ -1,6 +1,8 @@
 // imrobust: the command line (CLI11). Usage errors exit 2, like bad studies.
+#include <algorithm>
 #include <csignal>
 #include <iostream>
+#include <utility>
 
 #include <CLI/CLI.hpp>
 
@@ -90,6 +92,15 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
   render_cmd->add_option("dir", render_dir, "result directory")->required();
 
+  // CLI11 takes an unknown first word for a missing subcommand.
+  const std::vector<const CLI::App*> commands = std::as_const(app).get_subcommands([](const CLI::App*) { return true; });
+  if (argc > 1 && argv[1][0] != '-' &&
+      std::none_of(commands.begin(), commands.end(), [&](const CLI::App* c) { return c->get_name() == argv[1]; })) {
+    std::cerr << "imrobust: unknown command '" << argv[1] << "'; the commands are";
+    for (const CLI::App* c : commands) std::cerr << " " << c->get_name();
+    std::cerr << " (imrobust --help)\n";
+    return kExitBadInput;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

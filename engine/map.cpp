@@ -231,6 +231,17 @@ std::string instance_row(const Study& st, const std::string& label, const Cell& 
          n(m.flux_mag_err) + "\n";
 }
 
+bool drive_fails_everywhere(const CsvTable& map) {
+  const int c_samples = map.column("samples"), c_diverged = map.column("diverged"), c_limit = map.column("limit"),
+            c_feasible = map.column("feasible");
+  if (map.rows.empty() || c_samples < 0 || c_diverged < 0 || c_limit < 0 || c_feasible < 0) return false;
+  for (const std::vector<std::string>& r : map.rows)
+    if (r[std::size_t(c_feasible)] != "0" ||
+        cell_number(r, c_diverged) + cell_number(r, c_limit) != cell_number(r, c_samples))
+      return false;
+  return true;
+}
+
 double estimated_run_bytes(const Study& st) {
   const double cells = double(st.grid_speed.size()) * double(st.grid_torque.size());
   const double observers = double(st.observers.size()), samples = double(st.samples);

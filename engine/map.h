@@ -49,6 +49,13 @@ const std::string& instances_header();
 std::string instance_row(const Study& st, const std::string& label, const Cell& cell, std::size_t cell_index,
                          const std::string& sample, const InstanceResult& x);
 
+// map.csv's rows say the drive worked nowhere: every sample of every
+// observer was lost (diverged or at a limit) and no cell's sensored drive
+// reached its point (the
+// machine, control or sampling period is wrong, not an observer): maps of
+// NaN, which a run reports as a failure instead of drawing.
+bool drive_fails_everywhere(const CsvTable& map);
+
 // Bytes a run of the study holds at its peak (one cell's results and record,
 // every cell's map rows, the draws): a study is refused beyond memory.
 double estimated_run_bytes(const Study& st);

@@ -76,6 +76,30 @@ void create_writable_dir(const fs::path& dir) {
   }
 }
 
+namespace {
+
+bool all_digits(const std::string& s) {
+  return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+}
+
+// The names write_atomically, write_png and create_writable_dir give their
+// scratch files.
+bool is_scratch_name(const std::string& n) {
+  const std::size_t tmp = n.rfind(".tmp");
+  if (n.size() > 1 && n[0] == '.' && tmp != std::string::npos && tmp > 0 && all_digits(n.substr(tmp + 4))) return true;
+  const std::size_t png = n.rfind(".png.tmp.");
+  if (png != std::string::npos && all_digits(n.substr(png + 9))) return true;
+  return n.rfind(".imrobust-probe-", 0) == 0 && all_digits(n.substr(16));
+}
+
+}  // namespace
+
+void remove_stale_scratch(const fs::path& dir) {
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->is_regular_file(ec) && is_scratch_name(it->path().filename().string())) fs::remove(it->path(), ec);
+}
+
 void claim_output_dir(const fs::path& dir, const std::string& command, const std::vector<std::string>& writes,
                       bool force) {
   check_output_dir(dir, command, writes, force);
@@ -88,6 +112,7 @@ void claim_output_dir(const fs::path& dir, const std::string& command, const std
     fs::remove(dir / "manifest.json", ec);
   }
   create_writable_dir(dir);
+  remove_stale_scratch(dir);
 }
 
 }  // namespace imr::engine

@@ -44,6 +44,11 @@ void check_output_dir(const std::filesystem::path& dir, const std::string& comma
 // OutDirRefusal with the reason (errno's text) when it cannot.
 void create_writable_dir(const std::filesystem::path& dir);
 
+// Removes the scratch files an earlier process left in `dir` when it was
+// killed or its disk filled (".NAME.tmpPID", "NAME.png.tmp.PID", probes);
+// called with the directory's lock held, so no live writer owns them.
+void remove_stale_scratch(const std::filesystem::path& dir);
+
 // check_output_dir, then, with `force`, removes the results it replaces
 // (the files the old manifest lists, and `writes`), then create_writable_dir.
 void claim_output_dir(const std::filesystem::path& dir, const std::string& command,

@@ -1,14 +1,18 @@
 #include "engine/output.h"
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdint>
+#include <cstring>
 #include <fstream>
+#include <iostream>
 #include <vector>
 #include <stdexcept>
 #include <unistd.h>
 
 #include "engine/durable.h"
 #include "engine/map.h"
+#include "engine/render.h"
 
 #ifndef IMROBUST_VERSION
 #define IMROBUST_VERSION "unknown"
@@ -25,17 +29,35 @@ void write_atomically(const std::filesystem::path& path, const std::function<voi
   std::string name = ".";
   name.append(path.filename().string()).append(".tmp").append(std::to_string(::getpid()));
   const std::filesystem::path tmp = path.parent_path() / name;
+  // Whatever fails (a full disk, fill throwing), the scratch file goes.
+  struct Scratch {
+    const std::filesystem::path& p;
+    bool keep = false;
+    ~Scratch() {
+      std::error_code ec;
+      if (!keep) std::filesystem::remove(p, ec);
+    }
+  } scratch{tmp};
+  const auto failed = [&](int err) {
+    return std::runtime_error("cannot write " + tmp.string() + ": " + (err ? std::strerror(err) : "write error"));
+  };
   {
+    errno = 0;
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    if (!out) throw failed(errno);
     fill(out);
+    out.flush();
+    if (!out) throw failed(errno);
     out.close();
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    if (!out) throw failed(errno);
   }
   // The bytes on disk before the name points at them, then the rename
   // itself: after a power loss the file is the old one or the whole new one.
   sync_path(tmp);
-  std::filesystem::rename(tmp, path);
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error("cannot rename " + tmp.string() + " to " + path.string() + ": " + ec.message());
+  scratch.keep = true;
   sync_parent(path);
 }
 
@@ -144,6 +166,28 @@ nlohmann::json run_manifest(const Study& st, std::size_t n_cells, const std::str
   j["complete"] = complete;
   j["run"] = run;
   return j;
+}
+
+bool draw_into_manifest(const std::filesystem::path& dir, nlohmann::json& manifest,
+                        const std::function<std::vector<std::string>()>& draw) {
+  std::vector<std::string> pngs;
+  bool ok = true;
+  try {
+    pngs = draw();
+  } catch (const ImageWriteError& e) {
+    pngs = e.written;
+    ok = false;
+    std::cerr << "imrobust: error: " << e.what() << " (" << pngs.size() << " image(s) drawn before it";
+    for (std::size_t k = 0; k < pngs.size(); ++k) std::cerr << (k ? ", " : ": ") << pngs[k];
+    std::cerr << ")\n";
+  } catch (const std::exception& e) {
+    std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
+  }
+  if (!pngs.empty()) {
+    for (const std::string& p : pngs) manifest["files"].push_back(p);
+    write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
+  }
+  return ok;
 }
 
 }  // namespace imr::engine

@@ -264,7 +264,14 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
     // cell order appends each observer's rows (and the sensored rows) to a
     // scratch file of its own, and instances.csv is their concatenation. The
     // rows never sit in memory all at once.
-    std::vector<fs::path> parts;
+    struct Parts {  // removed however this ends (a full disk, a damaged record)
+      std::vector<fs::path> files;
+      ~Parts() {
+        std::error_code ec;
+        for (const fs::path& f : files) fs::remove(f, ec);
+      }
+    } scratch;
+    std::vector<fs::path>& parts = scratch.files;
     for (std::size_t o = 0; o <= n_obs; ++o)
       parts.push_back(dir / (".instances." + std::to_string(o) + ".tmp" + std::to_string(::getpid())));
     {
@@ -285,9 +292,16 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
         for (std::size_t o = 0; o < n_obs; ++o)
           for (std::size_t s = 0; s < n_samples; ++s) *out[o] << rows.at(o * n_samples + s).get_ref<const std::string&>();
         *out[n_obs] << j.at("sensored").get_ref<const std::string&>();
+        for (std::size_t k = 0; k < out.size(); ++k)
+          if (!*out[k])
+            throw std::runtime_error("cannot write " + parts[k].string() + ": " +
+                                     (errno ? std::strerror(errno) : "write error"));
       }
-      for (auto& o : out)
-        if (!o->flush()) throw std::runtime_error("cannot write the scratch files in " + dir.string());
+      errno = 0;
+      for (std::size_t k = 0; k < out.size(); ++k)
+        if (!out[k]->flush())
+          throw std::runtime_error("cannot write " + parts[k].string() + ": " +
+                                   (errno ? std::strerror(errno) : "write error"));
     }
     write_atomically(dir / "instances.csv", [&](std::ostream& out) {
       out << instances_header();
@@ -296,7 +310,6 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
         if (part.peek() != std::ifstream::traits_type::eof()) out << part.rdbuf();
       }
     });
-    for (const fs::path& f : parts) fs::remove(f);
     files.push_back("instances.csv");
   }
   // The manifest last: its presence says the files beside it are complete.

@@ -100,7 +100,11 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
   plots::Renderer renderer;
   const ManifestFacts ov = read_manifest_facts(dir);
   const auto save = [&](const plots::RenderedFigure& r, const std::string& name) {
-    plots::write_png(dir / name, r.image);
+    try {
+      plots::write_png(dir / name, r.image);
+    } catch (const std::exception& e) {
+      throw ImageWriteError(e.what(), written);
+    }
     written.push_back(name);
   };
 

@@ -169,14 +169,8 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
     if (a.sample) manifest["simulate"]["sample"] = *a.sample;
     manifest["build"]["lane_type"] = "double";  // traces run on the scalar reference lane
     write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
-    if (a.render && st.render) {
-      try {
-        for (const std::string& p : render_directory(dir, a.quiet)) manifest["files"].push_back(p);
-        write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
-      } catch (const std::exception& e) {
-        std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
-      }
-    }
+    if (a.render && st.render && !draw_into_manifest(dir, manifest, [&] { return render_directory(dir, a.quiet); }))
+      return kExitFailure;
     if (!a.quiet) std::cerr << "imrobust: wrote " << (dir / "trace.csv").string() << "\n";
     return kExitOk;
   } catch (const std::exception& e) {

@@ -3,7 +3,9 @@
 #include <png.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <string>
 
@@ -103,22 +105,28 @@ void write_png(const std::filesystem::path& path, const Image& image) {
   std::filesystem::path temp = path;
   temp += ".tmp." + std::to_string(::getpid());
   {
+    errno = 0;
     FilePtr file(std::fopen(temp.c_str(), "wb"));
-    if (!file) throw PlotError("cannot open " + temp.string() + " for writing");
+    if (!file)
+      throw PlotError("cannot open " + temp.string() + " for writing: " + std::strerror(errno));
     PngErrorSink sink;
+    errno = 0;
     const bool encoded = encode(file.get(), image, all_opaque(image), sink);
     const bool flushed = encoded && std::fflush(file.get()) == 0;
     if (!flushed) {
+      // libpng reports a failed fwrite as "Write Error": errno says why.
+      const std::string why = errno ? std::strerror(errno) : sink.message;
       file.reset();
-      std::filesystem::remove(temp);
-      throw PlotError("cannot write " + temp.string() + ": " +
-                      (encoded ? "write error" : sink.message));
+      std::error_code ignored;
+      std::filesystem::remove(temp, ignored);
+      throw PlotError("cannot write " + temp.string() + ": " + why);
     }
   }
   std::error_code error;
   std::filesystem::rename(temp, path, error);
   if (error) {
-    std::filesystem::remove(temp);
+    std::error_code ignored;
+    std::filesystem::remove(temp, ignored);
     throw PlotError("cannot rename " + temp.string() + " to " + path.string() + ": " +
                     error.message());
   }

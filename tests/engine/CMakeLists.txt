@@ -17,7 +17,7 @@ target_compile_definitions(engine_test PRIVATE
   IMROBUST_STUDIES="${PROJECT_SOURCE_DIR}/studies")
 add_dependencies(engine_test imrobust)
 if(TARGET imrobust_plots)
-  target_sources(engine_test PRIVATE titles_test.cpp linear_figures_test.cpp)
+  target_sources(engine_test PRIVATE titles_test.cpp linear_figures_test.cpp image_write_test.cpp)
   target_link_libraries(engine_test PRIVATE imrobust_plots)
 endif()
 gtest_discover_tests(engine_test TEST_PREFIX "engine." DISCOVERY_TIMEOUT 60)

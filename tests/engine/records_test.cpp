@@ -149,6 +149,8 @@ TEST_F(Records, RowsThatDisagreeWithTheStudyAreRefusedEvenWhenResealed) {
       {"cell_index", [&](json& j) { j["cell"] = (cell + 3) % 6; },
        "map row of the point (" + field(line3, 0) + ", " + field(line3, 1) + "), cell " + std::to_string((cell + 3) % 6)},
       {"cell_beyond", [](json& j) { j["cell"] = 6; }, "no cell index of 0 to 5"},
+      // Was printed as cell 18446744073709551615.
+      {"cell_negative", [](json& j) { j["cell"] = -1; }, "no cell index of 0 to 5"},
       {"map_row_removed", [](json& j) { j["map"].erase(1); }, "not one map row per observer (2)"},
       {"instance_row_removed", [](json& j) { j["instances"].erase(7); },
        "not one instance row per observer and sample (10)"},

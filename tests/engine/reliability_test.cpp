@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -555,4 +556,95 @@ TEST(OutputContract, NoCommandWritesOverAnothersResultsUnlessForced) {
             0);
   EXPECT_EQ(nlohmann::json::parse(read_file(dir / "out/contract/manifest.json"))["command"], "run");
   EXPECT_EQ(nlohmann::json::parse(read_file(dir / "out/contract/linear/manifest.json"))["command"], "linearize");
+}
+
+// A full disk while the final files are written (issue 15, item 8) left
+// ".instances.N.tmpPID" scratch files that outlived a later successful
+// run, simulate left empty ".tmp" files, and the message lacked errno's
+// reason. A per-file size limit (ulimit -f, with SIGXFSZ ignored, so a
+// write fails with EFBIG as on a full disk) stands in for the disk.
+namespace {
+
+std::vector<std::string> scratch_left(const fs::path& dir) {
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    if (n.find(".tmp") != std::string::npos || n.rfind(".imrobust-probe", 0) == 0) left.push_back(n);
+  }
+  return left;
+}
+
+int run_limited(const std::vector<std::string>& args, long limit_kb, const fs::path& err) {
+  std::string cmd = "trap '' XFSZ; ulimit -f " + std::to_string(limit_kb) + "; exec '" + std::string(IMROBUST_EXE) + "'";
+  for (const std::string& a : args) cmd += " '" + a + "'";
+  const std::string line = "bash -c \"" + cmd + "\" 2>'" + err.string() + "'";
+  const int status = std::system(line.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+}  // namespace
+
+TEST(FullDisk, ScratchFilesGoAndTheErrorSaysWhy) {
+  const fs::path dir = imr::test::scratch_dir();
+  const fs::path study = dir / "study.toml";
+  write_file(study, kSmall);
+  const fs::path ref = dir / "ref", out = dir / "out";
+  ASSERT_EQ(run_imrobust(run_args(study, ref)).status, 0);
+  // The records complete, the final files gone: the next run writes them
+  // from the records, and instances.csv is the largest of them.
+  fs::copy(ref, out);
+  for (const char* f : {"map.csv", "observers.csv", "samples.csv", "instances.csv", "manifest.json"}) fs::remove(out / f);
+  const std::uintmax_t instances = fs::file_size(ref / "instances.csv");
+  const long limit_kb = long(instances / 1024) - 2;  // above each per-observer part, below the whole
+  ASSERT_GT(limit_kb, long(fs::file_size(ref / "map.csv") / 1024) + 1);
+  ASSERT_GT(limit_kb, long(fs::file_size(ref / "manifest.json") / 1024) + 1);
+  // Leftovers of a process killed while writing: removed by the next writer.
+  write_file(out / ".instances.0.tmp99999", "stale");
+  write_file(out / "map.png.tmp.99999", "stale");
+  const int status = run_limited({"run", study.string(), "--out", out.string(), "--quiet", "--no-render"}, limit_kb,
+                                 dir / "err");
+  const std::string err = read_file(dir / "err");
+  EXPECT_EQ(status, 1) << err;
+  EXPECT_NE(err.find("File too large"), std::string::npos) << err;
+  EXPECT_EQ(scratch_left(out), std::vector<std::string>{}) << err;
+  EXPECT_FALSE(fs::exists(out / "instances.csv"));
+  // The disk has room again: the same command writes the reference's files.
+  ASSERT_EQ(run_imrobust(run_args(study, out)).status, 0);
+  expect_same_files(ref, out);
+  EXPECT_EQ(scratch_left(out), std::vector<std::string>{});
+  // simulate: trace.csv beyond the limit.
+  const fs::path sim = dir / "sim";
+  const int s = run_limited({"simulate", study.string(), "--speed", "0.3", "--torque", "0.5", "--out", sim.string(),
+                             "--quiet", "--no-render"},
+                            4, dir / "sim_err");
+  EXPECT_EQ(s, 1) << read_file(dir / "sim_err");
+  EXPECT_NE(read_file(dir / "sim_err").find("trace.csv.tmp"), std::string::npos) << read_file(dir / "sim_err");
+  EXPECT_NE(read_file(dir / "sim_err").find("File too large"), std::string::npos) << read_file(dir / "sim_err");
+  EXPECT_EQ(scratch_left(sim), std::vector<std::string>{});
+}
+
+// Absurd but finite inputs (issue 15, item 9): a drive that works nowhere
+// (here Rs = 10 p.u., the edge of the validated range) wrote NaN maps with
+// exit 0; an unknown command said "A subcommand is required".
+TEST(AbsurdInput, ADriveThatWorksNowhereIsExitOneWithoutMaps) {
+  const fs::path dir = imr::test::scratch_dir();
+  write_file(dir / "study.toml", kSmall);
+  const fs::path out = dir / "out";
+  const auto r = run_imrobust({"run", (dir / "study.toml").string(), "--out", out.string(), "--quiet", "--set",
+                               "machine.Rs=10.0"});
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(r.err.find("the drive worked nowhere"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(out / "map.csv"));  // what was computed is kept
+  EXPECT_FALSE(fs::exists(out / "map.png"));
+  // The same study with the paper's Rs draws its maps.
+  const auto ok = run_imrobust(run_args(dir / "study.toml", dir / "ok"));
+  EXPECT_EQ(ok.status, 0) << ok.err;
+}
+
+TEST(AbsurdInput, AnUnknownCommandIsNamed) {
+  const auto r = run_imrobust({"frobnicate", "x"});
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("unknown command 'frobnicate'; the commands are run merge validate simulate linearize render"),
+            std::string::npos)
+      << r.err;
 }
