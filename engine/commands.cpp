@@ -365,7 +365,7 @@ int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
   }
 }
 
-int merge_command(const MergeArgs& a) {
+int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
   try {
     if (a.dirs.empty()) throw Refusal("merge needs the shard directories");
     std::vector<RecordHeader> headers;
@@ -429,7 +429,7 @@ int merge_command(const MergeArgs& a) {
     }
     prepare_out_dir(dir, shape, st.resolved, Shard{}, false, a.force, false, a.quiet);
     const auto t0 = std::chrono::steady_clock::now();
-    nlohmann::json manifest = write_results(dir, st, set, {});
+    nlohmann::json manifest = write_results(dir, st, set, {}, stop);
     manifest["run"] = {{"merged_shards", h0.shard.n},
                        {"wall_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
     write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
@@ -437,6 +437,9 @@ int merge_command(const MergeArgs& a) {
     if (a.render && st.render && !render_results(dir, manifest, a.quiet)) return kExitFailure;
     if (!a.quiet) std::cerr << "imrobust: merged " << a.dirs.size() << " shards into " << dir.string() << "\n";
     return kExitOk;
+  } catch (const Interrupted& e) {
+    std::cerr << "imrobust: merge: " << e.what() << "; the shards are as they were, the same merge starts again\n";
+    return kExitInterrupted;
   } catch (const Refusal& e) {
     std::cerr << "imrobust: merge: " << e.what() << "\n";
     return kExitBadInput;

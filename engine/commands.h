@@ -34,7 +34,8 @@ struct MergeArgs {
   bool quiet = false;
   bool render = true;
 };
-int merge_command(const MergeArgs& a);
+// `stop` (the first SIGINT/SIGTERM): exit 130, none of the final files left.
+int merge_command(const MergeArgs& a, const std::atomic<bool>* stop = nullptr);
 
 int validate_command(const std::string& study, const std::vector<std::string>& sets);
 

@@ -133,7 +133,7 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   if (*render_cmd) return render_command(render_dir);
   if (*merge_cmd) {
     merge.render = !merge_no_render;
-    return merge_command(merge);
+    return merge_command(merge, &g_stop);
   }
   return kExitBadInput;
 }

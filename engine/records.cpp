@@ -246,10 +246,21 @@ void RecordWriter::sync_locked() {
   last_sync_ = std::chrono::steady_clock::now();
 }
 
-nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordSet& set, const nlohmann::json& run) {
+nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordSet& set, const nlohmann::json& run,
+                             const std::atomic<bool>* stop) {
   const std::vector<Cell> cells = make_cells(st);
   const std::size_t n_cells = cells.size(), n_obs = st.observers.size(), n_samples = std::size_t(st.samples);
   std::vector<std::string> files = {"map.csv", "samples.csv"};
+  const auto check_stop = [&] {
+    if (!stop || !stop->load()) return;
+    // Without a manifest the files written so far are orphans (a later
+    // command would take them for a user's); beside one they are the bytes
+    // it lists already (the same records give the same files).
+    std::error_code ec;
+    if (!fs::exists(dir / "manifest.json", ec))
+      for (const char* f : {"map.csv", "observers.csv", "samples.csv", "instances.csv"}) fs::remove(dir / f, ec);
+    throw Interrupted("interrupted before " + (dir / "manifest.json").string() + " was written");
+  };
   write_atomically(dir / "map.csv", [&](std::ostream& out) {
     out << map_header();
     for (std::size_t o = 0; o < n_obs; ++o)
@@ -282,6 +293,7 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
       std::string line;
       for (std::size_t c = 0; c < n_cells; ++c) {
         if (!set.has(c)) continue;
+        if (c % 64 == 0) check_stop();
         std::ifstream& f = *in[std::size_t(set.where[c].file)];
         f.clear();
         f.seekg(std::streamoff(set.where[c].offset));
@@ -312,6 +324,7 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
     });
     files.push_back("instances.csv");
   }
+  check_stop();
   // The manifest last: its presence says the files beside it are complete.
   files.push_back("manifest.json");
   json manifest = run_manifest(st, n_cells, "run", files, set.count == n_cells, run);

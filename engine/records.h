@@ -6,7 +6,9 @@
 // computing a study gives the same bytes.
 #pragma once
 
+#include <atomic>
 #include <chrono>
+#include <stdexcept>
 #include <cstdint>
 #include <filesystem>
 #include <mutex>
@@ -129,7 +131,13 @@ class RecordWriter {
 // Writes map.csv, samples.csv, instances.csv (if the study asks) and
 // manifest.json from the records (cells without a record are left out, and
 // the manifest says complete = false). Returns the manifest.
+// With `stop` set (the first SIGINT/SIGTERM) before the manifest, it
+// throws Interrupted, first removing the files it wrote unless a manifest
+// of the same results is there: no orphaned half of a result.
+struct Interrupted : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 nlohmann::json write_results(const std::filesystem::path& dir, const Study& st, const RecordSet& set,
-                             const nlohmann::json& run);
+                             const nlohmann::json& run, const std::atomic<bool>* stop = nullptr);
 
 }  // namespace imr::engine

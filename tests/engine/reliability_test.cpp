@@ -565,6 +565,12 @@ TEST(OutputContract, NoCommandWritesOverAnothersResultsUnlessForced) {
 // write fails with EFBIG as on a full disk) stands in for the disk.
 namespace {
 
+std::string number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f", x);
+  return buf;
+}
+
 std::vector<std::string> scratch_left(const fs::path& dir) {
   std::vector<std::string> left;
   for (const auto& e : fs::directory_iterator(dir)) {
@@ -647,4 +653,41 @@ TEST(AbsurdInput, AnUnknownCommandIsNamed) {
   EXPECT_NE(r.err.find("unknown command 'frobnicate'; the commands are run merge validate simulate linearize render"),
             std::string::npos)
       << r.err;
+}
+
+// merge ignored the first SIGINT/SIGTERM (issue 15, the signals): it now
+// stops with exit 130 and leaves none of the final files, so that the same
+// merge simply starts again. The signal lands once map.csv is written,
+// while instances.csv is assembled.
+TEST(MergeInterrupt, StopsLeavingNoOrphansAndTheSameMergeThenWorks) {
+  const fs::path dir = imr::test::scratch_dir();
+  std::string speeds, torques;
+  for (int i = 0; i < 50; ++i) speeds += (i ? ", " : "") + number(-0.5 + 0.02 * i);
+  for (int i = 0; i < 40; ++i) torques += (i ? ", " : "") + number(-0.78 + 0.04 * i);
+  write_file(dir / "study.toml", "[study]\nname = \"merge_long\"\n[grid]\nspeed = [" + speeds + "]\ntorque = [" +
+                                     torques + "]\n[mc]\nsamples = 32\n[uncertainty]\nRs = { uniform = 0.1 }\n"
+                                     "[run]\nduration = 0.02\n" + imr::test::kTwoObservers);
+  std::vector<std::string> merge = {"merge"};
+  for (int k = 1; k <= 2; ++k) {
+    const fs::path shard = dir / ("shard" + std::to_string(k));
+    ASSERT_EQ(run_imrobust(run_args(dir / "study.toml", shard, {"--shard", std::to_string(k) + "/2"})).status, 0);
+    merge.push_back(shard.string());
+  }
+  const fs::path out = dir / "merged";
+  merge.insert(merge.end(), {"--out", out.string(), "--quiet", "--no-render"});
+  const int pid = imr::test::spawn_imrobust(merge, dir / "stdout", dir / "stderr");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!fs::exists(out / "map.csv") && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  const int status = imr::test::wait_imrobust(pid);
+  const std::string err = read_file(dir / "stderr");
+  ASSERT_EQ(status, 130) << "the merge finished before the signal: " << err;
+  EXPECT_NE(err.find("the same merge starts again"), std::string::npos) << err;
+  for (const char* f : {"map.csv", "observers.csv", "samples.csv", "instances.csv", "manifest.json"})
+    EXPECT_FALSE(fs::exists(out / f)) << f;
+  EXPECT_EQ(scratch_left(out), std::vector<std::string>{});
+  const auto again = run_imrobust(merge);
+  ASSERT_EQ(again.status, 0) << again.err;
+  EXPECT_TRUE(nlohmann::json::parse(read_file(out / "manifest.json"))["complete"].get<bool>());
 }
