@@ -27,6 +27,7 @@ add_library(imrobust_engine STATIC
   record_lines.cpp
   durable.cpp
   out_dir.cpp
+  pipeline.cpp
   commands.cpp
   simulate.cpp
   linearize.cpp

@@ -15,6 +15,7 @@
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
+#include "engine/pipeline.h"
 #include "engine/records.h"
 #include "engine/render.h"
 #include "engine/run_plan.h"
@@ -32,31 +33,6 @@ std::string read_text(const fs::path& p) {
   std::stringstream buf;
   buf << in.rdbuf();
   return buf.str();
-}
-
-// Loads a study (the built-in one when `path` is empty); on problems prints
-// them and returns nothing. `src` receives what merge needs to load it again.
-std::optional<Study> load_or_report(const std::string& path, const std::vector<std::string>& sets,
-                                    StudySource* src = nullptr) {
-  StudySource s{path.empty() ? "<built-in default.toml>" : path, sets, {}};
-  try {
-    if (path.empty()) {
-      s.text = default_study_text();
-    } else {
-      std::error_code ec;
-      if (fs::is_directory(path, ec) || !std::ifstream(path, std::ios::binary))
-        return load_study(path, sets);  // reports the directory or the unreadable file
-      s.text = read_text(path);
-    }
-    Study st = load_study(s.path, sets, s.text);
-    if (src) *src = std::move(s);
-    return st;
-  } catch (const StudyError& e) {
-    for (const StudyIssue& i : e.issues) std::cerr << i.text() << "\n";
-    std::cerr << "imrobust: " << e.issues.size() << " problem" << (e.issues.size() == 1 ? "" : "s")
-              << " in the study; nothing was run\n";
-    return std::nullopt;
-  }
 }
 
 std::string shell_quote(const std::string& s) {
@@ -396,7 +372,9 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
       if (seen[std::size_t(k)] < 0)
         throw Refusal("shard " + std::to_string(k) + "/" + std::to_string(h0.shard.n) + " is missing");
     // The study as the shards recorded it (its file may have changed since).
-    const Study st = load_study(h0.source.path, h0.source.sets, h0.source.text);
+    std::optional<Study> loaded = load_or_report(h0.source);
+    if (!loaded) return kExitBadInput;
+    const Study st = std::move(*loaded);
     if (study_id(st) != h0.id)
       throw Refusal("the shards were computed by another build of imrobust (study id " + h0.id + ", this build gives " +
                     study_id(st) + ")");
@@ -442,9 +420,6 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
     return kExitInterrupted;
   } catch (const Refusal& e) {
     std::cerr << "imrobust: merge: " << e.what() << "\n";
-    return kExitBadInput;
-  } catch (const StudyError& e) {
-    for (const StudyIssue& i : e.issues) std::cerr << i.text() << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "imrobust: error: " << e.what() << "\n";

@@ -13,8 +13,8 @@ namespace imr::engine {
 
 struct LinearFigure {
   std::string file;  // linear_class.png, linear_mc.png, linear_map.png, linear_map_LABEL.png
-  imrobust::plots::MapFigure figure;
-  imrobust::plots::ImageOptions options;
+  imr::plots::MapFigure figure;
+  imr::plots::ImageOptions options;
 };
 
 // Empty without linear_map.csv (or with fewer than two speeds or torques).
@@ -23,7 +23,7 @@ std::vector<LinearFigure> linear_map_figures(const std::filesystem::path& dir);
 // estimation_error_MISMATCH_LABEL.png of each [linear.mismatch]; empty without estimation_error.csv.
 struct LinearTraceFigure {
   std::string file;
-  imrobust::plots::TraceFigure figure;
+  imr::plots::TraceFigure figure;
 };
 std::vector<LinearTraceFigure> estimation_error_figures(const std::filesystem::path& dir);
 

@@ -22,6 +22,7 @@
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
+#include "engine/pipeline.h"
 #include "engine/render.h"
 #include "engine/samples.h"
 #include "engine/study.h"
@@ -68,11 +69,9 @@ const std::vector<std::string>& spectra_columns() {
 namespace {
 
 SweepParam sweep_param_of(const std::string& n) {
-  static const char* names[] = {"speed", "torque", "k_c", "c_alpha", "c_psi", "gamma", "gamma1", "filter_bw",
-                                "Rs_ratio", "Rr_ratio", "Lm_ratio", "Lsigma_ratio"};
-  for (int k = 0; k < 12; ++k)
-    if (n == names[k]) return SweepParam(k);
-  throw std::runtime_error("unknown sweep parameter " + n);
+  const int k = sweep_param_index(n);
+  if (k < 0) throw std::runtime_error("unknown sweep parameter " + n);  // the study loader refuses it first
+  return SweepParam(k);
 }
 
 // The nominal drive of an observer: the study's machine (model = plant),
@@ -230,15 +229,9 @@ static const std::vector<std::string>& linearize_files() {
 }
 
 int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
-  Study st;
-  try {
-    st = load_study(a.study, a.sets);
-  } catch (const StudyError& e) {
-    for (const StudyIssue& i : e.issues) std::cerr << i.text() << "\n";
-    std::cerr << "imrobust: " << e.issues.size() << " problem" << (e.issues.size() == 1 ? "" : "s")
-              << " in the study; nothing was run\n";
-    return kExitBadInput;
-  }
+  std::optional<Study> loaded = load_or_report(a.study, a.sets);
+  if (!loaded) return kExitBadInput;
+  const Study st = std::move(*loaded);
   try {
     // Beside a run's results of the same study, not over them.
     const fs::path dir = a.out.empty() ? fs::path("out") / st.name / "linear" : fs::path(a.out);
@@ -422,16 +415,7 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
       counts[st.observers[o].label] = c;
     }
     files.push_back("manifest.json");
-    nlohmann::json observers = nlohmann::json::array();
-    for (const ObserverChoice& o : st.observers) observers.push_back(o.label);
-    nlohmann::json j;
-    j["tool"] = "imrobust";
-    j["command"] = "linearize";
-    j["study_name"] = st.name;
-    j["study_file"] = st.source;
-    j["study"] = st.resolved;
-    j["overrides"] = st.overrides;
-    j["observers"] = observers;
+    nlohmann::json j = manifest_head(st, "linearize");
     j["linear"] = {{"analysis", st.linear.closed_loop ? "closed_loop" : "estimator"},
                    {"tolerance", st.linear.tolerance > 0 ? nlohmann::json(st.linear.tolerance) : nlohmann::json("accuracy")},
                    {"Ts_pu", st.base_config.Ts},

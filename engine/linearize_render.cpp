@@ -22,12 +22,13 @@
 #include "engine/manifest_facts.h"
 #include "engine/panels.h"
 #include "engine/render.h"
+#include "kernels/linear_names.h"
 #include "plots/renderer.h"
 
 namespace imr::engine {
 
 namespace fs = std::filesystem;
-namespace plots = imrobust::plots;
+namespace plots = imr::plots;
 
 namespace {
 
@@ -58,10 +59,9 @@ std::string without_horizon(const std::string& error_set) {
 }
 
 // The classes of kernels/linear.h in their order, as map categories.
-constexpr const char* kClassNames[] = {"stable", "marginal", "unstable", "no_equilibrium", "discontinuity",
-                                       "out_of_range"};
+constexpr const auto& kClassNames = kLinearClassNames;
 double class_index(const std::string& cls) {
-  for (int k = 0; k < 6; ++k)
+  for (int k = 0; k < kLinearClassCount; ++k)
     if (cls == kClassNames[k]) return k;
   return kNaN;
 }

@@ -95,7 +95,7 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
       }
       if (!is_unstable(x.m.outcome) && x.psi_sq > 0) {
         speed_true.push_back(x.speed_true);
-        omega_s.push_back(x.speed_true + plant_Rr(st, samples[s]) * x.te / x.psi_sq);
+        omega_s.push_back(stator_frequency(x.speed_true, x.te, plant_Rr(st, samples[s]), x.psi_sq));
       }
     }
     r.p_unstable = double(r.unstable) / double(r.samples);

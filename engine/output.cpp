@@ -12,7 +12,7 @@
 
 #include "engine/durable.h"
 #include "engine/map.h"
-#include "engine/render.h"
+#include "engine/pipeline.h"
 
 #ifndef IMROBUST_VERSION
 #define IMROBUST_VERSION "unknown"
@@ -133,17 +133,8 @@ nlohmann::json run_manifest(const Study& st, std::size_t n_cells, const std::str
   const long long instances = (long long)(st.observers.size() * n_cells) * st.samples;
   const long long sensored = (long long)n_cells;
   const long long instance_steps = (instances + sensored) * st.steps;
-  json observers = json::array();
-  for (const ObserverChoice& o : st.observers) observers.push_back(o.label);
-  json j;
-  j["tool"] = "imrobust";
-  j["command"] = command;
-  j["study_name"] = st.name;
-  j["study_file"] = st.source;
-  j["study"] = st.resolved;
-  j["overrides"] = st.overrides;
+  json j = manifest_head(st, command);
   j["seed"] = st.seed;
-  j["observers"] = observers;
   j["horizon"] = {{"duration_s", st.duration_s},
                   {"Ts_s", st.Ts_s},
                   {"Ts_pu", st.base_config.Ts},
@@ -166,28 +157,6 @@ nlohmann::json run_manifest(const Study& st, std::size_t n_cells, const std::str
   j["complete"] = complete;
   j["run"] = run;
   return j;
-}
-
-bool draw_into_manifest(const std::filesystem::path& dir, nlohmann::json& manifest,
-                        const std::function<std::vector<std::string>()>& draw) {
-  std::vector<std::string> pngs;
-  bool ok = true;
-  try {
-    pngs = draw();
-  } catch (const ImageWriteError& e) {
-    pngs = e.written;
-    ok = false;
-    std::cerr << "imrobust: error: " << e.what() << " (" << pngs.size() << " image(s) drawn before it";
-    for (std::size_t k = 0; k < pngs.size(); ++k) std::cerr << (k ? ", " : ": ") << pngs[k];
-    std::cerr << ")\n";
-  } catch (const std::exception& e) {
-    std::cerr << "imrobust: warning: no images drawn: " << e.what() << "\n";
-  }
-  if (!pngs.empty()) {
-    for (const std::string& p : pngs) manifest["files"].push_back(p);
-    write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
-  }
-  return ok;
 }
 
 }  // namespace imr::engine

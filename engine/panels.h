@@ -45,10 +45,10 @@ inline std::string trace_title(const ManifestFacts& facts, const std::string& la
 // equal length (studies/baselines.toml has thirteen: rows of five). Sets the figure's
 // columns and returns the image size for its panels.
 // The image size of a figure of `columns` x `rows` map panels.
-inline imrobust::plots::ImageOptions panels_image(int columns, int rows) {
+inline imr::plots::ImageOptions panels_image(int columns, int rows) {
   return {.width = 420 + 460 * columns, .height = 620 + 540 * (rows - 1), .scale = 1};
 }
-inline imrobust::plots::ImageOptions wrap_panels(imrobust::plots::MapFigure& figure) {
+inline imr::plots::ImageOptions wrap_panels(imr::plots::MapFigure& figure) {
   const int count = int(figure.panels.size()), rows = count > 6 ? (count + 5) / 6 : 1;
   figure.columns = (count + rows - 1) / rows;
   return panels_image(figure.columns, rows);

@@ -25,7 +25,7 @@
 namespace imr::engine {
 
 namespace fs = std::filesystem;
-namespace plots = imrobust::plots;
+namespace plots = imr::plots;
 
 bool rendering_available() { return true; }
 

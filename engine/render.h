@@ -4,12 +4,10 @@
 #pragma once
 
 #include <filesystem>
-#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
 
 namespace imr::engine {
 
@@ -24,13 +22,5 @@ struct ImageWriteError : std::runtime_error {
 // Draws every PNG for the CSVs in `dir`; returns the file names written.
 std::vector<std::string> render_directory(const std::filesystem::path& dir, bool quiet);
 bool rendering_available();
-
-// Draws a result directory's images with `draw` (render_directory or
-// render_linear_directory) and lists them in its manifest (rewritten).
-// The CSVs are the result: no renderer (no GL, no font) is a warning and
-// true; an image that could not be written is an error naming the images
-// that were (they stay listed) and false, for exit 1.
-bool draw_into_manifest(const std::filesystem::path& dir, nlohmann::json& manifest,
-                        const std::function<std::vector<std::string>()>& draw);
 
 }  // namespace imr::engine

@@ -17,7 +17,7 @@ std::vector<Cell> make_cells(const Study& st) {
       double omega = w;
       // Stator-frequency axis: omega = omega_s - Rr*T/|psi|^2 on the nominal
       // machine at the flux reference (the steady state's slip).
-      if (st.speed_axis == SpeedAxis::stator_frequency) omega = w - st.machine.Rr * t / st.control.x21_ref;
+      if (st.speed_axis == SpeedAxis::stator_frequency) omega = rotor_speed_of(w, t, st.machine.Rr, st.control.x21_ref);
       cells.push_back({w, omega, t});
     }
   return cells;
@@ -83,19 +83,10 @@ double inverse_normal(double p) {
 }
 
 double nominal_value(const Study& st, Quantity q) {
-  switch (q) {
-    case Quantity::dead_voltage: return st.inverter.dead_voltage;
-    case Quantity::compensation: return st.inverter.compensation;
-    case Quantity::threshold: return st.inverter.threshold;
-    case Quantity::r_on: return st.inverter.r_on;
-    case Quantity::dc_gain_error: return st.inverter.dc_gain_error;
-    case Quantity::offset_a: return st.sensors.offset_a;
-    case Quantity::offset_b: return st.sensors.offset_b;
-    case Quantity::gain_a: return st.sensors.gain_a;
-    case Quantity::gain_b: return st.sensors.gain_b;
-    case Quantity::temperature: return 0;
-    default: return 1;  // ratios
-  }
+  const QuantityInfo& i = quantity_info(q);
+  if (i.inverter) return st.inverter.*i.inverter;
+  if (i.sensor) return st.sensors.*i.sensor;
+  return i.kind == QuantityInfo::Kind::temperature ? 0 : 1;
 }
 
 }  // namespace
@@ -182,12 +173,10 @@ MachineParams<double> drawn_machine(const Study& st, const SampleDraw& draw) {
   // w_sigma = Ls*Lr - Lm^2 stays positive; temperature moves Rs and Rr together.
   const double heat = 1 + st.copper_alpha * r(Quantity::temperature);
   MachineParams<double> m = st.machine;
-  const double lss = m.Ls - m.Lm, lsr = m.Lr - m.Lm;
   m.Rs *= r(Quantity::Rs) * heat;
   m.Rr *= r(Quantity::Rr) * heat;
-  m.Lm *= r(Quantity::Lm);
-  m.Ls = m.Lm + lss * r(Quantity::Lsigma_s);
-  m.Lr = m.Lm + lsr * r(Quantity::Lsigma_r);
+  set_inductances(m, m.Lm * r(Quantity::Lm), leakage_s(st.machine) * r(Quantity::Lsigma_s),
+                  leakage_r(st.machine) * r(Quantity::Lsigma_r));
   m.J *= r(Quantity::J);
   return m;
 }
@@ -205,17 +194,11 @@ InstanceSpec make_instance(const Study& st, const Cell& cell, std::size_t cell_i
   }
   // The torque limit is a limit on x12* in the drive's own (model) terms.
   spec.p.control.speed.limit = st.control.speed.limit;
-  InverterParams<double>& inv = spec.p.inverter;
-  inv.dead_voltage = r(Quantity::dead_voltage);
-  inv.compensation = r(Quantity::compensation);
-  inv.threshold = r(Quantity::threshold);
-  inv.r_on = r(Quantity::r_on);
-  inv.dc_gain_error = r(Quantity::dc_gain_error);
-  SensorParams<double>& sen = spec.p.sensors;
-  sen.offset_a = r(Quantity::offset_a);
-  sen.offset_b = r(Quantity::offset_b);
-  sen.gain_a = r(Quantity::gain_a);
-  sen.gain_b = r(Quantity::gain_b);
+  for (int q = 0; q < kQuantityCount; ++q) {
+    const QuantityInfo& i = quantity_info(Quantity(q));
+    if (i.inverter) spec.p.inverter.*i.inverter = r(Quantity(q));
+    if (i.sensor) spec.p.sensors.*i.sensor = r(Quantity(q));
+  }
   spec.p.gains = obs.gains;
   spec.observer_keys = obs.observer_keys;
   spec.p.sensored = 0;

@@ -10,6 +10,7 @@
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
+#include "engine/pipeline.h"
 #include "engine/render.h"
 #include "engine/samples.h"
 #include "engine/slices.h"
@@ -111,13 +112,9 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
   // The cell is given on the command line: a one-cell grid, validated like any override.
   sets.push_back("grid.speed=[" + number_text(a.speed) + "]");
   sets.push_back("grid.torque=[" + number_text(a.torque) + "]");
-  Study st;
-  try {
-    st = a.study.empty() ? load_study("<built-in default.toml>", sets, default_study_text()) : load_study(a.study, sets);
-  } catch (const StudyError& e) {
-    for (const StudyIssue& i : e.issues) std::cerr << i.text() << "\n";
-    return kExitBadInput;
-  }
+  std::optional<Study> loaded = load_or_report(a.study, sets);
+  if (!loaded) return kExitBadInput;
+  const Study st = std::move(*loaded);
   if (a.sample && (*a.sample < 0 || *a.sample >= st.samples)) {
     std::cerr << "imrobust: --sample " << *a.sample << " is outside 0.." << st.samples - 1 << "\n";
     return kExitBadInput;

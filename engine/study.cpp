@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -18,6 +19,7 @@
 
 #include "engine/draws.h"
 #include "engine/map.h"
+#include "kernels/linear_names.h"
 
 namespace imr::engine {
 
@@ -41,26 +43,32 @@ static std::string join_issues(const std::vector<StudyIssue>& all) {
 
 StudyError::StudyError(std::vector<StudyIssue> all) : std::runtime_error(join_issues(all)), issues(std::move(all)) {}
 
-const char* quantity_key(Quantity q) {
-  static const char* names[] = {"Rs",
-                                "Rr",
-                                "Lm",
-                                "Lsigma_s",
-                                "Lsigma_r",
-                                "J",
-                                "temperature",
-                                "inverter.dead_voltage",
-                                "inverter.compensation",
-                                "inverter.threshold",
-                                "inverter.r_on",
-                                "inverter.dc_gain_error",
-                                "sensors.offset_a",
-                                "sensors.offset_b",
-                                "sensors.gain_a",
-                                "sensors.gain_b"};
-  return names[int(q)];
+const QuantityInfo& quantity_info(Quantity q) {
+  using K = QuantityInfo::Kind;
+  using Inv = InverterParams<double>;
+  using Sen = SensorParams<double>;
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  static const QuantityInfo table[] = {
+      {Quantity::Rs, "Rs", K::ratio},
+      {Quantity::Rr, "Rr", K::ratio},
+      {Quantity::Lm, "Lm", K::ratio},
+      {Quantity::Lsigma_s, "Lsigma_s", K::ratio},
+      {Quantity::Lsigma_r, "Lsigma_r", K::ratio},
+      {Quantity::J, "J", K::ratio},
+      {Quantity::temperature, "temperature", K::temperature},
+      {Quantity::dead_voltage, "inverter.dead_voltage", K::additive, 0, inf, &Inv::dead_voltage},
+      {Quantity::compensation, "inverter.compensation", K::additive, 0, 1, &Inv::compensation},
+      {Quantity::threshold, "inverter.threshold", K::additive, 0, inf, &Inv::threshold},
+      {Quantity::r_on, "inverter.r_on", K::additive, 0, inf, &Inv::r_on},
+      {Quantity::dc_gain_error, "inverter.dc_gain_error", K::additive, -0.5, 0.5, &Inv::dc_gain_error},
+      {Quantity::offset_a, "sensors.offset_a", K::additive, -1, 1, nullptr, &Sen::offset_a},
+      {Quantity::offset_b, "sensors.offset_b", K::additive, -1, 1, nullptr, &Sen::offset_b},
+      {Quantity::gain_a, "sensors.gain_a", K::additive, -0.5, 0.5, nullptr, &Sen::gain_a},
+      {Quantity::gain_b, "sensors.gain_b", K::additive, -0.5, 0.5, nullptr, &Sen::gain_b},
+  };
+  static_assert(std::size(table) == kQuantityCount, "one entry per quantity");
+  return table[int(q)];
 }
-bool is_ratio_quantity(Quantity q) { return int(q) <= int(Quantity::J); }
 
 namespace {
 
@@ -126,18 +134,15 @@ Range any_finite() { return {-kInf, kInf, false, false}; }
 // nominal key, which every drawn value must respect too (a distribution may
 // not reach what the key itself refuses, e.g. a negative on-resistance).
 Range additive_range(Quantity q) {
-  switch (q) {
-    case Quantity::dead_voltage:
-    case Quantity::threshold:
-    case Quantity::r_on: return nonnegative();
-    case Quantity::compensation: return between(0, 1);
-    case Quantity::dc_gain_error: return between(-0.5, 0.5);
-    case Quantity::offset_a:
-    case Quantity::offset_b: return between(-1, 1);
-    case Quantity::gain_a:
-    case Quantity::gain_b: return between(-0.5, 0.5);
-    default: return any_finite();
-  }
+  const QuantityInfo& i = quantity_info(q);
+  return i.kind == QuantityInfo::Kind::additive ? between(i.lo, i.hi) : any_finite();
+}
+
+// The quantity of a nominal key of [inverter] or [sensors].
+Quantity quantity_of(const char* key) {
+  for (int q = 0; q < kQuantityCount; ++q)
+    if (std::string(quantity_key(Quantity(q))) == key) return Quantity(q);
+  throw std::logic_error(std::string("no uncertain quantity ") + key);
 }
 
 struct Context {
@@ -1125,8 +1130,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     ControllerParams<double>& c = st.control;
     c.speed.kp = s.number("speed_kp", d.speed.kp, nonnegative());
     c.speed.ki = s.number("speed_ki", d.speed.ki, nonnegative());
-    const double t_lim = s.number("torque_limit", 0.9, positive());
-    c.speed.limit = t_lim * st.machine.Lr / st.machine.Lm;  // on x12* = T*/(Lm/Lr)
+    c.speed.limit = x12_limit_of_torque(s.number("torque_limit", kPaperTorqueLimit, positive()), st.machine);
     c.x12.kp = s.number("x12_kp", d.x12.kp, nonnegative());
     c.x12.ki = s.number("x12_ki", d.x12.ki, nonnegative());
     c.x12.limit = s.number("x12_limit", d.x12.limit, positive());
@@ -1174,31 +1178,30 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     }
   }
 
-  double torque_limit_pu = 0.9;
   double step_at_s = 0;  // uncertainty.step_at (s), converted once [run] has Ts
   {  // [inverter], [sensors]
     Section s = top.sub("inverter");
     InverterParams<double>& v = st.inverter;
     v = ideal_inverter();
-    v.dead_voltage = s.number("dead_voltage", v.dead_voltage, additive_range(Quantity::dead_voltage));
-    v.compensation = s.number("compensation", v.compensation, additive_range(Quantity::compensation));
-    v.threshold = s.number("threshold", v.threshold, additive_range(Quantity::threshold));
-    v.r_on = s.number("r_on", v.r_on, additive_range(Quantity::r_on));
+    // The nominal keys of the uncertain quantities read in the table's
+    // ranges; i_linear (not uncertain) in its place between them.
+    const auto nominal = [&](Section& sec, const char* section, const char* key) {
+      const QuantityInfo& i = quantity_info(quantity_of((std::string(section) + "." + key).c_str()));
+      double& x = i.inverter ? v.*i.inverter : st.sensors.*i.sensor;
+      x = sec.number(key, x, additive_range(i.q));
+    };
+    for (const char* key : {"dead_voltage", "compensation", "threshold", "r_on"}) nominal(s, "inverter", key);
     v.i_linear = s.number("i_linear", v.i_linear, positive());
-    v.dc_gain_error = s.number("dc_gain_error", v.dc_gain_error, additive_range(Quantity::dc_gain_error));
+    nominal(s, "inverter", "dc_gain_error");
     s.finish();
     Section n = top.sub("sensors");
     SensorParams<double>& q = st.sensors;
     q = ideal_sensors();
-    q.offset_a = n.number("offset_a", q.offset_a, additive_range(Quantity::offset_a));
-    q.offset_b = n.number("offset_b", q.offset_b, additive_range(Quantity::offset_b));
-    q.gain_a = n.number("gain_a", q.gain_a, additive_range(Quantity::gain_a));
-    q.gain_b = n.number("gain_b", q.gain_b, additive_range(Quantity::gain_b));
+    for (const char* key : {"offset_a", "offset_b", "gain_a", "gain_b"}) nominal(n, "sensors", key);
     q.noise = n.number("noise", q.noise, between(0, 1));
     q.quantum = n.number("quantum", q.quantum, between(0, 1));
     n.finish();
   }
-  torque_limit_pu = st.control.speed.limit * st.machine.Lm / st.machine.Lr;
 
   {  // [uncertainty]
     Section s = top.sub("uncertainty");
@@ -1213,11 +1216,12 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     Section inv = s.sub("inverter");
     Section sen = s.sub("sensors");
     for (int q = 0; q < kQuantityCount; ++q) {
-      const std::string key = quantity_key(Quantity(q));
-      const bool ratio = is_ratio_quantity(Quantity(q));
-      if (key.rfind("inverter.", 0) == 0)
+      const QuantityInfo& i = quantity_info(Quantity(q));
+      const std::string key = i.key;
+      const bool ratio = i.kind == QuantityInfo::Kind::ratio;
+      if (i.inverter)
         st.uncertainty[q] = read_distribution(inv, key.substr(9), ratio);
-      else if (key.rfind("sensors.", 0) == 0)
+      else if (i.sensor)
         st.uncertainty[q] = read_distribution(sen, key.substr(8), ratio);
       else
         st.uncertainty[q] = read_distribution(s, key, ratio);
@@ -1389,7 +1393,13 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
       // The closed loop by default: the estimator analysis keeps an
       // equilibrium where the sensorless drive has none (kernels/LINEAR.md).
       m.closed_loop = e.choice("analysis", "closed_loop", {"estimator", "closed_loop"}) == "closed_loop";
-      m.params = {"Rs_ratio", "Rr_ratio", "Lm_ratio", "Lsigma_ratio"};
+      std::string ratio_names;
+      m.params.clear();
+      for (int k = 0; k < kSweepParamCount; ++k)
+        if (is_model_ratio(SweepParam(k))) {
+          m.params.push_back(kSweepParamNames[k]);
+          ratio_names += std::string(ratio_names.empty() ? "" : ", ") + '"' + kSweepParamNames[k] + '"';
+        }
       if (const toml::node* pn = e.node("params")) {
         m.params.clear();
         const toml::array* a = pn->as_array();
@@ -1397,10 +1407,9 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
         if (a)
           for (const toml::node& n : *a) {
             const std::optional<std::string> v = n.value<std::string>();
-            if (!v || (*v != "Rs_ratio" && *v != "Rr_ratio" && *v != "Lm_ratio" && *v != "Lsigma_ratio"))
-              cx.add(&n, path + ".params",
-                     "must be one of \"Rs_ratio\", \"Rr_ratio\", \"Lm_ratio\", \"Lsigma_ratio\" (got " +
-                         (v ? '"' + *v + '"' : type_name(n)) + ")");
+            if (!v || sweep_param_index(*v) < 0 || !is_model_ratio(SweepParam(sweep_param_index(*v))))
+              cx.add(&n, path + ".params", "must be one of " + ratio_names + " (got " +
+                                               (v ? '"' + *v + '"' : type_name(n)) + ")");
             else
               m.params.push_back(*v);
           }
@@ -1422,8 +1431,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     const auto read_sweep = [&](const toml::table* t, const std::string& path, json& o) {
       Section e(cx, t, path, o);
       LinearSweep w;
-      static const char* names[] = {"speed", "torque", "k_c", "c_alpha", "c_psi", "gamma", "gamma1", "filter_bw",
-                                    "Rs_ratio", "Rr_ratio", "Lm_ratio", "Lsigma_ratio"};
+      const auto& names = kSweepParamNames;
       const toml::node* pn = e.node("param");
       const auto take = [&](const toml::node& n) {
         const std::optional<std::string> v = n.value<std::string>();
@@ -1506,7 +1514,6 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
              "the metrics window covers " + format_number(window_steps) + " samples of Ts; it needs at least 2");
     check_size(cx, root, st);
     check_draws(cx, root, st);
-    (void)torque_limit_pu;
   }
 
   if (!cx.issues.empty()) throw StudyError(std::move(cx.issues));

@@ -52,8 +52,24 @@ enum class Quantity {
   count
 };
 inline constexpr int kQuantityCount = int(Quantity::count);
-const char* quantity_key(Quantity q);  // key under [uncertainty], e.g. "inverter.dead_voltage"
-bool is_ratio_quantity(Quantity q);
+
+// Every uncertain quantity, once: its key under [uncertainty], how it is
+// drawn, the values its nominal key (and so every draw) may take, and where
+// it lives in the drive. Study loading, the draws, the instances and
+// samples.csv all read this table.
+struct QuantityInfo {
+  Quantity q;
+  const char* key;  // under [uncertainty], e.g. "inverter.dead_voltage"
+  // ratio: a factor on the machine's parameter (model/plant); temperature:
+  // the winding's rise in K; additive: a value around its nominal key.
+  enum class Kind { ratio, temperature, additive } kind;
+  double lo = 0, hi = 0;  // additive: the closed range of the nominal key and every draw
+  double InverterParams<double>::*inverter = nullptr;  // or
+  double SensorParams<double>::*sensor = nullptr;
+};
+const QuantityInfo& quantity_info(Quantity q);
+inline const char* quantity_key(Quantity q) { return quantity_info(q).key; }
+inline bool is_ratio_quantity(Quantity q) { return quantity_info(q).kind == QuantityInfo::Kind::ratio; }
 
 struct ObserverChoice {
   std::string label;

@@ -6,6 +6,10 @@
 
 namespace imr {
 
+// The drive's torque limit (p.u.) in the paper's setup and this project's
+// default (studies: control.torque_limit).
+inline constexpr double kPaperTorqueLimit = 0.9;
+
 enum class ControlMode { speed, dynamometer };
 
 template <class L>

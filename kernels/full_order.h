@@ -92,8 +92,8 @@ struct FullOrder {
   }
 
   // Stage right-hand side. The gain design is checked in every stage: two
-  // RK4 paths (one per design family) chosen once per sample ran 2-3 %
-  // slower at x16 (CPU time, best of 5) than the predictable branch here.
+  // RK4 paths (one per design family) chosen once per sample were slower
+  // at x16 than this branch, which the predictor always gets right.
   template <class L>
   [[gnu::always_inline]] static State<L> rhs(const DriveConfig& cfg, const Coeffs<L>& mc, const Params<L>& g,
                                              const State<L>& y, const ObserverInputs<L>& in, const Estimate<L>& e0) {
@@ -181,7 +181,7 @@ struct FullOrder {
   }
 
   // The freeze of a diverged lane, field by field: the generic element loop
-  // (select_all) kept the state in memory, 1.7 % slower at x16.
+  // (select_all) kept the state in memory, which was slower at x16.
   template <class L>
   [[gnu::always_inline]] static State<L> select(const mask_t<L>& m, const State<L>& a, const State<L>& b) {
     return {imr::select(m, a.i, b.i),         imr::select(m, a.psi, b.psi),

@@ -55,7 +55,7 @@ inline ObserverGains<double> paper_gains() {
 
 inline ControllerParams<double> paper_control(const MachineParams<double>& model) {
   ControllerParams<double> c{};
-  c.speed = {6.0, 0.01, 0.9 * model.Lr / model.Lm};  // x12* limit: torque limit 0.9 p.u.
+  c.speed = {6.0, 0.01, x12_limit_of_torque(kPaperTorqueLimit, model)};
   c.x12 = {5.0, 0.028, 4.0};
   c.flux = {6.0, 0.01, 2.0};
   c.x22 = {5.0, 0.028, 4.0};

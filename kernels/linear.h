@@ -1,4 +1,4 @@
-// Linearized stability (issue 4): the one-sample map of exactly what the
+// Linearized stability: the one-sample map of exactly what the
 // kernel runs, written in coordinates rotating with the synchronous
 // frequency, its fixed point solved by Newton, and its spectrum. Jacobians
 // come from running drive_step on the dual-number lane; nothing here
@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "kernels/instance.h"
+#include "kernels/linear_names.h"
 #include "kernels/linear_paper.h"
 #include "kernels/observers.h"
 
@@ -32,21 +33,6 @@ enum class Analysis {
   estimator,    // observer driven by the true plant (sensored controller): (51)-(53)
   closed_loop,  // plant + controller + observer, sensorless
 };
-
-enum class LinearClass {
-  stable,          // max_real < -tol
-  marginal,        // |max_real| <= tol
-  unstable,        // max_real > tol
-  no_equilibrium,  // Newton found no fixed point (or a non-finite one)
-  discontinuity,   // the equilibrium sits on a sign rule's switching surface
-  out_of_range,    // the operating point is beyond the torque or voltage limit
-};
-inline constexpr int kLinearClassCount = 6;
-inline const char* linear_class_name(LinearClass c) {
-  constexpr const char* names[] = {"stable", "marginal", "unstable", "no_equilibrium", "discontinuity",
-                                   "out_of_range"};
-  return names[int(c)];
-}
 
 // The operating point of a cell. Dynamometer mode: `speed` is the imposed
 // rotor speed and `torque` the torque reference. Speed mode: `speed` is the
@@ -824,12 +810,7 @@ inline std::vector<std::complex<double>> adaptation_response(const InstanceSpec&
   return g;
 }
 
-// One parameter of a sweep. Machine ratios act on the drive's model (the
-// plant stays nominal): Rs, Rr scale the resistances; Lm scales the
-// magnetizing inductance with the leakages kept; Lsigma scales both leakages.
-enum class SweepParam { speed, torque, k_c, c_alpha, c_psi, gamma, gamma1, filter_bw, Rs_ratio, Rr_ratio, Lm_ratio,
-                        Lsigma_ratio };
-
+// One parameter of a sweep (kernels/linear_names.h) set on a drive.
 inline void apply_sweep_param(InstanceSpec& s, DriveConfig& cfg, OperatingPoint& op, SweepParam p, double v) {
   (void)cfg;
   const MachineParams<double> nom = s.plant_machine;
@@ -845,17 +826,8 @@ inline void apply_sweep_param(InstanceSpec& s, DriveConfig& cfg, OperatingPoint&
     case SweepParam::filter_bw: s.p.gains.filter_bw = v; break;
     case SweepParam::Rs_ratio: m.Rs = v * nom.Rs; break;
     case SweepParam::Rr_ratio: m.Rr = v * nom.Rr; break;
-    case SweepParam::Lm_ratio: {
-      const double ls = m.Ls - m.Lm, lr = m.Lr - m.Lm;
-      m.Lm = v * nom.Lm;
-      m.Ls = m.Lm + ls;
-      m.Lr = m.Lm + lr;
-      break;
-    }
-    case SweepParam::Lsigma_ratio:
-      m.Ls = m.Lm + v * (nom.Ls - nom.Lm);
-      m.Lr = m.Lm + v * (nom.Lr - nom.Lm);
-      break;
+    case SweepParam::Lm_ratio: set_inductances(m, v * nom.Lm, leakage_s(m), leakage_r(m)); break;
+    case SweepParam::Lsigma_ratio: set_inductances(m, m.Lm, v * leakage_s(nom), v * leakage_r(nom)); break;
   }
 }
 
@@ -887,16 +859,14 @@ struct ModelError {
 inline void apply_model_error(InstanceSpec& s, const ModelError& e) {
   DriveConfig cfg;
   OperatingPoint op;
+  // The drive's torque limit stays what it was, in the new model's x12*.
+  const double torque_limit = torque_of_x12_limit(s.p.control.speed.limit, s.model_machine);
   s.model_machine = s.plant_machine;
   apply_sweep_param(s, cfg, op, SweepParam::Rs_ratio, e.Rs);
   apply_sweep_param(s, cfg, op, SweepParam::Rr_ratio, e.Rr);
   apply_sweep_param(s, cfg, op, SweepParam::Lm_ratio, e.Lm);
   apply_sweep_param(s, cfg, op, SweepParam::Lsigma_ratio, e.Lsigma);
-  s.p.control = [&] {
-    ControllerParams<double> c = s.p.control;
-    c.speed.limit = 0.9 * s.model_machine.Lr / s.model_machine.Lm;
-    return c;
-  }();
+  s.p.control.speed.limit = x12_limit_of_torque(torque_limit, s.model_machine);
 }
 // The corners of a box of ratios (each parameter at 1 - d, 1 + d; d = 0 is
 // left out), plus the nominal point: 2^k + 1 model errors.

@@ -16,6 +16,37 @@ struct MachineParams {
 // Table I, p.u. column (the source of truth, see kernels/README.md).
 inline MachineParams<double> table1_pu() { return {0.035, 0.032, 1.95, 2.04, 2.04, 62.83185307179586}; }
 
+// The physically independent inductances are Lm and the two leakages
+// Ls - Lm, Lr - Lm: set through them, w_sigma = Ls Lr - Lm^2 stays positive
+// for any positive values (every perturbation of the inductances uses this).
+inline double leakage_s(const MachineParams<double>& m) { return m.Ls - m.Lm; }
+inline double leakage_r(const MachineParams<double>& m) { return m.Lr - m.Lm; }
+inline void set_inductances(MachineParams<double>& m, double Lm, double leak_s, double leak_r) {
+  m.Lm = Lm;
+  m.Ls = Lm + leak_s;
+  m.Lr = Lm + leak_r;
+}
+
+// The torque limit enters the speed controller as a limit on x12* =
+// T*/(Lm/Lr), in the drive model's inductances.
+inline double x12_limit_of_torque(double torque_limit, const MachineParams<double>& model) {
+  return torque_limit * model.Lr / model.Lm;
+}
+inline double torque_of_x12_limit(double x12_limit, const MachineParams<double>& model) {
+  return x12_limit * model.Lm / model.Lr;
+}
+
+// Steady state in the rotor-flux frame: omega_s = omega + Rr T / |psi_r|^2
+// (p.u.), the stator (synchronous) frequency of a rotor speed and torque,
+// and back; on the line omega_s = 0, T = slope * omega.
+inline double stator_frequency(double omega, double torque, double Rr, double psi_sq) {
+  return omega + Rr * torque / psi_sq;
+}
+inline double rotor_speed_of(double omega_s, double torque, double Rr, double psi_sq) {
+  return omega_s - Rr * torque / psi_sq;
+}
+inline double zero_frequency_slope(double Rr, double psi_sq) { return -psi_sq / Rr; }
+
 template <class L>
 struct Coeffs {
   L a1, a2, a3, a4, a5, a6;
@@ -78,12 +109,6 @@ template <class L, class State, class Rhs>
   const State k4 = rhs(h, x + h * k3);
   const L sixth = h / splat<L>(6.0);
   return x + sixth * (k1 + splat<L>(2.0) * k2 + splat<L>(2.0) * k3 + k4);
-}
-
-template <class L>
-[[gnu::always_inline]] inline PlantState<L> euler_step(const PlantState<L>& x, const PlantState<L>& dx,
-                                                       const L& h) {
-  return x + h * dx;
 }
 
 // Exact solution of d/dt [i; psi] = M [i; psi] + [b_i; b_psi] over h with M

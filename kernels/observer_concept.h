@@ -1,4 +1,4 @@
-// What a speed observer is to the kernel (issue 8, the extension point): its
+// What a speed observer is to the kernel (the extension point): its
 // per-lane state and parameters, what it estimates at a sample instant, and
 // its right-hand side over the sample. drive_step runs any type meeting
 // `SpeedObserver`; kernels/observers.h lists the registered ones, and the

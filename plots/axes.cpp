@@ -5,7 +5,7 @@
 
 #include "plots/error.h"
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 
 double FigureDrawer::crisp(double logical) const { return std::max(1.0, std::round(px(logical))); }
 
@@ -321,4 +321,4 @@ Ticks ticks_for(double min, double max, double length_pixels, double spacing_pix
   return nice_ticks(min, max, count);
 }
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

@@ -10,7 +10,7 @@
 #include "plots/figure.h"
 #include "plots/ticks.h"
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 
 // Font sizes and lengths in logical pixels, before ImageOptions::scale.
 struct Sizes {
@@ -96,4 +96,4 @@ void data_range(double& low, double& high, double requested_min, double requeste
 // Ticks for an axis of a given pixel length, about one per spacing pixels.
 Ticks ticks_for(double min, double max, double length_pixels, double spacing_pixels);
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

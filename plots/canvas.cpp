@@ -9,7 +9,7 @@
 #include "plots/gpu_state.h"
 #include "plots/text.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace detail {
 namespace {
 
@@ -687,4 +687,4 @@ Image Canvas::finish() {
   return image;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

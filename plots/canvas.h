@@ -11,7 +11,7 @@
 #include "plots/geometry.h"
 #include "plots/image.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 class Font;
 namespace detail {
@@ -90,4 +90,4 @@ class Canvas {
   Rect clip_;
 };
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

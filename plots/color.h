@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 struct Rgb {
   float r = 0, g = 0, b = 0;
@@ -36,4 +36,4 @@ inline constexpr Color missing{0.86f, 0.86f, 0.86f};     // NaN cells
 inline constexpr Color infeasible{0.58f, 0.58f, 0.58f};  // categorical "infeasible" class
 }  // namespace colors
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

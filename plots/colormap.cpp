@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 Colormap::Colormap(const std::array<Rgb, 256>& table, bool reversed) : table_(table) {
   if (reversed) std::reverse(table_.begin(), table_.end());
@@ -43,4 +43,4 @@ Color categorical_color(std::size_t index) {
   return Color::from_hex(palette[index % palette.size()]);
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -10,7 +10,7 @@
 
 #include "plots/color.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 namespace detail {
 extern const std::array<Rgb, 256> viridis_table;
@@ -36,4 +36,4 @@ class Colormap {
 // The i-th colour of the categorical palette (cycles after 8).
 Color categorical_color(std::size_t index);
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

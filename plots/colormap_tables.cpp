@@ -3,7 +3,7 @@
 // rounded to 4 decimals, which is finer than one 8-bit step.
 #include "plots/colormap.h"
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 
 const std::array<Rgb, 256> viridis_table = {{
     {0.2670, 0.0049, 0.3294},
@@ -782,4 +782,4 @@ const std::array<Rgb, 256> rdbu_table = {{
     {0.0196, 0.1882, 0.3804},
 }};
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

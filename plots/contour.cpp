@@ -7,7 +7,7 @@
 
 #include "plots/error.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 // A crossing lies on one grid edge; edges are named so that the two squares
@@ -140,4 +140,4 @@ std::vector<Polyline> contour_lines(std::span<const double> x, std::span<const d
   return lines;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -5,7 +5,7 @@
 #include <span>
 #include <vector>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 struct Polyline {
   std::vector<double> x, y;
@@ -17,4 +17,4 @@ struct Polyline {
 std::vector<Polyline> contour_lines(std::span<const double> x, std::span<const double> y,
                                     std::span<const double> values, double level);
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -9,7 +9,7 @@
 
 #include "plots/error.h"
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 
 class DynamicLibrary {
  public:
@@ -36,4 +36,4 @@ class DynamicLibrary {
   void* handle_ = nullptr;
 };
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

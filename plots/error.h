@@ -6,11 +6,11 @@
 #include <stdexcept>
 #include <string>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 class PlotError : public std::runtime_error {
  public:
   explicit PlotError(const std::string& message) : std::runtime_error(message) {}
 };
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -12,7 +12,7 @@
 
 #include "plots/renderer.h"
 
-namespace plots = imrobust::plots;
+namespace plots = imr::plots;
 
 namespace {
 

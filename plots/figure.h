@@ -13,7 +13,7 @@
 #include "plots/geometry.h"
 #include "plots/image.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 inline constexpr double auto_limit = std::numeric_limits<double>::quiet_NaN();
 
@@ -182,4 +182,4 @@ struct RenderedFigure {
 // cell shows. NaN gives colors::missing.
 Color color_for_value(const ColorScale& scale, double min, double max, double value);
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -11,7 +11,7 @@
 #include "plots/error.h"
 #include "plots/renderer.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 using detail::FigureDrawer;
 using detail::Sizes;
@@ -303,4 +303,4 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
   return result;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

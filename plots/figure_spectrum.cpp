@@ -9,7 +9,7 @@
 #include "plots/error.h"
 #include "plots/renderer.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 using detail::FigureDrawer;
 using detail::Sizes;
@@ -176,4 +176,4 @@ RenderedFigure Renderer::render(const SpectrumFigure& figure, const ImageOptions
   return result;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -9,7 +9,7 @@
 #include "plots/error.h"
 #include "plots/renderer.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 using detail::FigureDrawer;
 using detail::Sizes;
@@ -160,4 +160,4 @@ RenderedFigure Renderer::render(const TraceFigure& figure, const ImageOptions& o
   return result;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -4,7 +4,7 @@
 
 #include <algorithm>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 struct Point {
   double x = 0, y = 0;
@@ -25,4 +25,4 @@ struct Rect {
   bool empty() const { return x1 <= x0 || y1 <= y0; }
 };
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

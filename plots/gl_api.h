@@ -7,7 +7,7 @@
 
 #include "plots/gl_context.h"
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 
 #define IMROBUST_GL_FUNCTIONS(X)                                          \
   X(PFNGLGETSTRINGPROC, GetString)                                        \
@@ -82,4 +82,4 @@ struct GlApi {
   void load(GlContext& context);
 };
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

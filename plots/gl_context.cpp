@@ -8,7 +8,7 @@
 
 #include "plots/error.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 std::string_view to_string(GlBackend backend) {
   switch (backend) {
@@ -79,4 +79,4 @@ std::unique_ptr<GlContext> GlContext::create(const ContextOptions& options) {
   }
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

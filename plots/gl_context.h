@@ -11,7 +11,7 @@
 #include <string>
 #include <string_view>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 enum class GlBackend {
   automatic,  // IMROBUST_GL_BACKEND if set, else OSMesa, else EGL
@@ -65,4 +65,4 @@ std::unique_ptr<GlContext> create_osmesa_context(const std::string& library);
 std::unique_ptr<GlContext> create_egl_context(const std::string& library);
 }  // namespace detail
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -11,7 +11,7 @@
 #include "plots/error.h"
 #include "plots/gl_context.h"
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 namespace {
 
 std::string egl_error_name(EGLint code) {
@@ -108,4 +108,4 @@ std::unique_ptr<GlContext> create_egl_context(const std::string& library) {
   return std::make_unique<EglContext>(library);
 }
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

@@ -10,7 +10,7 @@
 #include <GL/osmesa.h>
 #endif
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 
 #ifdef IMROBUST_HAVE_OSMESA_HEADERS
 namespace {
@@ -73,4 +73,4 @@ std::unique_ptr<GlContext> create_osmesa_context(const std::string&) {
 }
 #endif
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

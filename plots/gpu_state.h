@@ -9,7 +9,7 @@
 #include "plots/gl_api.h"
 #include "plots/gl_context.h"
 
-namespace imrobust::plots::detail {
+namespace imr::plots::detail {
 
 struct Program {
   GLuint id = 0;
@@ -60,4 +60,4 @@ struct GpuState {
   void release_framebuffers();
 };
 
-}  // namespace imrobust::plots::detail
+}  // namespace imr::plots::detail

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 struct Rgba8 {
   std::uint8_t r = 0, g = 0, b = 0, a = 0;
@@ -31,4 +31,4 @@ struct Image {
   friend bool operator==(const Image&, const Image&) = default;
 };
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

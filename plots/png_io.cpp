@@ -11,7 +11,7 @@
 
 #include "plots/error.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 struct FileCloser {
@@ -142,4 +142,4 @@ Image read_png(const std::filesystem::path& path) {
   return image;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -6,7 +6,7 @@
 
 #include "plots/image.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 // Writes RGB when every pixel is opaque (figures are), RGBA otherwise.
 void write_png(const std::filesystem::path& path, const Image& image);
@@ -14,4 +14,4 @@ void write_png(const std::filesystem::path& path, const Image& image);
 // Always returns RGBA8 (alpha 255 for files without an alpha channel).
 Image read_png(const std::filesystem::path& path);
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

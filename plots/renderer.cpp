@@ -5,7 +5,7 @@
 #include "plots/gpu_state.h"
 #include "plots/text.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 std::filesystem::path choose_font(const std::filesystem::path& requested) {
@@ -31,4 +31,4 @@ GlBackend Renderer::backend() const { return gpu_->context->backend(); }
 const std::string& Renderer::gl_renderer() const { return gpu_->renderer_name; }
 int Renderer::samples() const { return gpu_->samples; }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -3,9 +3,9 @@
 // programs and the font, so keep one around and reuse it (the first image
 // pays for context creation and shader compilation; later ones do not).
 //
-//   imrobust::plots::Renderer renderer;
+//   imr::plots::Renderer renderer;
 //   auto rendered = renderer.render(figure, {.width = 1000, .height = 700, .scale = 2});
-//   imrobust::plots::write_png("map.png", rendered.image);
+//   imr::plots::write_png("map.png", rendered.image);
 
 #include <filesystem>
 #include <memory>
@@ -16,7 +16,7 @@
 #include "plots/gl_context.h"
 #include "plots/png_io.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 class Font;
 namespace detail {
@@ -53,4 +53,4 @@ class Renderer {
   std::unique_ptr<detail::GpuState> gpu_;
 };
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -13,7 +13,7 @@
 
 #include "plots/error.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 // Decodes one UTF-8 sequence at text[i], advancing i.
@@ -291,4 +291,4 @@ const TextBitmap& Font::rasterize(std::string_view markup, double pixel_size) {
   return impl_->text_cache.emplace(key, impl_->layout(markup, pixel_size)).first->second;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

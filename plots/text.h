@@ -18,7 +18,7 @@
 #include <string_view>
 #include <vector>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 inline constexpr char default_font_path[] = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
@@ -63,4 +63,4 @@ class Font {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

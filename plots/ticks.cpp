@@ -3,7 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 double nice_step_at_least(double raw) {
@@ -81,4 +81,4 @@ std::string format_tick(double value, double step) {
   return result;
 }
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-namespace imrobust::plots {
+namespace imr::plots {
 
 struct Ticks {
   std::vector<double> values;
@@ -23,4 +23,4 @@ std::string format_tick(double value, double step);
 
 inline constexpr char minus_sign[] = "\u2212";
 
-}  // namespace imrobust::plots
+}  // namespace imr::plots

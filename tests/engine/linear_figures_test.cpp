@@ -47,7 +47,7 @@ TEST(BaselinesLinearFigures, ThirteenPanelsTitledApartInRowsOfFiveWithoutOverlap
                                (dir / "o").string(), "--quiet", "--no-render"});
   ASSERT_EQ(r.status, 0) << r.err;
   const std::vector<imr::engine::LinearFigure> figures = imr::engine::linear_map_figures(dir / "o");
-  imrobust::plots::Renderer renderer;
+  imr::plots::Renderer renderer;
   for (const char* file : {"linear_map.png", "linear_class.png"}) {
     const auto f = std::find_if(figures.begin(), figures.end(), [&](const auto& g) { return g.file == file; });
     ASSERT_NE(f, figures.end()) << file;
@@ -56,7 +56,7 @@ TEST(BaselinesLinearFigures, ThirteenPanelsTitledApartInRowsOfFiveWithoutOverlap
     for (const auto& p : f->figure.panels) titles.insert(p.title);
     EXPECT_EQ(titles.size(), 13u) << file;
     EXPECT_EQ(f->figure.columns, 5) << file;
-    const imrobust::plots::RenderedFigure image = renderer.render(f->figure, f->options);
+    const imr::plots::RenderedFigure image = renderer.render(f->figure, f->options);
     const auto& plots = image.layout.plots;
     ASSERT_EQ(plots.size(), 13u);
     EXPECT_LT(plots[0].rect.y1, plots[5].rect.y0) << file;

@@ -20,8 +20,8 @@
 
 namespace {
 
-using imrobust::plots::parse_markup;
-using imrobust::plots::ScriptLevel;
+using imr::plots::parse_markup;
+using imr::plots::ScriptLevel;
 
 std::u32string plain(const std::string& markup, bool& all_normal) {
   std::u32string out;
@@ -222,13 +222,13 @@ TEST(Titles, ShiftAngleObserverShowsItsAngle) {
 
 // The header's lines of a rendered map: every label above the panel titles
 // (or above the plots, without them) but the title, top to bottom.
-std::vector<imrobust::plots::LabelBox> header_labels(const imrobust::plots::RenderedFigure& r,
-                                                     const imrobust::plots::MapFigure& f) {
+std::vector<imr::plots::LabelBox> header_labels(const imr::plots::RenderedFigure& r,
+                                                     const imr::plots::MapFigure& f) {
   double below = r.layout.plots.front().rect.y0;
-  for (const imrobust::plots::LabelBox& l : r.layout.labels)
+  for (const imr::plots::LabelBox& l : r.layout.labels)
     if (!f.panels.front().title.empty() && l.text == f.panels.front().title) below = std::min(below, l.box.y0);
-  std::vector<imrobust::plots::LabelBox> out;
-  for (const imrobust::plots::LabelBox& l : r.layout.labels)
+  std::vector<imr::plots::LabelBox> out;
+  for (const imr::plots::LabelBox& l : r.layout.labels)
     if (l.box.y1 <= below) out.push_back(l);
   std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.box.y0 < y.box.y0; });
   return out;
@@ -237,9 +237,9 @@ std::vector<imrobust::plots::LabelBox> header_labels(const imrobust::plots::Rend
 // Every header line is drawn inside the image, one below the other, clear of
 // the panel titles and the panels, and the lines read the header's text in
 // order (a line is broken only between facts or words).
-void expect_header_fits(const imrobust::plots::RenderedFigure& r, const imrobust::plots::MapFigure& f,
+void expect_header_fits(const imr::plots::RenderedFigure& r, const imr::plots::MapFigure& f,
                         std::size_t& count) {
-  const std::vector<imrobust::plots::LabelBox> h = header_labels(r, f);
+  const std::vector<imr::plots::LabelBox> h = header_labels(r, f);
   const std::string text = f.title + "\n" + f.subtitle;
   std::size_t at = 0;
   for (std::size_t k = 0; k < h.size(); ++k) {
@@ -247,7 +247,7 @@ void expect_header_fits(const imrobust::plots::RenderedFigure& r, const imrobust
     ASSERT_NE(found, std::string::npos) << h[k].text;
     for (char c : text.substr(at, found - at)) EXPECT_TRUE(c == ' ' || c == '\n' || c == '\xc2' || c == '\xb7') << h[k].text;
     at = found + h[k].text.size();
-    EXPECT_GT(imrobust::plots::testing::count_ink(r.image, h[k].box), 100) << h[k].text;
+    EXPECT_GT(imr::plots::testing::count_ink(r.image, h[k].box), 100) << h[k].text;
     EXPECT_LE(h[k].box.x1, r.image.width) << h[k].text;
     EXPECT_GE(h[k].box.x0, 0) << h[k].text;
     if (k > 0) {
@@ -255,7 +255,7 @@ void expect_header_fits(const imrobust::plots::RenderedFigure& r, const imrobust
     }
   }
   EXPECT_EQ(at, text.size()) << "the header's end is not drawn";
-  for (const imrobust::plots::PlotArea& p : r.layout.plots) EXPECT_GE(p.rect.y0, h.back().box.y1);
+  for (const imr::plots::PlotArea& p : r.layout.plots) EXPECT_GE(p.rect.y0, h.back().box.y1);
   count = h.size();
 }
 
@@ -263,7 +263,7 @@ void expect_header_fits(const imrobust::plots::RenderedFigure& r, const imrobust
 // header lines fit: five panels' width holds the title and the three given
 // lines as they are; one panel's (880 px) breaks the first line between facts.
 TEST(Titles, SubtitleLinesAreDrawnApart) {
-  namespace plots = imrobust::plots;
+  namespace plots = imr::plots;
   for (int observers : {5, 1}) {
     plots::MapFigure f;
     f.title = "Probability of instability";
@@ -292,7 +292,7 @@ TEST(Titles, SubtitleLinesAreDrawnApart) {
 // One observer's image (900 px, as engine/render.cpp draws it): its title
 // with the observer's gains and its subtitle with the map's facts fit.
 TEST(Titles, ObserverImageHeaderFits) {
-  namespace plots = imrobust::plots;
+  namespace plots = imr::plots;
   const imr::engine::ManifestFacts facts = facts_of(imr::engine::load_study(kStudies + "/deadtime_offset.toml", {}, {}));
   plots::MapFigure f;
   f.title = imr::engine::run_panel_title(facts, "afo_robust") +

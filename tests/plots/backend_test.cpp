@@ -7,7 +7,7 @@
 #include "plots/renderer.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 using testing::ScopedEnvironment;
@@ -142,4 +142,4 @@ TEST(Backend, RepeatedRendersAreIdentical) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

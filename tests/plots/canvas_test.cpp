@@ -7,7 +7,7 @@
 #include "plots/renderer.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 class CanvasTest : public ::testing::Test {
@@ -82,4 +82,4 @@ TEST_F(CanvasTest, MarkersAreRoundAndCentred) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

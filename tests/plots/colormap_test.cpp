@@ -4,7 +4,7 @@
 
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 using testing::to_rgba8;
@@ -51,4 +51,4 @@ TEST(Colormap, OutOfRangeAndNanClamp) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -8,7 +8,7 @@
 #include "plots/renderer.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 struct CircleField {
@@ -88,4 +88,4 @@ TEST(Contour, DrawnCircleContourPassesThroughTheExpectedPixels) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

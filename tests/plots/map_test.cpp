@@ -6,7 +6,7 @@
 #include "plots/renderer.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 using testing::max_channel_difference;
@@ -242,4 +242,4 @@ TEST_F(MapTest, UnsortedCoordinatesAreAClearError) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -6,7 +6,7 @@
 #include "plots/error.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 Image gradient(int width, int height, bool opaque) {
@@ -65,4 +65,4 @@ TEST(PngIo, ReadingGarbageIsAnErrorNotACrash) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -4,7 +4,7 @@
 #include "plots/renderer.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 using testing::max_channel_difference;
@@ -69,4 +69,4 @@ TEST_F(SpectrumTest, MismatchedLengthsAreAClearError) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -10,7 +10,7 @@
 #include "plots/geometry.h"
 #include "plots/image.h"
 
-namespace imrobust::plots::testing {
+namespace imr::plots::testing {
 
 inline Rgba8 to_rgba8(Color c) {
   const auto channel = [](float v) { return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255)); };
@@ -64,4 +64,4 @@ inline std::filesystem::path temp_path(const std::string& name) {
   return std::filesystem::temp_directory_path() / ("imrobust_plots_" + std::to_string(::getpid()) + "_" + name);
 }
 
-}  // namespace imrobust::plots::testing
+}  // namespace imr::plots::testing

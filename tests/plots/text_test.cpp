@@ -6,7 +6,7 @@
 #include "plots/renderer.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 using testing::count_ink;
@@ -159,4 +159,4 @@ TEST_F(TextOnCanvas, VerticalTextReadsUpwards) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 TEST(Ticks, UnitRangeGetsTenthsOrFifths) {
@@ -40,4 +40,4 @@ TEST(Ticks, DecimalsFollowTheStep) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots

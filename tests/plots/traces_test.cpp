@@ -7,7 +7,7 @@
 #include "plots/renderer.h"
 #include "test_support.h"
 
-namespace imrobust::plots {
+namespace imr::plots {
 namespace {
 
 TraceFigure two_panels() {
@@ -76,4 +76,4 @@ TEST_F(TracesTest, LengthMismatchIsAClearError) {
 }
 
 }  // namespace
-}  // namespace imrobust::plots
+}  // namespace imr::plots
