@@ -934,13 +934,10 @@ void check_draws(Context& cx, const toml::table& root, const Study& st) {
 
 }  // namespace
 
-Study load_study(const std::string& path, const std::vector<std::string>& overrides,
-                 const std::optional<std::string>& text) {
-  Context cx;
-  cx.file = path;
-  Study st;
-  st.source = path;
+namespace {
 
+// The study document: the file (or the given text) parsed as TOML.
+toml::table read_document(const std::string& path, const std::optional<std::string>& text) {
   toml::table root;
   try {
     std::string doc;
@@ -965,14 +962,17 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     throw StudyError({StudyIssue{r.path ? *r.path : path, int(r.begin.line), int(r.begin.column), "",
                                  "TOML syntax error: " + std::string(e.description())}});
   }
+  return root;
+}
 
-  // --set KEY=VALUE: parsed as the TOML line `KEY = VALUE`, so dotted keys and
-  // every TOML value type work, and each value keeps its own source region.
-  st.overrides = json::array();
+// --set KEY=VALUE: parsed as the TOML line `KEY = VALUE`, so dotted keys and
+// every TOML value type work, and each value keeps its own source region.
+void apply_overrides(toml::table& root, const std::vector<std::string>& overrides, Context& cx, json& recorded) {
+  recorded = json::array();
   for (std::size_t k = 0; k < overrides.size(); ++k) {
     const std::string& o = overrides[k];
     const std::string src = "--set[" + std::to_string(k + 1) + "]";
-    st.overrides.push_back(o);
+    recorded.push_back(o);
     const std::size_t eq = o.find('=');
     if (eq == std::string::npos || eq == 0) {
       cx.issues.push_back({src, 1, 1, "", "expected KEY=VALUE, got '" + o + "'"});
@@ -1016,11 +1016,24 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     }
   }
 
-  json& R = st.resolved;
-  R = json::object();
-  Section top(cx, &root, "", R);
+}
 
-  {  // [study]
+// One reader per section of the study, in the order the sections depend
+// on each other (the machine before the control, the control before the
+// observers, [uncertainty] before [run]); each fills the Study and its
+// resolved copy, and reports problems to the context.
+struct StudyReader {
+  Context& cx;
+  toml::table& root;
+  Section& top;
+  json& R;
+  Study& st;
+  const std::string& path;
+  ObserverConfig shared_config;  // keys of [control] that live in the observer config
+  double step_at_s = 0;          // uncertainty.step_at (s), converted once [run] has Ts
+
+  // [study]
+  void read_study() {
     Section s = top.sub("study");
     // The name becomes a directory (out/<name>) and a file prefix: a safe
     // alphabet, never "." or "..", no control characters. A file name
@@ -1041,7 +1054,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [machine]
+  // [machine]
+  void read_machine() {
     Section s = top.sub("machine");
     const std::string units = s.choice("units", "pu", {"pu", "si"});
     Section base = s.sub("base");
@@ -1121,8 +1135,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  ObserverConfig shared_config;  // keys of [control] that live in the observer config
-  {  // [control]
+  // [control]
+  void read_control() {
     Section s = top.sub("control");
     const std::string mode = s.choice("mode", "dynamometer", {"dynamometer", "speed"});
     st.mode = mode == "speed" ? ControlMode::speed : ControlMode::dynamometer;
@@ -1148,7 +1162,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [observer] and [[observers]]
+  // [observer] and [[observers]]
+  void read_observers() {
     ObserverChoice base;
     base.config = shared_config;
     base.gains = paper_gains();
@@ -1178,8 +1193,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     }
   }
 
-  double step_at_s = 0;  // uncertainty.step_at (s), converted once [run] has Ts
-  {  // [inverter], [sensors]
+  // [inverter], [sensors]
+  void read_drive_errors() {
     Section s = top.sub("inverter");
     InverterParams<double>& v = st.inverter;
     v = ideal_inverter();
@@ -1203,7 +1218,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     n.finish();
   }
 
-  {  // [uncertainty]
+  // [uncertainty]
+  void read_uncertainty() {
     Section s = top.sub("uncertainty");
     const std::string side = s.choice("side", "model", {"model", "plant"});
     st.perturb_model = side == "model";
@@ -1231,7 +1247,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [grid]
+  // [grid]
+  void read_grid() {
     Section s = top.sub("grid");
     const std::string axis = s.choice("speed_axis", "rotor", {"rotor", "stator_frequency"});
     st.speed_axis = axis == "rotor" ? SpeedAxis::rotor : SpeedAxis::stator_frequency;
@@ -1240,7 +1257,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [mc]
+  // [mc]
+  void read_mc() {
     Section s = top.sub("mc");
     st.samples = int(s.integer("samples", 16, 1, 1000000));
     st.seed = std::uint64_t(s.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
@@ -1248,7 +1266,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [init], [profile]
+  // [init], [profile]
+  void read_init_profile() {
     Section s = top.sub("init");
     const std::string start = s.choice("start", st.mode == ControlMode::speed ? "standstill" : "operating_point",
                                        {"operating_point", "standstill"});
@@ -1269,7 +1288,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     p.finish();
   }
 
-  {  // [run]
+  // [run]
+  void read_run() {
     Section s = top.sub("run");
     st.duration_s = s.number("duration", 2.0, positive());
     st.Ts_s = s.number("Ts", 150e-6, Range{1e-7, 1e-2, false, false});
@@ -1297,7 +1317,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [thresholds]
+  // [thresholds]
+  void read_thresholds() {
     Section s = top.sub("thresholds");
     OutcomeThresholds& t = st.thresholds;
     t.diverge_error = s.number("diverge_error", t.diverge_error, positive());
@@ -1315,7 +1336,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [output]
+  // [output]
+  void read_output() {
     Section s = top.sub("output");
     st.write_instances = s.boolean("instances", true);
     st.render = s.boolean("render", true);
@@ -1323,7 +1345,8 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     s.finish();
   }
 
-  {  // [linear]: imrobust linearize (the analysis, and [linear.sweep] / [[linear.sweep]])
+  // [linear]: imrobust linearize (the analysis, and [linear.sweep] / [[linear.sweep]])
+  void read_linear() {
     Section s = top.sub("linear");
     st.linear.closed_loop = s.choice("analysis", "estimator", {"estimator", "closed_loop"}) == "closed_loop";
     // "accuracy": each cell's own bound on max_real (kernels/LINEAR.md); a number: that band.
@@ -1489,10 +1512,9 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     tables("sweep", read_sweep);
     s.finish();
   }
-  top.finish();
 
   // Cross-key checks, once every key has a value.
-  {
+  void cross_checks() {
     double last_knot = 0;
     for (const auto* shape : {&st.speed_shape, &st.torque_shape})
       for (const ProfilePoint& p : *shape) last_knot = std::max(last_knot, p.t);
@@ -1515,6 +1537,39 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     check_size(cx, root, st);
     check_draws(cx, root, st);
   }
+};
+
+}  // namespace
+
+Study load_study(const std::string& path, const std::vector<std::string>& overrides,
+                 const std::optional<std::string>& text) {
+  Context cx;
+  cx.file = path;
+  Study st;
+  st.source = path;
+
+  toml::table root = read_document(path, text);
+  apply_overrides(root, overrides, cx, st.overrides);
+
+  json& R = st.resolved;
+  R = json::object();
+  Section top(cx, &root, "", R);
+  StudyReader reader{cx, root, top, R, st, path, {}, 0};
+  reader.read_study();
+  reader.read_machine();
+  reader.read_control();
+  reader.read_observers();
+  reader.read_drive_errors();
+  reader.read_uncertainty();
+  reader.read_grid();
+  reader.read_mc();
+  reader.read_init_profile();
+  reader.read_run();
+  reader.read_thresholds();
+  reader.read_output();
+  reader.read_linear();
+  top.finish();
+  reader.cross_checks();
 
   if (!cx.issues.empty()) throw StudyError(std::move(cx.issues));
 
