@@ -21,3 +21,9 @@ if(TARGET imrobust_plots)
   target_link_libraries(engine_test PRIVATE imrobust_plots)
 endif()
 gtest_discover_tests(engine_test TEST_PREFIX "engine." DISCOVERY_TIMEOUT 60)
+
+# The key reference of studies/README.md against the loader's defaults.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME engine.KeyReference.MatchesTheLoadersDefaults
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/key_reference.py $<TARGET_FILE:imrobust>
+          ${PROJECT_SOURCE_DIR}/studies/README.md)
