@@ -222,6 +222,25 @@ std::string spectra_csv_text(const Study& st, const std::vector<SweepTask>& task
 
 }  // namespace
 
+// "Rs, Rr of the model +-10 %, Lm +-5 % (8 corners and the nominal point)".
+static std::string tolerance_set_text(const LinearHeadlineSpec& h) {
+  std::vector<std::pair<std::string, double>> groups;  // names sharing a fraction, in order
+  for (const auto& [name, d] : {std::pair{"Rs", h.Rs}, {"Rr", h.Rr}, {"Lm", h.Lm}, {"Lsigma", h.Lsigma}}) {
+    if (d == 0) continue;
+    if (!groups.empty() && groups.back().second == d)
+      groups.back().first += std::string(", ") + name;
+    else
+      groups.emplace_back(name, d);
+  }
+  std::string s;
+  for (std::size_t k = 0; k < groups.size(); ++k)
+    s += (k ? ", " : "") + groups[k].first + (k == 0 ? " of the model" : "") + " +-" +
+         number_text(groups[k].second * 100) + " %";
+  if (groups.empty()) return "the nominal model only";
+  const int given = (h.Rs > 0) + (h.Rr > 0) + (h.Lm > 0) + (h.Lsigma > 0);
+  return s + " (" + std::to_string(1 << given) + " corners and the nominal point)";
+}
+
 static const std::vector<std::string>& linearize_files() {
   static const std::vector<std::string> files = {"linear_map.csv", "spectra.csv", "estimation_error.csv",
                                                  "adaptation_tf.csv", "manifest.json"};
@@ -328,18 +347,16 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
         finished.fetch_add(1, std::memory_order_relaxed);
       }
     });
-    // The headline number per observer (kernels/linear.h): the smallest
-    // |omega_s| at which rated regenerating torque (-0.74 p.u.) is held
-    // linearly stable for every model error of the tolerance set (Rs, Rr
-    // +-10 %, Lm +-5 %: 9 corners with the nominal point), speeds scanned from
-    // 0.6 p.u. down to -0.1 in steps of 0.0025.
+    // The headline number per observer (kernels/linear.h, [linear.headline]).
+    const LinearHeadlineSpec& hl = st.linear.headline;
     std::vector<Headline> headlines(n_obs);
-    const std::vector<ModelError> box = tolerance_box(0.1, 0.1, 0.05, 0);
+    const std::vector<ModelError> box = tolerance_box(hl.Rs, hl.Rr, hl.Lm, hl.Lsigma);
     std::vector<double> scan;
-    for (int k = 0; k <= 280; ++k) scan.push_back(0.6 - 0.0025 * k);
+    const long n_scan = std::lround((hl.speed_from - hl.speed_to) / hl.speed_step);
+    for (long k = 0; k <= n_scan; ++k) scan.push_back(hl.speed_from - hl.speed_step * double(k));
     if (!(stop && stop->load()))
       tbb::parallel_for(std::size_t(0), n_obs, [&](std::size_t o) {
-        headlines[o] = headline_min_omega_s(specs[o], cfgs[o], -0.74, scan, box, opt);
+        headlines[o] = headline_min_omega_s(specs[o], cfgs[o], hl.torque, scan, box, opt);
       });
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -437,11 +454,14 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
                                      {"cells", h.cells}};
     }
     j["linear"]["headline"] = {
-        {"what", "smallest |omega_s| (rad per p.u. time) at which T = -0.74 p.u. is held linearly stable for every "
-                 "model error of the set; speeds scanned from 0.6 down to -0.1 p.u., step 0.0025; 'speed' is the "
-                 "lowest stable speed, 'first_failure_speed' the one below where some error is not stable"},
-        {"torque", -0.74},
-        {"tolerance_set", "Rs, Rr of the model +-10 %, Lm +-5 % (8 corners and the nominal point)"},
+        {"what", "smallest |omega_s| (rad per p.u. time) at which T = " + number_text(hl.torque) +
+                     " p.u. is held linearly stable for every model error of the set; speeds scanned from " +
+                     number_text(hl.speed_from) + " down to " + number_text(hl.speed_to) + " p.u., step " +
+                     number_text(hl.speed_step) +
+                     "; 'speed' is the lowest stable speed, 'first_failure_speed' the one below where some error "
+                     "is not stable"},
+        {"torque", hl.torque},
+        {"tolerance_set", tolerance_set_text(hl)},
         {"observers", head}};
     if (st.linear.monte_carlo) {
       const double evals = double(n_map) * double(st.samples);
@@ -474,8 +494,10 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
       return kExitFailure;
     if (!a.quiet)
       for (std::size_t o = 0; o < n_obs; ++o)
-        std::cerr << "imrobust: " << st.observers[o].label << ": headline min |omega_s| at T = -0.74 over the tolerance set: "
-                  << (headlines[o].found ? number_text(std::fabs(headlines[o].omega_s)) : std::string("none (unstable at 0.6)"))
+        std::cerr << "imrobust: " << st.observers[o].label << ": headline min |omega_s| at T = " << number_text(hl.torque)
+                  << " over the tolerance set: "
+                  << (headlines[o].found ? number_text(std::fabs(headlines[o].omega_s))
+                                         : "none (unstable at " + number_text(hl.speed_from) + ")")
                   << " (speed " << headlines[o].speed << ")\n";
     if (!a.quiet && st.linear.monte_carlo)
       std::cerr << "imrobust: Monte Carlo: " << st.samples << " samples x " << n_map << " cells in " << mc_wall

@@ -1510,6 +1510,21 @@ struct StudyReader {
       st.linear.sweeps.push_back(std::move(w));
     };
     tables("sweep", read_sweep);
+    LinearHeadlineSpec& h = st.linear.headline;
+    Section hs = s.sub("headline");
+    h.torque = hs.number("torque", h.torque, between(-2, 2));
+    h.speed_from = hs.number("speed_from", h.speed_from, between(-2, 2));
+    h.speed_to = hs.number("speed_to", h.speed_to, between(-2, 2));
+    h.speed_step = hs.number("speed_step", h.speed_step, Range{0, 1, true, false});
+    if (!(h.speed_from > h.speed_to))
+      hs.issue("speed_to", "the scan runs down from speed_from (" + format_number(h.speed_from) + "): speed_to must be below it");
+    else if ((h.speed_from - h.speed_to) / h.speed_step > 1e5)
+      hs.issue("speed_step", "more than 1e5 speeds between speed_from and speed_to");
+    h.Rs = hs.number("Rs", h.Rs, Range{0, 1, false, true});
+    h.Rr = hs.number("Rr", h.Rr, Range{0, 1, false, true});
+    h.Lm = hs.number("Lm", h.Lm, Range{0, 1, false, true});
+    h.Lsigma = hs.number("Lsigma", h.Lsigma, Range{0, 1, false, true});
+    hs.finish();
     s.finish();
   }
 

@@ -117,7 +117,17 @@ struct LinearMismatch {
   std::vector<double> values;       // the ratios
   std::string observer;
 };
+// [linear.headline]: the smallest |omega_s| at which `torque` is held
+// linearly stable for every model error of the tolerance set (Rs, Rr, Lm,
+// the leakages each at 1 -+ its fraction, the corners and the nominal
+// point), speeds scanned from speed_from down to speed_to.
+struct LinearHeadlineSpec {
+  double torque = -0.74;  // rated regenerating torque of the paper's machine, p.u.
+  double speed_from = 0.6, speed_to = -0.1, speed_step = 0.0025;
+  double Rs = 0.1, Rr = 0.1, Lm = 0.05, Lsigma = 0;
+};
 struct LinearStudy {
+  LinearHeadlineSpec headline;
   bool closed_loop = false;  // linear.analysis: "estimator" (default) or "closed_loop"
   double tolerance = 0;      // classification band on max Re(s), 1/(p.u. time); 0: each cell's accuracy
   bool monte_carlo = false;  // linear.monte_carlo: every cell also over the [mc] samples of [uncertainty]

@@ -4,6 +4,8 @@
 // linear map is clear.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -100,6 +102,43 @@ TEST(Linearize, ClassicalAfoUnstableOnlyInLowSpeedRegenerationInsideTheZeroSynch
   const double head = std::stod(manifest.substr(h + 19, 30));
   EXPECT_GT(head, 0.1);
   EXPECT_LT(head, 0.25);
+}
+
+// The headline's torque, scan and tolerance set are study keys
+// ([linear.headline]; they were constants of engine/linearize.cpp). A set of
+// fewer errors cannot hold the torque at a higher |omega_s| than the whole
+// set, and the manifest says which set and torque it used.
+TEST(Linearize, HeadlineFollowsItsStudyKeys) {
+  const fs::path dir = scratch_dir();
+  write_file(dir / "study.toml", kMapStudy);
+  const auto headline = [&](const std::string& out, std::vector<std::string> sets) {
+    std::vector<std::string> args = {"linearize", (dir / "study.toml").string(), "--out", (dir / out).string(),
+                                     "--quiet", "--no-render"};
+    for (const std::string& kv : sets) args.insert(args.end(), {"--set", kv});
+    const auto r = run_imrobust(args);
+    EXPECT_EQ(r.status, 0) << r.err;
+    return nlohmann::json::parse(read_file(dir / out / "manifest.json"))["linear"]["headline"];
+  };
+  const nlohmann::json whole = headline("whole", {});
+  const nlohmann::json nominal =
+      headline("nominal", {"linear.headline.Rs=0", "linear.headline.Rr=0", "linear.headline.Lm=0"});
+  EXPECT_EQ(whole["tolerance_set"], "Rs, Rr of the model +-10 %, Lm +-5 % (8 corners and the nominal point)");
+  EXPECT_EQ(nominal["tolerance_set"], "the nominal model only");
+  for (const auto& [label, w] : whole["observers"].items()) {
+    const nlohmann::json& n = nominal["observers"][label];
+    ASSERT_TRUE(w["found"].get<bool>() && n["found"].get<bool>()) << label;
+    EXPECT_LE(n["min_abs_omega_s"].get<double>(), w["min_abs_omega_s"].get<double>()) << label;
+    EXPECT_LT(n["cells"].get<int>(), w["cells"].get<int>()) << label;
+  }
+  const nlohmann::json other = headline("other", {"linear.headline.torque=-0.5", "linear.headline.speed_step=0.01"});
+  EXPECT_EQ(other["torque"].get<double>(), -0.5);
+  EXPECT_NE(other["what"].get<std::string>().find("T = -0.5 p.u."), std::string::npos) << other["what"];
+  EXPECT_NE(other["what"].get<std::string>().find("step 0.01;"), std::string::npos) << other["what"];
+  const auto bad = run_imrobust({"linearize", (dir / "study.toml").string(), "--out", (dir / "bad").string(), "--set",
+                                 "linear.headline.speed_to=0.7"});
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("key 'linear.headline.speed_to': the scan runs down from speed_from (0.6)"), std::string::npos)
+      << bad.err;
 }
 
 // A cell without an equilibrium (here beyond the torque limit) leaves what
