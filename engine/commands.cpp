@@ -179,7 +179,8 @@ std::optional<Shard> parse_shard(const std::string& text) {
   Shard s;
   char slash = 0;
   std::istringstream in(text);
-  if (!(in >> s.k >> slash >> s.n) || slash != '/' || !in.eof() || s.n < 1 || s.k < 1 || s.k > s.n) return std::nullopt;
+  if (!(in >> s.k >> slash >> s.n) || slash != '/' || !in.eof() || s.n < 1 || s.n > kMaxShards || s.k < 1 || s.k > s.n)
+    return std::nullopt;
   return s;
 }
 
@@ -230,7 +231,7 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   p.st = std::move(*loaded);
   const std::optional<Shard> shard = a.shard.empty() ? Shard{} : parse_shard(a.shard);
   if (!shard) {
-    std::cerr << "imrobust: --shard " << a.shard << ": expected K/N with 1 <= K <= N\n";
+    std::cerr << "imrobust: --shard " << a.shard << ": expected K/N with 1 <= K <= N <= " << kMaxShards << "\n";
     return kExitBadInput;
   }
   p.shard = *shard;

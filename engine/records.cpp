@@ -96,6 +96,11 @@ RecordHeader parse_header(const fs::path& file, const std::string& line) {
     h.study_name = j.at("study_name").get<std::string>();
     h.shard.k = j.at("shard").at(0).get<int>();
     h.shard.n = j.at("shard").at(1).get<int>();
+    // merge indexes its shards by k: a header must not make it index or
+    // allocate beyond what --shard accepts.
+    if (h.shard.n < 1 || h.shard.n > kMaxShards || h.shard.k < 1 || h.shard.k > h.shard.n)
+      throw std::runtime_error("shard " + h.shard.text() + " is not K/N with 1 <= K <= N <= " +
+                               std::to_string(kMaxShards));
     h.cells = j.at("cells").get<std::size_t>();
     h.source.path = j.at("source").at("path").get<std::string>();
     h.source.sets = j.at("source").at("sets").get<std::vector<std::string>>();

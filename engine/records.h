@@ -33,6 +33,9 @@ nlohmann::json study_identity(const Study& st);
 std::string study_id(const Study& st);  // 16 hex digits of a hash of study_identity
 std::string identity_id(const nlohmann::json& identity);  // the same from a manifest's "study" and "build"
 
+// At most one shard per cell of the largest grid a study may have.
+inline constexpr int kMaxShards = 1000000;
+
 // A deterministic share of the cells: shard k of n owns cell c iff
 // c % n == k - 1 (interleaved, so each shard sees every region of the grid).
 struct Shard {

@@ -232,6 +232,22 @@ TEST_F(Records, MergeRefusesAnEditedShardAndTellsHowToRepairIt) {
     EXPECT_EQ(read_file(dir / "merged" / f), read_file(ref / f)) << f;
 }
 
+// A forged header's shard indexed merge's table of shards out of bounds.
+TEST_F(Records, AHeaderWithAnImpossibleShardIsRefused) {
+  std::vector<std::string> shards;
+  for (int k = 1; k <= 2; ++k) {
+    shards.push_back((dir / ("shard" + std::to_string(k))).string());
+    ASSERT_EQ(run_imrobust(run_args(study, shards.back(), {"--shard", std::to_string(k) + "/2"})).status, 0);
+  }
+  reseal_line(fs::path(shards[1]) / "cells.jsonl", 1, [](json& h) { h["shard"] = {5, 2}; });
+  const auto m = run_imrobust({"merge", shards[0], shards[1], "--out", (dir / "merged").string(), "--quiet"});
+  EXPECT_EQ(m.status, 2) << m.err;
+  EXPECT_NE(m.err.find("cells.jsonl:1: not an imrobust records header (shard 5/2 is not K/N with 1 <= K <= N"),
+            std::string::npos)
+      << m.err;
+  EXPECT_EQ(run_imrobust(run_args(study, dir / "s", {"--shard", "1/2000000000"})).status, 2);
+}
+
 TEST(RecordLines, SealDetectsEveryByteFlippedAndEveryCut) {
   const std::string line = imr::engine::sealed_line(R"({"cell":3,"map":["a,b\n"]})");
   ASSERT_EQ(line.back(), '\n');
