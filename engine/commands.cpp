@@ -54,6 +54,7 @@ struct DirState {
   bool records = false;     // DIR/cells.jsonl of this study and shard
   std::uint64_t keep = 0;   // its size without a torn last line
   std::size_t recorded = 0; // cells it holds
+  std::vector<char> has;    // per cell: recorded
 };
 
 // Checks DIR against the study `id` and shard, creates it and proves it
@@ -123,6 +124,7 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
       }
       state.records = true;
       state.recorded = set.count;
+      for (std::size_t c = 0; c < n_cells; ++c) state.has.push_back(set.has(c));
       same = true;
       complete = set.count == shard.owned(n_cells);
     }
@@ -255,9 +257,7 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   p.recorded.assign(p.cells.size(), 0);
   p.keep = 0;
   if (state.records) {
-    RecordSet done;
-    add_records(done, p.dir / kRecordsFile, p.shape);
-    for (std::size_t c = 0; c < p.cells.size(); ++c) p.recorded[c] = done.has(c);
+    p.recorded = state.has;
     p.keep = state.keep;
     if (!a.quiet)
       std::cerr << "imrobust: resuming: " << state.recorded << " cells are in " << (p.dir / kRecordsFile).string()
