@@ -331,7 +331,7 @@ int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
       opt.quiet = a.quiet;
       opt.stop = stop;
       stats = run_cells(p.st, p.cells, p.samples, cells_to_compute(p, Shard{}), opt, [&](const CellResults& r) {
-        writer.append(cell_record(p.st, p.cells[r.cell], p.samples, r));
+        writer.append(cell_record(p.st, p.shape.study_id, p.cells[r.cell], p.samples, r));
       });
       writer.sync();
     }

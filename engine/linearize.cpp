@@ -255,8 +255,7 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
     // Beside a run's results of the same study, not over them.
     const fs::path dir = a.out.empty() ? fs::path("out") / st.name / "linear" : fs::path(a.out);
     try {
-      check_output_dir(dir, "linearize", linearize_files(), a.force);
-      lock_output_dir(dir);
+      lock_output_dir(dir);  // creates nothing where claim_output_dir refuses
       claim_output_dir(dir, "linearize", linearize_files(), a.force);
     } catch (const std::exception& e) {
       std::cerr << "imrobust: " << e.what() << "\n";

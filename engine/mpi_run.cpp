@@ -98,8 +98,9 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
       p.cells = make_cells(p.st);
       p.samples = draw_samples(p.st);
       p.recorded = recorded;
-      if (study_id(p.st) != id) {
-        std::cerr << "imrobust: rank " << rank << " runs another build of imrobust (study id " << study_id(p.st)
+      p.shape = record_shape(p.st);
+      if (p.shape.study_id != id) {
+        std::cerr << "imrobust: rank " << rank << " runs another build of imrobust (study id " << p.shape.study_id
                   << ", rank 0 has " << id << ")\n";
         ok = false;
       }
@@ -132,7 +133,7 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
       try {
         if (writer)
           stats = run_cells(p.st, p.cells, p.samples, todo, opt, [&](const CellResults& r) {
-            writer->append(cell_record(p.st, p.cells[r.cell], p.samples, r));
+            writer->append(cell_record(p.st, p.shape.study_id, p.cells[r.cell], p.samples, r));
           });
       } catch (const std::exception& e) {
         failure = e.what();
@@ -178,7 +179,7 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
     std::thread worker([&] {
       try {
         stats = run_cells(p.st, p.cells, p.samples, todo, opt, [&](const CellResults& r) {
-          std::string line = cell_record(p.st, p.cells[r.cell], p.samples, r);
+          std::string line = cell_record(p.st, p.shape.study_id, p.cells[r.cell], p.samples, r);
           std::lock_guard lock(box.m);
           box.lines.push_back(std::move(line));
           box.cv.notify_one();

@@ -58,11 +58,11 @@ RecordShape record_shape(const Study& st) {
   return shape;
 }
 
-std::string cell_record(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
+std::string cell_record(const Study& st, const std::string& id, const Cell& cell, const std::vector<SampleDraw>& samples,
                         const CellResults& r) {
   json j;
   j["cell"] = r.cell;
-  j["study"] = study_id(st);
+  j["study"] = id;
   json map = json::array();
   for (const CellSummary& s : summarize_cell(st, cell, samples, r)) map.push_back(map_row(s));
   j["map"] = std::move(map);

@@ -68,7 +68,8 @@ std::string header_line(const Study& st, const StudySource& src, const Shard& sh
 RecordShape record_shape(const Study& st);
 
 // One finished cell as a record line (with its newline).
-std::string cell_record(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
+// `id` is study_id(st), computed once per run: it hashes the whole study.
+std::string cell_record(const Study& st, const std::string& id, const Cell& cell, const std::vector<SampleDraw>& samples,
                         const CellResults& r);
 
 // The records of one or more files of one study, indexed by cell: map rows
