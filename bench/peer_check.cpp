@@ -61,8 +61,7 @@ std::vector<std::string> metric_names() {
 
 template <class S>
 void append(std::vector<double>& row, const S& s) {
-  const double* d = reinterpret_cast<const double*>(&s);
-  row.insert(row.end(), d, d + sizeof(S) / sizeof(double));
+  for_each_leaf([&](const double& x) { row.push_back(x); }, s);
 }
 
 double rel(double a, double b) { return std::fabs(a - b) / std::max(1.0, std::fabs(b)); }

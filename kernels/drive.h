@@ -11,6 +11,7 @@
 #include "kernels/metrics.h"
 #include "kernels/nonideal.h"
 #include "kernels/full_order.h"
+#include "kernels/members.h"
 #include "kernels/profile.h"
 
 namespace imr {
@@ -67,21 +68,13 @@ using BlockFor = Block<L, O::template State, O::template Params>;
 // Lane-wise select and finiteness over a per-lane aggregate (every member a lane).
 template <class L, template <class> class S>
 [[gnu::always_inline]] inline S<L> select_all(const mask_t<L>& m, const S<L>& x, const S<L>& y) {
-  constexpr std::size_t n = sizeof(S<L>) / sizeof(L);
   S<L> out;
-  const L* a = reinterpret_cast<const L*>(&x);
-  const L* b = reinterpret_cast<const L*>(&y);
-  L* o = reinterpret_cast<L*>(&out);
-  for (std::size_t e = 0; e < n; ++e) o[e] = select(m, a[e], b[e]);
+  for_each_leaf([&](L& o, const L& a, const L& b) { o = select(m, a, b); }, out, x, y);
   return out;
 }
 template <class L, template <class> class S>
 [[gnu::always_inline]] inline L sum_all(const S<L>& x) {
-  constexpr std::size_t n = sizeof(S<L>) / sizeof(L);
-  const L* a = reinterpret_cast<const L*>(&x);
-  L s = a[0];
-  for (std::size_t e = 1; e < n; ++e) s = s + a[e];
-  return s;
+  return std::apply([](const auto&... a) { return (... + a); }, leaves(x));
 }
 
 // What a trace sink sees after each sample: the signals of the paper's

@@ -122,29 +122,23 @@ inline void start_at_operating_point(InstanceSpec& s, double omega, double torqu
   s.torque = {{0, torque_pu}};
 }
 
-// Element-wise transfer between a struct of doubles and the same struct of
-// lanes: every per-lane struct here is an aggregate of L and nothing else.
+// Leaf-wise transfer between a struct of doubles and the same struct of
+// lanes (kernels/members.h).
 template <class L, template <class> class S>
 void set_lane(S<L>& dst, int lane, const S<double>& src) {
-  constexpr std::size_t n = sizeof(S<double>) / sizeof(double);
-  static_assert(sizeof(S<L>) == n * sizeof(L), "per-lane struct must hold only lane values");
-  const double* from = reinterpret_cast<const double*>(&src);
-  L* to = reinterpret_cast<L*>(&dst);
-  for (std::size_t e = 0; e < n; ++e) lane_set(to[e], lane, scalar_t<L>(from[e]));
+  for_each_leaf([&](L& to, const double& from) { lane_set(to, lane, scalar_t<L>(from)); }, dst, src);
 }
 template <class L, template <class> class S>
 S<double> get_lane(const S<L>& src, int lane) {
-  constexpr std::size_t n = sizeof(S<double>) / sizeof(double);
-  static_assert(sizeof(S<L>) == n * sizeof(L), "per-lane struct must hold only lane values");
   S<double> out{};
-  const L* from = reinterpret_cast<const L*>(&src);
-  double* to = reinterpret_cast<double*>(&out);
-  for (std::size_t e = 0; e < n; ++e) {
-    if constexpr (requires { lane_get(from[e], lane).v; })
-      to[e] = lane_get(from[e], lane).v;
-    else
-      to[e] = double(lane_get(from[e], lane));
-  }
+  for_each_leaf(
+      [&](double& to, const L& from) {
+        if constexpr (requires { lane_get(from, lane).v; })
+          to = lane_get(from, lane).v;
+        else
+          to = double(lane_get(from, lane));
+      },
+      out, src);
   return out;
 }
 

@@ -247,8 +247,8 @@ inline CellMap make_cell_map(const InstanceSpec& spec_in, const DriveConfig& cfg
   with_observer(c.cfg.observer, [&]<class O>() {
     // The observer's own initial state, as load_lane makes it from the spec.
     const auto b = make_block<double, O>({c.spec});
-    const double* x0 = reinterpret_cast<const double*>(&b.x);
-    for (int k = 0; k < c.lay.n; ++k) c.z0[k] = x0[c.lay.elem[k]];
+    const auto x0 = leaf_pointers<double>(b.x);
+    for (int k = 0; k < c.lay.n; ++k) c.z0[k] = *x0[std::size_t(c.lay.elem[k])];
   });
   return c;
 }
@@ -264,20 +264,21 @@ inline void eval_map_lane(BlockFor<L, O>& b, const DriveState<L, O::template Sta
   const StateLayout& l = c.lay;
   b.x = x_base;
   b.active = true;
-  L* xs = reinterpret_cast<L*>(&b.x);
-  for (int k = 0; k < l.n; ++k) xs[l.elem[k]] = variable<L>(z[k], k);
+  const auto leaves = leaf_pointers<L>(b.x);
+  const auto xs = [&](int e) -> L& { return *leaves[std::size_t(e)]; };
+  for (int k = 0; k < l.n; ++k) xs(l.elem[k]) = variable<L>(z[k], k);
   const L theta = variable<L>(omega_s, l.n) * L(c.cfg.Ts);
   step_once<O>(b, c.cfg);
   L cs, sn;
   cos_sin(theta, cs, sn);
   for (int k = 0; k < l.n; ++k) {
     if (l.pair_a[k]) {
-      const L a = xs[l.elem[k]], bb = xs[l.elem[k + 1]];
+      const L a = xs(l.elem[k]), bb = xs(l.elem[k + 1]);
       out[k] = a * cs + bb * sn;
       out[k + 1] = bb * cs - a * sn;
       ++k;
     } else {
-      out[k] = xs[l.elem[k]];
+      out[k] = xs(l.elem[k]);
     }
   }
 }
@@ -565,8 +566,8 @@ inline double equilibrium_omega_hat(const CellMap& c, const VecX& z, DriveState<
   double omega_hat = 0;
   with_observer(c.cfg.observer, [&]<class O>() {
     auto b = make_block<double, O>({c.spec});
-    double* xs = reinterpret_cast<double*>(&b.x);
-    for (int k = 0; k < c.lay.n; ++k) xs[c.lay.elem[k]] = z[k];
+    const auto xs = leaf_pointers<double>(b.x);
+    for (int k = 0; k < c.lay.n; ++k) *xs[std::size_t(c.lay.elem[k])] = z[k];
     if (c.cfg.mode == ControlMode::dynamometer) b.x.plant.omega = c.op.speed;
     DriveState<double> x = c.spec.x0;
     x.plant = b.x.plant;

@@ -82,7 +82,7 @@ struct Estimate {
 // Which elements of the state are states of the sampled system (for the
 // linearization): space vectors rotate with the synchronous frame, scalars do
 // not. Elements not listed are held (piecewise constant, zero derivative).
-// `elem` indexes the state seen as an array of lanes. `phase`: the closed-loop
+// `elem` is the index of a leaf of the state (kernels/members.h, leaf_pointers). `phase`: the closed-loop
 // analysis fixes this pair's beta component to zero (one rotating pair with
 // a nonzero equilibrium, usually the flux).
 enum class ElemKind { pair, scalar };
@@ -103,7 +103,8 @@ struct ObserverKey {
 };
 inline constexpr int kMaxObserverKeys = 16;
 
-// The element offset of a member of a per-lane struct of doubles.
+// The leaf index of a member of a per-lane struct of doubles (its offset in
+// doubles: leaf_pointers asserts there is no padding).
 #define IMR_ELEM(S, member) int(offsetof(S, member) / sizeof(double))
 
 // `O::State<L>` and `O::Params<L>` are aggregates of lanes only (they are

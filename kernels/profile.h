@@ -4,6 +4,7 @@
 // holds, after the last knot the last value.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include "kernels/lane.h"
@@ -14,9 +15,9 @@ inline constexpr int kKnots = 6;
 
 template <class L>
 struct Profile {
-  L t[kKnots];
-  L v[kKnots];
-  L inv_dt[kKnots];  // 1/(t[k]-t[k-1]); 0 for steps and unused knots
+  std::array<L, kKnots> t;
+  std::array<L, kKnots> v;
+  std::array<L, kKnots> inv_dt;  // 1/(t[k]-t[k-1]); 0 for steps and unused knots
 };
 
 struct ProfilePoint {

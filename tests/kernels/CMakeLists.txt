@@ -1,5 +1,6 @@
 add_executable(kernels_test
   lane_test.cpp
+  members_test.cpp
   machine_test.cpp
   drive_test.cpp
   observer_test.cpp

@@ -231,22 +231,23 @@ double simulated_rate(const CellMap& c, const LinearResult& r, double kick, long
   // the eigenvalue 1 the closed-loop analysis removes).
   const int ph = c.lay.phase;
   auto deviation = [&](long) {
-    const double* xp = reinterpret_cast<const double*>(&b.x);
-    const double th = -std::atan2(xp[c.lay.elem[ph]], xp[c.lay.elem[ph - 1]]);
+    const auto xl = leaf_pointers<double>(b.x);
+    const auto el = leaf_pointers<double>(eq);
+    const auto x = [&](int k) { return *xl[std::size_t(k)]; };
+    const auto e = [&](int k) { return *el[std::size_t(k)]; };
+    const double th = -std::atan2(x(c.lay.elem[ph]), x(c.lay.elem[ph - 1]));
     const double cs = std::cos(th), sn = std::sin(th);
-    const double* x = reinterpret_cast<const double*>(&b.x);
-    const double* e = reinterpret_cast<const double*>(&eq);
     double s2 = 0;
     for (int i = estimator ? c.lay.obs_first : 0; i < c.lay.n; ++i) {
       double v;
       if (c.lay.pair_a[i]) {
-        const double xa = x[c.lay.elem[i]], xb = x[c.lay.elem[i + 1]];
+        const double xa = x(c.lay.elem[i]), xb = x(c.lay.elem[i + 1]);
         const double ra = xa * cs - xb * sn, rb = xa * sn + xb * cs;
-        s2 += (ra - e[c.lay.elem[i]]) * (ra - e[c.lay.elem[i]]);
-        v = rb - e[c.lay.elem[i + 1]];
+        s2 += (ra - e(c.lay.elem[i])) * (ra - e(c.lay.elem[i]));
+        v = rb - e(c.lay.elem[i + 1]);
         ++i;
       } else {
-        v = x[c.lay.elem[i]] - e[c.lay.elem[i]];
+        v = x(c.lay.elem[i]) - e(c.lay.elem[i]);
       }
       s2 += v * v;
     }

@@ -76,14 +76,14 @@ TEST(Mras, SimdLanesEqualScalar) {
     onef.run(0, 2000);
     const auto a = get_lane(wide.x, l), b = get_lane(one.x, 0);
     const auto af = get_lane(widef.x, l), bf = get_lane(onef.x, 0);
-    const double* pa = reinterpret_cast<const double*>(&a);
-    const double* pb = reinterpret_cast<const double*>(&b);
-    const double* paf = reinterpret_cast<const double*>(&af);
-    const double* pbf = reinterpret_cast<const double*>(&bf);
-    for (std::size_t e = 0; e < sizeof(a) / sizeof(double); ++e) {
-      EXPECT_EQ(pa[e], pb[e]) << "lane " << l << " element " << e;
-      EXPECT_EQ(paf[e], pbf[e]) << "float lane " << l << " element " << e;
-    }
+    int e = 0;
+    for_each_leaf(
+        [&](const double& x, const double& y, const double& xf, const double& yf) {
+          EXPECT_EQ(x, y) << "lane " << l << " element " << e;
+          EXPECT_EQ(xf, yf) << "float lane " << l << " element " << e;
+          ++e;
+        },
+        a, b, af, bf);
   }
 }
 

@@ -146,9 +146,8 @@ void expect_lanes_equal_scalar(const std::vector<OpenLoopCase>& cases, long step
     OpenLoop<O, S> one({cases[std::size_t(l) % cases.size()]}, kKeys);
     one.run(0, steps);
     const auto a = get_lane(wide.x, l), b = get_lane(one.x, 0);
-    const double* pa = reinterpret_cast<const double*>(&a);
-    const double* pb = reinterpret_cast<const double*>(&b);
-    for (std::size_t e = 0; e < sizeof(a) / sizeof(double); ++e) EXPECT_EQ(pa[e], pb[e]) << "lane " << l << " element " << e;
+    int e = 0;
+    for_each_leaf([&](const double& x, const double& y) { EXPECT_EQ(x, y) << "lane " << l << " element " << e++; }, a, b);
     EXPECT_EQ(get_lane(wide.est, l).omega, get_lane(one.est, 0).omega) << "lane " << l;
   }
 }
