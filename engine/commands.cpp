@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -53,8 +54,8 @@ struct Refusal : std::runtime_error {
 struct DirState {
   bool records = false;     // DIR/cells.jsonl of this study and shard
   std::uint64_t keep = 0;   // its size without a torn last line
-  std::size_t recorded = 0; // cells it holds
   std::vector<char> has;    // per cell: recorded
+  std::size_t recorded() const { return std::size_t(std::count(has.begin(), has.end(), char(1))); }
 };
 
 // Checks DIR against the study `id` and shard, creates it and proves it
@@ -66,7 +67,15 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
   const std::size_t n_cells = shape.cells;
   std::error_code ec;
   const bool existed = fs::exists(dir, ec);
-  if (existed && !fs::is_directory(dir, ec)) throw Refusal(dir.string() + " is not a directory");
+  const fs::path records = dir / kRecordsFile;
+  // Without records the contract of every command applies (a file in the
+  // way, another command's results, a user's own map.csv); records claim
+  // the run's files even before its manifest is written.
+  if (!(existed && fs::exists(records, ec))) try {
+      check_output_dir(dir, "run", {"map.csv", "observers.csv", "samples.csv", "instances.csv"}, force);
+    } catch (const OutDirRefusal& e) {
+      throw Refusal(e.what());
+    }
   std::string other;  // why the directory holds someone else's results
   bool same = false, complete = false;
   bool earlier_build = false;  // this study, computed by another build of imrobust
@@ -94,7 +103,6 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
       other = "a manifest.json that is not imrobust's (" + std::string(e.what()) + ")";
     }
   }
-  const fs::path records = dir / kRecordsFile;
   if (existed && fs::exists(records)) {
     std::optional<RecordHeader> h;
     try {
@@ -123,20 +131,11 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
         throw Refusal(std::string(e.what()) + "; --force discards these records");
       }
       state.records = true;
-      state.recorded = set.count;
       for (std::size_t c = 0; c < n_cells; ++c) state.has.push_back(set.has(c));
       same = true;
       complete = set.count == shard.owned(n_cells);
     }
   }
-  // Files a run writes, in a directory without a manifest or records: a
-  // user's own, not to be replaced unasked.
-  if (existed && other.empty() && !fs::exists(dir / "manifest.json") && !fs::exists(records))
-    for (const char* f : {"map.csv", "observers.csv", "samples.csv", "instances.csv"})
-      if (fs::exists(dir / f)) {
-        other = std::string("a ") + f + " that no manifest.json of imrobust claims";
-        break;
-      }
   const std::string here = dir.string() + " holds ";
   if (!other.empty() && !force)
     throw Refusal(here + other + ", not this study's (id " + id + ")" + (resume ? ": cannot resume" : "") +
@@ -158,7 +157,7 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
     resume = true;
   }
   if (same && !resume && !force) {
-    throw Refusal(here + "unfinished results of this study (" + std::to_string(state.recorded) + " of " +
+    throw Refusal(here + "unfinished results of this study (" + std::to_string(state.recorded()) + " of " +
                   std::to_string(shard.owned(n_cells)) + " cells); --resume finishes them, --force starts over");
   }
   try {
@@ -260,7 +259,7 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
     p.recorded = state.has;
     p.keep = state.keep;
     if (!a.quiet)
-      std::cerr << "imrobust: resuming: " << state.recorded << " cells are in " << (p.dir / kRecordsFile).string()
+      std::cerr << "imrobust: resuming: " << state.recorded() << " cells are in " << (p.dir / kRecordsFile).string()
                 << "\n";
   }
   return std::nullopt;
