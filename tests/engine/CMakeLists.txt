@@ -27,3 +27,16 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME engine.KeyReference.MatchesTheLoadersDefaults
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/key_reference.py $<TARGET_FILE:imrobust>
           ${PROJECT_SOURCE_DIR}/studies/README.md)
+
+# Every shipped study at a reduced size, run twice by the same imrobust and
+# compared file by file (tests/engine/same_outputs.py: the check a refactor
+# of the engine must pass against the executable before it); and the
+# checker's own test: an imrobust that changes one number must be caught.
+add_test(NAME engine.SameOutputs.EveryShippedStudyAgainstItself
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/same_outputs.py $<TARGET_FILE:imrobust>
+          $<TARGET_FILE:imrobust> --studies ${PROJECT_SOURCE_DIR}/studies -j 2)
+add_test(NAME engine.SameOutputs.DetectsAChangedNumber
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/same_outputs.py --self-test $<TARGET_FILE:imrobust>
+          --studies ${PROJECT_SOURCE_DIR}/studies)
+set_tests_properties(engine.SameOutputs.EveryShippedStudyAgainstItself PROPERTIES PROCESSORS 2 TIMEOUT 300)
+set_tests_properties(engine.SameOutputs.DetectsAChangedNumber PROPERTIES TIMEOUT 120)
