@@ -12,6 +12,7 @@ configure_file(default_study.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_study.cp
 
 add_library(imrobust_engine STATIC
   study.cpp
+  study_schema.cpp
   samples.cpp
   run.cpp
   run_f64x16.cpp

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -19,6 +20,7 @@
 
 #include "engine/draws.h"
 #include "engine/map.h"
+#include "engine/study_schema.h"
 #include "kernels/linear_names.h"
 
 namespace imr::engine {
@@ -90,13 +92,6 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
-std::string format_number(double x) {
-  std::ostringstream s;
-  s.precision(12);
-  s << x;
-  return s.str();
-}
-
 std::string type_name(const toml::node& n) {
   switch (n.type()) {
     case toml::node_type::table: return "a table";
@@ -109,40 +104,12 @@ std::string type_name(const toml::node& n) {
   }
 }
 
-struct Range {
-  double lo = -kInf, hi = kInf;
-  bool lo_open = false, hi_open = false;
-  bool contains(double x) const {
-    return !std::isnan(x) && (lo_open ? x > lo : x >= lo) && (hi_open ? x < hi : x <= hi);
-  }
-  std::string describe() const {
-    std::string s;
-    if (lo > -kInf && hi < kInf)
-      return std::string("must be in ") + (lo_open ? "(" : "[") + format_number(lo) + ", " + format_number(hi) +
-             (hi_open ? ")" : "]");
-    if (lo > -kInf) return std::string("must be ") + (lo_open ? "> " : ">= ") + format_number(lo);
-    if (hi < kInf) return std::string("must be ") + (hi_open ? "< " : "<= ") + format_number(hi);
-    return "must be finite";
-  }
-};
-Range positive() { return {0, kInf, true, false}; }
-Range nonnegative() { return {0, kInf, false, false}; }
-Range between(double a, double b) { return {a, b, false, false}; }
-Range any_finite() { return {-kInf, kInf, false, false}; }
-
 // The values an additive uncertain quantity may take: the range of its
 // nominal key, which every drawn value must respect too (a distribution may
 // not reach what the key itself refuses, e.g. a negative on-resistance).
 Range additive_range(Quantity q) {
   const QuantityInfo& i = quantity_info(q);
   return i.kind == QuantityInfo::Kind::additive ? between(i.lo, i.hi) : any_finite();
-}
-
-// The quantity of a nominal key of [inverter] or [sensors].
-Quantity quantity_of(const char* key) {
-  for (int q = 0; q < kQuantityCount; ++q)
-    if (std::string(quantity_key(Quantity(q))) == key) return Quantity(q);
-  throw std::logic_error(std::string("no uncertain quantity ") + key);
 }
 
 struct Context {
@@ -312,6 +279,50 @@ class Section {
   json& out_;
   std::vector<std::string> known_;
 };
+
+// ---- keys of the schema (engine/study_schema.h) ------------------------------
+
+// One key, read and validated as its schema entry says, `def` its default:
+// the value (a choice's as its index).
+template <class T>
+json read_key(Section& s, const schema::Key<T>& k, const json& def) {
+  using schema::Type;
+  switch (k.type) {
+    case Type::number: return s.number(k.name, def.get<double>(), k.range);
+    case Type::integer: return s.integer(k.name, def.get<long long>(), k.lo, k.hi);
+    case Type::boolean: return s.boolean(k.name, def.get<bool>());
+    case Type::text: return s.string(k.name, def.get<std::string>());
+    case Type::choice: {
+      std::vector<const char*> options;
+      for (const std::string& c : k.choices) options.push_back(c.c_str());
+      const std::string name = s.choice(k.name, def.is_string() ? def.get<std::string>() : k.choices.at(def.get<std::size_t>()), options);
+      return int(std::find(k.choices.begin(), k.choices.end(), name) - k.choices.begin());
+    }
+    case Type::other: break;
+  }
+  throw std::logic_error("key '" + k.name + "' is read by hand");
+}
+// A hand-read key with a default of its own (`value`), read as its entry says.
+template <class T>
+json read_key(Section& s, const schema::Key<T>& k) {
+  return read_key(s, k, k.value);
+}
+
+// Every key of a section in the schema's order: a regular one into
+// `target`, defaulting to what `target` holds (prepared from the keys
+// before); a hand-read one by `hand(name)`, where given.
+template <class T>
+void read_keys(Section& s, const schema::SectionSchema<T>& schema, T& target,
+               const std::function<void(const std::string&)>& hand = {}) {
+  for (const schema::Key<T>& k : schema.keys) {
+    if (!k.regular()) {
+      if (hand) hand(k.name);
+      continue;
+    }
+    if (k.prepare) k.prepare(target);
+    k.set(target, read_key(s, k, k.get(target)));
+  }
+}
 
 // ---- values with structure ---------------------------------------------------
 
@@ -1050,28 +1061,34 @@ struct StudyReader {
     if (st.name.empty() || st.name.size() > 100 || st.name[0] == '.' ||
         !std::all_of(st.name.begin(), st.name.end(), safe_char))
       s.issue("name", "the name becomes a directory: 1 to 100 letters, digits, '_', '-' or '.', not starting with '.'");
-    st.description = s.string("description", "");
+    read_keys(s, schema::study_section("study"), st);
     s.finish();
   }
 
   // [machine]
   void read_machine() {
     Section s = top.sub("machine");
-    const std::string units = s.choice("units", "pu", {"pu", "si"});
+    const schema::SectionSchema<Study>& K = schema::study_section("machine");
+    const bool si = read_key(s, K.key("units")) == 1;
+    const std::string units = si ? "si" : "pu";
     Section base = s.sub("base");
     // Bounded so omega_b, and every time converted with it, stays finite.
-    const double f_base = base.number("frequency", 50.0, Range{0, 1e6, true, false});
+    const schema::Key<Study>& frequency = K.key("base.frequency");
+    const double f_base = base.number("frequency", frequency.value.get<double>(), frequency.range);
     double z_base = 1, p_base = 0;
+    const auto base_number = [&](const char* key, double def) {
+      return base.number(key, def, K.key(std::string("base.") + key).range);
+    };
     if (units == "si") {
       const bool has_z = base.has("impedance");
-      const double u_b = base.number("voltage", 0, nonnegative());
-      const double i_b = base.number("current", 0, nonnegative());
-      z_base = base.number("impedance", (u_b > 0 && i_b > 0) ? u_b / i_b : 0, nonnegative());
+      const double u_b = base_number("voltage", 0);
+      const double i_b = base_number("current", 0);
+      z_base = base_number("impedance", (u_b > 0 && i_b > 0) ? u_b / i_b : 0);
       if (!has_z && !(u_b > 0 && i_b > 0)) s.issue("base", "SI units need base.impedance, or base.voltage and base.current");
       if (!(z_base > 0)) z_base = 1;
       base.out()["impedance"] = z_base;
       // Table I's P_b = U_b * I_b (400 V x 19 A = 7.6 kW).
-      p_base = base.number("power", u_b * i_b, nonnegative());
+      p_base = base_number("power", u_b * i_b);
       if (base.has("power") || p_base > 0) base.out()["power"] = p_base;
     } else {
       for (const char* k : {"voltage", "current", "impedance", "power"}) base.node(k);
@@ -1085,7 +1102,8 @@ struct StudyReader {
     // In p.u. within a few orders of a real machine's (Table I: R ~ 0.03,
     // L ~ 2): outside, the drive's model is not a machine, and finite
     // absurd values ran to all-NaN maps.
-    auto param = [&](const char* key, double pu_default, double scale, double lo, double hi) {
+    auto param = [&](const char* key, double pu_default, double scale) {
+      const double lo = K.key(key).range.lo, hi = K.key(key).range.hi;
       const double given = s.number(key, pu_default / scale, positive());
       const double pu = given * scale;
       // An SI value over an extreme base can leave the double range in p.u.
@@ -1100,19 +1118,19 @@ struct StudyReader {
       }
       return pu;
     };
-    st.machine.Rs = param("Rs", pu.Rs, r_scale, 1e-5, 10);
-    st.machine.Rr = param("Rr", pu.Rr, r_scale, 1e-5, 10);
-    st.machine.Lm = param("Lm", pu.Lm, l_scale, 1e-3, 1000);
-    st.machine.Ls = param("Ls", pu.Ls, l_scale, 1e-3, 1000);
-    st.machine.Lr = param("Lr", pu.Lr, l_scale, 1e-3, 1000);
+    st.machine.Rs = param("Rs", pu.Rs, r_scale);
+    st.machine.Rr = param("Rr", pu.Rr, r_scale);
+    st.machine.Lm = param("Lm", pu.Lm, l_scale);
+    st.machine.Ls = param("Ls", pu.Ls, l_scale);
+    st.machine.Lr = param("Lr", pu.Lr, l_scale);
     // The pole pairs only convert an SI inertia: 1430 rpm at 50 Hz makes Table I's machine 4-pole.
-    const double pole_pairs = double(s.integer("pole_pairs", 2, 1, 64));
+    const double pole_pairs = double(read_key(s, K.key("pole_pairs")).get<long long>());
     if (units == "si" && !s.has("J")) {
       st.machine.J = pu.J;  // recorded under per_unit only: a p.u. number under units = "si" would read as kg m^2
     } else if (units == "si") {
       // J [kg m^2] -> T_M = J * omega_mb / T_b with omega_mb = omega_b / p and
       // T_b = P_b / omega_mb; the p.u. inertia is omega_b * T_M.
-      const double j_si = s.number("J", 0, positive());
+      const double j_si = s.number("J", 0, K.key("J").range);
       if (!(p_base > 0))
         s.issue("J", "an SI inertia (kg m^2) needs the base power: machine.base.power, or base.voltage and base.current");
       const double omega_mb = omega_b / pole_pairs;
@@ -1122,7 +1140,7 @@ struct StudyReader {
         st.machine.J = pu.J;
       }
     } else {
-      st.machine.J = s.number("J", pu.J, positive());  // p.u.: J = omega_b * T_M
+      st.machine.J = s.number("J", pu.J, K.key("J").range);  // p.u.: J = omega_b * T_M
     }
     s.out()["per_unit"] = {{"Rs", st.machine.Rs}, {"Rr", st.machine.Rr}, {"Lm", st.machine.Lm},
                            {"Ls", st.machine.Ls}, {"Lr", st.machine.Lr}, {"J", st.machine.J}};
@@ -1138,27 +1156,17 @@ struct StudyReader {
   // [control]
   void read_control() {
     Section s = top.sub("control");
-    const std::string mode = s.choice("mode", "dynamometer", {"dynamometer", "speed"});
-    st.mode = mode == "speed" ? ControlMode::speed : ControlMode::dynamometer;
-    const ControllerParams<double> d = paper_control(st.machine);
-    ControllerParams<double>& c = st.control;
-    c.speed.kp = s.number("speed_kp", d.speed.kp, nonnegative());
-    c.speed.ki = s.number("speed_ki", d.speed.ki, nonnegative());
-    c.speed.limit = x12_limit_of_torque(s.number("torque_limit", kPaperTorqueLimit, positive()), st.machine);
-    c.x12.kp = s.number("x12_kp", d.x12.kp, nonnegative());
-    c.x12.ki = s.number("x12_ki", d.x12.ki, nonnegative());
-    c.x12.limit = s.number("x12_limit", d.x12.limit, positive());
-    c.flux.kp = s.number("flux_kp", d.flux.kp, nonnegative());
-    c.flux.ki = s.number("flux_ki", d.flux.ki, nonnegative());
-    c.flux.limit = s.number("flux_limit", d.flux.limit, positive());
-    c.x22.kp = s.number("x22_kp", d.x22.kp, nonnegative());
-    c.x22.ki = s.number("x22_ki", d.x22.ki, nonnegative());
-    c.x22.limit = s.number("x22_limit", d.x22.limit, positive());
-    c.x21_ref = s.number("flux_ref", d.x21_ref, Range{0, 4, true, false});
-    c.u_max = s.number("u_max", d.u_max, positive());
-    c.delay = double(s.integer("delay", 0, 0, 1));
-    shared_config.controller_uses_estimated_current =
-        s.choice("current_feedback", "measured", {"measured", "estimated"}) == "estimated";
+    const schema::SectionSchema<Study>& K = schema::study_section("control");
+    // The paper's control (its speed limit from this machine's inductances) is every gain's default.
+    st.control = paper_control(st.machine);
+    read_keys(s, K, st, [&](const std::string& key) {
+      if (key == "torque_limit") {
+        // The torque limit enters the speed PI as a limit on x12* in the model's inductances.
+        st.control.speed.limit = x12_limit_of_torque(read_key(s, K.key(key)).get<double>(), st.machine);
+      } else if (key == "current_feedback") {
+        shared_config.controller_uses_estimated_current = read_key(s, K.key(key)) == 1;
+      }
+    });
     s.finish();
   }
 
@@ -1195,37 +1203,25 @@ struct StudyReader {
 
   // [inverter], [sensors]
   void read_drive_errors() {
+    // The nominal keys of the uncertain quantities read in the ranges of
+    // their QuantityInfo (engine/study_schema.cpp).
     Section s = top.sub("inverter");
-    InverterParams<double>& v = st.inverter;
-    v = ideal_inverter();
-    // The nominal keys of the uncertain quantities read in the table's
-    // ranges; i_linear (not uncertain) in its place between them.
-    const auto nominal = [&](Section& sec, const char* section, const char* key) {
-      const QuantityInfo& i = quantity_info(quantity_of((std::string(section) + "." + key).c_str()));
-      double& x = i.inverter ? v.*i.inverter : st.sensors.*i.sensor;
-      x = sec.number(key, x, additive_range(i.q));
-    };
-    for (const char* key : {"dead_voltage", "compensation", "threshold", "r_on"}) nominal(s, "inverter", key);
-    v.i_linear = s.number("i_linear", v.i_linear, positive());
-    nominal(s, "inverter", "dc_gain_error");
+    st.inverter = ideal_inverter();
+    read_keys(s, schema::study_section("inverter"), st);
     s.finish();
     Section n = top.sub("sensors");
-    SensorParams<double>& q = st.sensors;
-    q = ideal_sensors();
-    for (const char* key : {"offset_a", "offset_b", "gain_a", "gain_b"}) nominal(n, "sensors", key);
-    q.noise = n.number("noise", q.noise, between(0, 1));
-    q.quantum = n.number("quantum", q.quantum, between(0, 1));
+    st.sensors = ideal_sensors();
+    read_keys(n, schema::study_section("sensors"), st);
     n.finish();
   }
 
   // [uncertainty]
   void read_uncertainty() {
     Section s = top.sub("uncertainty");
-    const std::string side = s.choice("side", "model", {"model", "plant"});
-    st.perturb_model = side == "model";
-    st.copper_alpha = s.number("copper_alpha", 0.00393, nonnegative());
+    const schema::SectionSchema<Study>& K = schema::study_section("uncertainty");
+    read_keys(s, K, st);
     if (s.has("step_at")) {
-      step_at_s = s.number("step_at", 0.0, positive());
+      step_at_s = s.number("step_at", 0.0, K.key("step_at").range);
       if (st.perturb_model)
         s.issue("step_at", "steps the machine's parameters during the run: it needs side = \"plant\" (the drive's model is set once)");
     }
@@ -1250,34 +1246,29 @@ struct StudyReader {
   // [grid]
   void read_grid() {
     Section s = top.sub("grid");
-    const std::string axis = s.choice("speed_axis", "rotor", {"rotor", "stator_frequency"});
-    st.speed_axis = axis == "rotor" ? SpeedAxis::rotor : SpeedAxis::stator_frequency;
-    st.grid_speed = read_axis(s, "speed", {-0.3, -0.2, -0.1, -0.05, 0, 0.05, 0.1, 0.2, 0.3});
-    st.grid_torque = read_axis(s, "torque", {-0.85, -0.5, 0, 0.5, 0.85});
+    const schema::SectionSchema<Study>& K = schema::study_section("grid");
+    read_keys(s, K, st);
+    st.grid_speed = read_axis(s, "speed", K.key("speed").value.get<std::vector<double>>());
+    st.grid_torque = read_axis(s, "torque", K.key("torque").value.get<std::vector<double>>());
     s.finish();
   }
 
   // [mc]
   void read_mc() {
     Section s = top.sub("mc");
-    st.samples = int(s.integer("samples", 16, 1, 1000000));
-    st.seed = std::uint64_t(s.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
-    st.sampling = s.choice("sampling", "random", {"random", "lhs"}) == "lhs" ? Sampling::lhs : Sampling::random;
+    read_keys(s, schema::study_section("mc"), st);
     s.finish();
   }
 
   // [init], [profile]
   void read_init_profile() {
     Section s = top.sub("init");
-    const std::string start = s.choice("start", st.mode == ControlMode::speed ? "standstill" : "operating_point",
-                                       {"operating_point", "standstill"});
-    st.start = start == "standstill" ? StartKind::standstill : StartKind::operating_point;
-    st.init_speed_error = s.number("speed_error", 0.02, between(-1, 1));
-    st.init_flux_error = s.number("flux_error", 0.02, Range{-0.9, 1, false, false});
+    read_keys(s, schema::study_section("init"), st);
     s.finish();
     Section p = top.sub("profile");
-    const double ramp = p.number("ramp", 1.0, nonnegative());
-    const double load_step = p.number("load_step", 2.0, nonnegative());
+    const schema::SectionSchema<Study>& K = schema::study_section("profile");
+    const double ramp = read_key(p, K.key("ramp")).get<double>();
+    const double load_step = read_key(p, K.key("load_step")).get<double>();
     std::vector<ProfilePoint> def_speed{{0, 1}}, def_torque{{0, 1}};
     if (st.start == StartKind::standstill) {
       def_speed = {{0, 0}, {ramp, 1}};
@@ -1291,19 +1282,9 @@ struct StudyReader {
   // [run]
   void read_run() {
     Section s = top.sub("run");
-    st.duration_s = s.number("duration", 2.0, positive());
-    st.Ts_s = s.number("Ts", 150e-6, Range{1e-7, 1e-2, false, false});
-    st.window = s.number("window", 0.25, Range{0, 1, true, false});
-    DriveConfig& c = st.base_config;
-    c.plant = s.choice("plant_method", "rk4", {"rk4", "exact_hold"}) == "rk4" ? PlantMethod::rk4 : PlantMethod::exact_hold;
-    c.plant_substeps = int(s.integer("plant_substeps", 4, 1, 64));
-    c.hold_terms = int(s.integer("hold_terms", 12, 2, 40));
-    c.Ts = st.Ts_s * st.omega_base;
-    const std::string precision = s.choice("precision", "double", {"double", "float"});
-    st.precision = precision == "double" ? Precision::f64 : Precision::f32;
-    // One 512-bit vector per variable: at two per variable (16 doubles, 32
-    // floats) GCC 12 spills the step's ~75 live values (bench/README.md).
-    st.lanes = int(s.integer("lanes", st.precision == Precision::f64 ? 8 : 16, 1, 32));
+    read_keys(s, schema::study_section("run"), st);
+    st.base_config.Ts = st.Ts_s * st.omega_base;
+    const std::string precision = st.precision == Precision::f64 ? "double" : "float";
     const bool lanes_ok = st.precision == Precision::f64 ? (st.lanes == 1 || st.lanes == 8 || st.lanes == 16)
                                                          : (st.lanes == 1 || st.lanes == 16 || st.lanes == 32);
     if (!lanes_ok)
@@ -1320,18 +1301,9 @@ struct StudyReader {
   // [thresholds]
   void read_thresholds() {
     Section s = top.sub("thresholds");
-    OutcomeThresholds& t = st.thresholds;
-    t.diverge_error = s.number("diverge_error", t.diverge_error, positive());
-    t.bias = s.number("bias", t.bias, positive());
-    t.oscillation = s.number("oscillation", t.oscillation, positive());
-    t.limit_fraction = s.number("limit_fraction", t.limit_fraction, between(0, 1));
-    t.growth = s.number("growth", t.growth, positive());
-    t.lost = s.number("lost", t.lost, positive());
-    t.flux_bias = s.number("flux_bias", t.flux_bias, positive());
-    t.flux_lost = s.number("flux_lost", t.flux_lost, positive());
+    read_keys(s, schema::study_section("thresholds"), st);
+    const OutcomeThresholds& t = st.thresholds;
     if (t.flux_lost <= t.flux_bias) s.issue("flux_lost", "must be above flux_bias (" + number_text(t.flux_bias) + "): a flux error that loses the drive also biases it");
-    st.feasible_torque = s.number("feasible_torque", 0.05, positive());
-    st.feasible_speed = s.number("feasible_speed", 0.05, positive());
     st.base_config.diverge_error = t.diverge_error;
     s.finish();
   }
@@ -1339,25 +1311,24 @@ struct StudyReader {
   // [output]
   void read_output() {
     Section s = top.sub("output");
-    st.write_instances = s.boolean("instances", true);
-    st.render = s.boolean("render", true);
-    st.trace_every = int(s.integer("trace_every", 10, 1, 1000000));
+    read_keys(s, schema::study_section("output"), st);
     s.finish();
   }
 
   // [linear]: imrobust linearize (the analysis, and [linear.sweep] / [[linear.sweep]])
   void read_linear() {
     Section s = top.sub("linear");
-    st.linear.closed_loop = s.choice("analysis", "estimator", {"estimator", "closed_loop"}) == "closed_loop";
-    // "accuracy": each cell's own bound on max_real (kernels/LINEAR.md); a number: that band.
-    if (const toml::node* t = s.node("tolerance"); t && t->is_string()) {
-      s.choice("tolerance", "accuracy", {"accuracy"});
-      st.linear.tolerance = 0;
-    } else if (t)
-      st.linear.tolerance = s.number("tolerance", 0.0, positive());
-    else
-      s.out()["tolerance"] = "accuracy";
-    st.linear.monte_carlo = s.boolean("monte_carlo", false);
+    read_keys(s, schema::study_section("linear"), st, [&](const std::string& key) {
+      if (key != "tolerance") return;
+      // "accuracy": each cell's own bound on max_real (kernels/LINEAR.md); a number: that band.
+      if (const toml::node* t = s.node("tolerance"); t && t->is_string()) {
+        s.choice("tolerance", "accuracy", {"accuracy"});
+        st.linear.tolerance = 0;
+      } else if (t)
+        st.linear.tolerance = s.number("tolerance", 0.0, positive());
+      else
+        s.out()["tolerance"] = "accuracy";
+    });
     if (st.linear.monte_carlo)
       for (int q = int(Quantity::dead_voltage); q < kQuantityCount; ++q)
         if (st.uncertainty[q].kind != Distribution::Kind::none) {
@@ -1393,13 +1364,8 @@ struct StudyReader {
     tables("tf", [&](const toml::table* t, const std::string& path, json& o) {
       Section e(cx, t, path, o);
       LinearTfPoint p;
-      p.speed = e.number("speed", 0, between(-2, 2));
-      p.torque = e.number("torque", 0, between(-2, 2));
-      p.w_min = e.number("w_min", 1e-3, positive());
-      p.w_max = e.number("w_max", 10, positive());
+      read_keys(e, schema::linear_tf_section(), p);
       if (!(p.w_max > p.w_min)) e.issue("w_max", "must be greater than w_min (" + format_number(p.w_min) + ")");
-      p.steps = int(e.integer("steps", 121, 2, 100000));
-      p.observer = e.string("observer", "");
       check_observer(e, p.observer);
       for (const ObserverChoice& c : st.observers)
         if (c.label == p.observer && c.config.model >= 0)
@@ -1410,43 +1376,44 @@ struct StudyReader {
     });
     tables("mismatch", [&](const toml::table* t, const std::string& path, json& o) {
       Section e(cx, t, path, o);
-      LinearMismatch m;
-      m.speed = e.number("speed", 0, between(-2, 2));
-      m.torque = e.number("torque", 0, between(-2, 2));
       // The closed loop by default: the estimator analysis keeps an
       // equilibrium where the sensorless drive has none (kernels/LINEAR.md).
-      m.closed_loop = e.choice("analysis", "closed_loop", {"estimator", "closed_loop"}) == "closed_loop";
-      std::string ratio_names;
-      m.params.clear();
-      for (int k = 0; k < kSweepParamCount; ++k)
-        if (is_model_ratio(SweepParam(k))) {
-          m.params.push_back(kSweepParamNames[k]);
-          ratio_names += std::string(ratio_names.empty() ? "" : ", ") + '"' + kSweepParamNames[k] + '"';
-        }
-      if (const toml::node* pn = e.node("params")) {
-        m.params.clear();
-        const toml::array* a = pn->as_array();
-        if (!a || a->empty()) e.issue("params", "expected a non-empty list of ratio names, got " + type_name(*pn));
-        if (a)
-          for (const toml::node& n : *a) {
-            const std::optional<std::string> v = n.value<std::string>();
-            if (!v || sweep_param_index(*v) < 0 || !is_model_ratio(SweepParam(sweep_param_index(*v))))
-              cx.add(&n, path + ".params", "must be one of " + ratio_names + " (got " +
-                                               (v ? '"' + *v + '"' : type_name(n)) + ")");
-            else
-              m.params.push_back(*v);
+      LinearMismatch m;
+      read_keys(e, schema::linear_mismatch_section(), m, [&](const std::string& key) {
+        if (key == "params") {
+          std::string ratio_names;
+          m.params.clear();
+          for (int k = 0; k < kSweepParamCount; ++k)
+            if (is_model_ratio(SweepParam(k))) {
+              m.params.push_back(kSweepParamNames[k]);
+              ratio_names += std::string(ratio_names.empty() ? "" : ", ") + '"' + kSweepParamNames[k] + '"';
+            }
+          if (const toml::node* pn = e.node("params")) {
+            m.params.clear();
+            const toml::array* a = pn->as_array();
+            if (!a || a->empty()) e.issue("params", "expected a non-empty list of ratio names, got " + type_name(*pn));
+            if (a)
+              for (const toml::node& n : *a) {
+                const std::optional<std::string> v = n.value<std::string>();
+                if (!v || sweep_param_index(*v) < 0 || !is_model_ratio(SweepParam(sweep_param_index(*v))))
+                  cx.add(&n, path + ".params", "must be one of " + ratio_names + " (got " +
+                                                   (v ? '"' + *v + '"' : type_name(n)) + ")");
+                else
+                  m.params.push_back(*v);
+              }
           }
-      }
-      o["params"] = m.params;
-      std::vector<double> def;
-      for (int k = 0; k <= 40; ++k) def.push_back(0.8 + 0.01 * k);
-      m.values = read_axis(e, "values", def);
-      for (double v : m.values)
-        if (!(v > 0)) {
-          e.issue("values", "ratios must be > 0 (got " + format_number(v) + ")");
-          break;
+          o["params"] = m.params;
+        } else if (key == "values") {
+          std::vector<double> def;
+          for (int k = 0; k <= 40; ++k) def.push_back(0.8 + 0.01 * k);
+          m.values = read_axis(e, "values", def);
+          for (double v : m.values)
+            if (!(v > 0)) {
+              e.issue("values", "ratios must be > 0 (got " + format_number(v) + ")");
+              break;
+            }
         }
-      m.observer = e.string("observer", "");
+      });
       check_observer(e, m.observer);
       e.finish();
       st.linear.mismatch.push_back(std::move(m));
@@ -1455,39 +1422,41 @@ struct StudyReader {
       Section e(cx, t, path, o);
       LinearSweep w;
       const auto& names = kSweepParamNames;
-      const toml::node* pn = e.node("param");
-      const auto take = [&](const toml::node& n) {
-        const std::optional<std::string> v = n.value<std::string>();
-        if (!v) return cx.add(&n, path + ".param", "expected a parameter name (a string), got " + type_name(n));
-        if (std::find_if(std::begin(names), std::end(names), [&](const char* x) { return *v == x; }) == std::end(names)) {
-          std::string list;
-          for (const char* x : names) list += std::string(list.empty() ? "" : ", ") + '"' + x + '"';
-          return cx.add(&n, path + ".param", "must be one of " + list + " (got \"" + *v + "\")");
-        }
-        w.params.push_back(*v);
-      };
-      if (!pn)
-        e.issue("param", "missing: a sweep needs param (a name, or a list of names moved together) and values");
-      else if (const toml::array* a = pn->as_array())
-        for (const toml::node& n : *a) take(n);
-      else
-        take(*pn);
-      if (pn && pn->is_array() && pn->as_array()->empty()) cx.add(pn, path + ".param", "empty list of parameters");
-      o["param"] = w.params;
-      if (!e.has("values")) e.issue("values", "missing: a sweep needs values (a list, or { from, to, steps })");
-      w.values = read_axis(e, "values", {});
-      for (const std::string& p : w.params) {
-        const bool any_sign = p == "speed" || p == "torque" || p == "c_psi";
-        const bool strictly = p == "gamma" || p == "filter_bw" || p.find("_ratio") != std::string::npos;
-        for (double v : w.values)
-          if (!any_sign && (strictly ? !(v > 0) : !(v >= 0))) {
-            e.issue("values", p + (strictly ? " must be > 0" : " must be >= 0") + " (got " + format_number(v) + ")");
-            break;
+      read_keys(e, schema::linear_sweep_section(), w, [&](const std::string& key) {
+        if (key == "param") {
+          const toml::node* pn = e.node("param");
+          const auto take = [&](const toml::node& n) {
+            const std::optional<std::string> v = n.value<std::string>();
+            if (!v) return cx.add(&n, path + ".param", "expected a parameter name (a string), got " + type_name(n));
+            if (std::find_if(std::begin(names), std::end(names), [&](const char* x) { return *v == x; }) == std::end(names)) {
+              std::string list;
+              for (const char* x : names) list += std::string(list.empty() ? "" : ", ") + '"' + x + '"';
+              return cx.add(&n, path + ".param", "must be one of " + list + " (got \"" + *v + "\")");
+            }
+            w.params.push_back(*v);
+          };
+          if (!pn)
+            e.issue("param", "missing: a sweep needs param (a name, or a list of names moved together) and values");
+          else if (const toml::array* a = pn->as_array())
+            for (const toml::node& n : *a) take(n);
+          else
+            take(*pn);
+          if (pn && pn->is_array() && pn->as_array()->empty()) cx.add(pn, path + ".param", "empty list of parameters");
+          o["param"] = w.params;
+        } else if (key == "values") {
+          if (!e.has("values")) e.issue("values", "missing: a sweep needs values (a list, or { from, to, steps })");
+          w.values = read_axis(e, "values", {});
+          for (const std::string& p : w.params) {
+            const bool any_sign = p == "speed" || p == "torque" || p == "c_psi";
+            const bool strictly = p == "gamma" || p == "filter_bw" || p.find("_ratio") != std::string::npos;
+            for (double v : w.values)
+              if (!any_sign && (strictly ? !(v > 0) : !(v >= 0))) {
+                e.issue("values", p + (strictly ? " must be > 0" : " must be >= 0") + " (got " + format_number(v) + ")");
+                break;
+              }
           }
-      }
-      w.speed = e.number("speed", 0, between(-2, 2));
-      w.torque = e.number("torque", 0, between(-2, 2));
-      w.observer = e.string("observer", "");
+        }
+      });
       check_observer(e, w.observer);
       // The gains swept here are the paper's; another observer would ignore them.
       for (const std::string& p : w.params) {
@@ -1510,20 +1479,13 @@ struct StudyReader {
       st.linear.sweeps.push_back(std::move(w));
     };
     tables("sweep", read_sweep);
-    LinearHeadlineSpec& h = st.linear.headline;
+    const LinearHeadlineSpec& h = st.linear.headline;
     Section hs = s.sub("headline");
-    h.torque = hs.number("torque", h.torque, between(-2, 2));
-    h.speed_from = hs.number("speed_from", h.speed_from, between(-2, 2));
-    h.speed_to = hs.number("speed_to", h.speed_to, between(-2, 2));
-    h.speed_step = hs.number("speed_step", h.speed_step, Range{0, 1, true, false});
+    read_keys(hs, schema::study_section("linear.headline"), st);
     if (!(h.speed_from > h.speed_to))
       hs.issue("speed_to", "the scan runs down from speed_from (" + format_number(h.speed_from) + "): speed_to must be below it");
     else if ((h.speed_from - h.speed_to) / h.speed_step > 1e5)
       hs.issue("speed_step", "more than 1e5 speeds between speed_from and speed_to");
-    h.Rs = hs.number("Rs", h.Rs, Range{0, 1, false, true});
-    h.Rr = hs.number("Rr", h.Rr, Range{0, 1, false, true});
-    h.Lm = hs.number("Lm", h.Lm, Range{0, 1, false, true});
-    h.Lsigma = hs.number("Lsigma", h.Lsigma, Range{0, 1, false, true});
     hs.finish();
     s.finish();
   }
