@@ -20,6 +20,7 @@
 #include "engine/render.h"
 #include "engine/run_plan.h"
 #include "engine/study.h"
+#include "engine/study_schema.h"
 #include "engine/traces.h"
 
 namespace imr::engine {
@@ -475,6 +476,12 @@ int render_command(const std::string& dir) {
     std::cerr << "imrobust: error: " << e.what() << "\n";
     return kExitFailure;
   }
+}
+
+int keys_command() {
+  std::cout << schema::key_reference_markdown();
+  std::cout.flush();
+  return std::cout ? kExitOk : kExitFailure;
 }
 
 }  // namespace imr::engine

@@ -68,4 +68,7 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop);
 // Redraws every PNG of a result directory from its CSV files.
 int render_command(const std::string& dir);
 
+// Prints the study file's key reference (engine/study_schema.h) on stdout.
+int keys_command();
+
 }  // namespace imr::engine

@@ -92,6 +92,9 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
   render_cmd->add_option("dir", render_dir, "result directory")->required();
 
+  CLI::App* keys_cmd =
+      app.add_subcommand("keys", "print the study file's key reference (the markdown tables of studies/README.md)");
+
   // CLI11 takes an unknown first word for a missing subcommand.
   const std::vector<const CLI::App*> commands = std::as_const(app).get_subcommands([](const CLI::App*) { return true; });
   if (argc > 1 && argv[1][0] != '-' &&
@@ -131,6 +134,7 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
     return linearize_command(lin, &g_stop);
   }
   if (*render_cmd) return render_command(render_dir);
+  if (*keys_cmd) return keys_command();
   if (*merge_cmd) {
     merge.render = !merge_no_render;
     return merge_command(merge, &g_stop);
