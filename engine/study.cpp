@@ -310,17 +310,18 @@ json read_key(Section& s, const schema::Key<T>& k) {
 
 // Every key of a section in the schema's order: a regular one into
 // `target`, defaulting to what `target` holds (prepared from the keys
-// before); a hand-read one by `hand(name)`, where given.
+// before), then `then(name)`; a hand-read one by `then(name)` alone. So a
+// hand-read key, or a check of the keys before, keeps its place in the
+// order (the order of the messages).
 template <class T>
 void read_keys(Section& s, const schema::SectionSchema<T>& schema, T& target,
-               const std::function<void(const std::string&)>& hand = {}) {
+               const std::function<void(const std::string&)>& then = {}) {
   for (const schema::Key<T>& k : schema.keys) {
-    if (!k.regular()) {
-      if (hand) hand(k.name);
-      continue;
+    if (k.regular()) {
+      if (k.prepare) k.prepare(target);
+      k.set(target, read_key(s, k, k.get(target)));
     }
-    if (k.prepare) k.prepare(target);
-    k.set(target, read_key(s, k, k.get(target)));
+    if (then) then(k.name);
   }
 }
 
@@ -1301,9 +1302,11 @@ struct StudyReader {
   // [thresholds]
   void read_thresholds() {
     Section s = top.sub("thresholds");
-    read_keys(s, schema::study_section("thresholds"), st);
     const OutcomeThresholds& t = st.thresholds;
-    if (t.flux_lost <= t.flux_bias) s.issue("flux_lost", "must be above flux_bias (" + number_text(t.flux_bias) + "): a flux error that loses the drive also biases it");
+    read_keys(s, schema::study_section("thresholds"), st, [&](const std::string& key) {
+      if (key == "flux_lost" && t.flux_lost <= t.flux_bias)
+        s.issue("flux_lost", "must be above flux_bias (" + number_text(t.flux_bias) + "): a flux error that loses the drive also biases it");
+    });
     st.base_config.diverge_error = t.diverge_error;
     s.finish();
   }
@@ -1364,8 +1367,10 @@ struct StudyReader {
     tables("tf", [&](const toml::table* t, const std::string& path, json& o) {
       Section e(cx, t, path, o);
       LinearTfPoint p;
-      read_keys(e, schema::linear_tf_section(), p);
-      if (!(p.w_max > p.w_min)) e.issue("w_max", "must be greater than w_min (" + format_number(p.w_min) + ")");
+      read_keys(e, schema::linear_tf_section(), p, [&](const std::string& key) {
+        if (key == "w_max" && !(p.w_max > p.w_min))
+          e.issue("w_max", "must be greater than w_min (" + format_number(p.w_min) + ")");
+      });
       check_observer(e, p.observer);
       for (const ObserverChoice& c : st.observers)
         if (c.label == p.observer && c.config.model >= 0)
@@ -1481,11 +1486,13 @@ struct StudyReader {
     tables("sweep", read_sweep);
     const LinearHeadlineSpec& h = st.linear.headline;
     Section hs = s.sub("headline");
-    read_keys(hs, schema::study_section("linear.headline"), st);
-    if (!(h.speed_from > h.speed_to))
-      hs.issue("speed_to", "the scan runs down from speed_from (" + format_number(h.speed_from) + "): speed_to must be below it");
-    else if ((h.speed_from - h.speed_to) / h.speed_step > 1e5)
-      hs.issue("speed_step", "more than 1e5 speeds between speed_from and speed_to");
+    read_keys(hs, schema::study_section("linear.headline"), st, [&](const std::string& key) {
+      if (key != "speed_step") return;
+      if (!(h.speed_from > h.speed_to))
+        hs.issue("speed_to", "the scan runs down from speed_from (" + format_number(h.speed_from) + "): speed_to must be below it");
+      else if ((h.speed_from - h.speed_to) / h.speed_step > 1e5)
+        hs.issue("speed_step", "more than 1e5 speeds between speed_from and speed_to");
+    });
     hs.finish();
     s.finish();
   }

@@ -253,8 +253,8 @@ std::vector<SectionSchema<S>> make_study_sections() {
           unit = i.inverter && (Quantity(q) == Quantity::compensation || Quantity(q) == Quantity::dc_gain_error)
                      ? ""
                      : i.sensor && (Quantity(q) == Quantity::gain_a || Quantity(q) == Quantity::gain_b) ? "" : "p.u.";
-          doc = "the actual value around `[" + section + "]`'s nominal; every draw must stay in its range (" +
-                between(i.lo, i.hi).text() + ")";
+          doc = "the actual value around the nominal `[" + section + "] " + key.substr(section.size() + 1) +
+                "`; every draw must stay in its range (" + between(i.lo, i.hi).text() + ")";
           break;
         }
       }
