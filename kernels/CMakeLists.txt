@@ -14,3 +14,14 @@ target_link_libraries(imrobust_kernels INTERFACE Eigen3::Eigen)
 # kernels' SIMD code is explicit (stdx::simd) and does not need SLP.
 target_compile_options(imrobust_kernels INTERFACE -fno-ipa-cp -fno-ipa-sra -minline-all-stringops
                        -fno-tree-slp-vectorize)
+#
+# GCC 12 reports its own AVX-512 intrinsics (avx512fintrin.h, reached
+# through stdx::simd and Eigen) as reading an uninitialised value: the
+# intrinsics pass `_mm512_undefined_*()` as the merge source of an unmasked
+# operation, which GCC 12 takes for a real use once inlined (GCC bug 105593,
+# fixed in GCC 13). Thousands of these in every SIMD translation unit hid
+# real warnings; on GCC 12 the two uninitialised-value warnings are off
+# where the kernels are included (clang, tests/fuzz, still gives them).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(imrobust_kernels INTERFACE -Wno-maybe-uninitialized -Wno-uninitialized)
+endif()
