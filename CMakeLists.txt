@@ -26,6 +26,11 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(PkgConfig REQUIRED)
 
+include(GNUInstallDirs)
+# `cmake --install build`: the imrobust executable (engine/) and the shipped
+# studies with their README and reference images, in share/imrobust/studies.
+install(DIRECTORY studies/ DESTINATION ${CMAKE_INSTALL_DATADIR}/imrobust/studies)
+
 add_subdirectory(kernels)
 if(IMROBUST_PLOTS)
   add_subdirectory(plots)

@@ -1,20 +1,35 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages imrobust needs, skipping those already present.
+#   ./setup.sh        what the imrobust command needs: compiler, CMake, the
+#                     libraries it links, the renderer's GL, fonts and PNG
+#   ./setup.sh --all  also the tests, benchmarks and CI: GoogleTest, Google
+#                     Benchmark, Open MPI, numpy (the peers), LLVM (llvm-mca),
+#                     clang and libFuzzer (tests/fuzz)
 # Idempotent; needs root (or sudo) only when something is missing.
 set -euo pipefail
 
 packages=(
   build-essential cmake pkg-config git ccache
   libeigen3-dev libtbb-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
   libosmesa6-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   libfreetype-dev libpng-dev zlib1g-dev fonts-dejavu-core
-  libopenmpi-dev openmpi-bin
-  python3 python3-numpy
-  llvm
-  # Issue 7, bad input: clang and libFuzzer's runtime for tests/fuzz.
-  clang-14 libclang-rt-14-dev
 )
+case "${1:-}" in
+  "") ;;
+  --all)
+    packages+=(
+      libgtest-dev libgmock-dev libbenchmark-dev
+      libopenmpi-dev openmpi-bin
+      python3 python3-numpy
+      llvm
+      clang-14 libclang-rt-14-dev
+    )
+    ;;
+  *)
+    echo "usage: ./setup.sh [--all]" >&2
+    exit 2
+    ;;
+esac
 
 missing=()
 for p in "${packages[@]}"; do

@@ -41,11 +41,9 @@ target_compile_definitions(imrobust_engine PRIVATE
   IMROBUST_VERSION="${PROJECT_VERSION}"
   IMROBUST_FLAGS_STRING="${IMROBUST_FLAGS_STRING}")
 
-# GCC 12 warns inside its own AVX-512 intrinsics for stdx::simd masked
-# operations; the noise hides real warnings of the engine.
+# The kernel instantiations: the sanitized build below leaves them as they are.
 set(IMROBUST_KERNEL_TUS
   run_f64x16.cpp run_f64x8.cpp run_f64x1.cpp run_f32x32.cpp run_f32x16.cpp run_f32x1.cpp simulate.cpp)
-set_source_files_properties(${IMROBUST_KERNEL_TUS} PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 # A sanitized build (CI's build-asan) leaves the kernel instantiations
 # uninstrumented: each takes over 20 minutes to compile with ASan + UBSan on
 # two cores, and the kernels are header-only math without allocation, checked
@@ -53,7 +51,7 @@ set_source_files_properties(${IMROBUST_KERNEL_TUS} PROPERTIES COMPILE_OPTIONS -W
 # records, files, the command line) is instrumented.
 if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
   set_source_files_properties(${IMROBUST_KERNEL_TUS} linearize.cpp
-    PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-fno-sanitize=all")
+    PROPERTIES COMPILE_OPTIONS -fno-sanitize=all)
 endif()
 
 if(TARGET imrobust_plots)
@@ -65,6 +63,9 @@ endif()
 
 add_executable(imrobust main.cpp)
 target_link_libraries(imrobust PRIVATE imrobust_engine CLI11::CLI11)
+# The default study is compiled in and the font is the system's
+# (fonts-dejavu-core), so the installed executable needs no source tree.
+install(TARGETS imrobust RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # -DIMROBUST_MPI=ON: `mpirun -np N imrobust run` shares the cells among
 # ranks (engine/mpi_run.cpp). Only the executable knows MPI; the engine

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "engine/commands.h"
+#include "engine/output.h"
 #ifdef IMROBUST_MPI
 #include "engine/mpi_run.h"
 #endif
@@ -29,6 +30,11 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   using namespace imr::engine;
   CLI::App app{"imrobust: Monte-Carlo robustness maps for sensorless induction-machine drives"};
   app.require_subcommand(1);
+#ifdef IMROBUST_MPI
+  app.set_version_flag("--version", version_text(true));
+#else
+  app.set_version_flag("--version", version_text(false));
+#endif
 
   RunArgs run;
   CLI::App* run_cmd = app.add_subcommand("run", "run a study (the built-in default study without STUDY)");

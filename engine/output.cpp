@@ -110,6 +110,14 @@ nlohmann::json build_info(const Study& st) {
           {"lane_type", lane_type_name(st.precision, st.lanes)}};
 }
 
+std::string version_text(bool mpi) {
+  return std::string("imrobust ") + IMROBUST_VERSION + "\ncompiler: GCC " + __VERSION__ + "\nflags: " +
+         IMROBUST_FLAGS_STRING + "\nlanes: " + lane_type_name(Precision::f64, 1) + ", " +
+         lane_type_name(Precision::f64, 8) + " (default), " + lane_type_name(Precision::f64, 16) + ", " +
+         lane_type_name(Precision::f32, 1) + ", " + lane_type_name(Precision::f32, 16) + " (default), " +
+         lane_type_name(Precision::f32, 32) + "\nMPI: " + (mpi ? "yes (mpirun -np N imrobust run)" : "no");
+}
+
 nlohmann::json run_section(const Study& st, std::size_t n_cells, const RunStats& stats) {
   const long long instances = (long long)(st.observers.size() * n_cells) * st.samples;
   const long long instance_steps = (instances + (long long)n_cells) * st.steps;

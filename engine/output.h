@@ -24,6 +24,10 @@ void write_atomically(const std::filesystem::path& path, const std::function<voi
 // binary does), so results of another build are never taken for this one's.
 nlohmann::json build_info(const Study& st);
 
+// `imrobust --version`: the version and the build (compiler, flags, the
+// lane types a study may choose, MPI).
+std::string version_text(bool mpi);
+
 // 16 hex digits of FNV-1a 64: stable across runs and machines, unlike
 // std::hash; it names things, it guards against no adversary.
 std::string hash_hex(std::string_view bytes);

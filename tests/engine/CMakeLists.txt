@@ -50,3 +50,12 @@ add_test(NAME engine.SameOutputs.DetectsAChangedNumber
           --studies ${PROJECT_SOURCE_DIR}/studies)
 set_tests_properties(engine.SameOutputs.EveryShippedStudyAgainstItself PROPERTIES PROCESSORS 2 TIMEOUT 300)
 set_tests_properties(engine.SameOutputs.DetectsAChangedNumber PROPERTIES TIMEOUT 120)
+
+# `cmake --install` into a temporary prefix, and the installed imrobust run
+# outside the source tree (tests/engine/install_check.sh).
+if(TARGET imrobust_plots)
+  set(IMROBUST_INSTALL_IMAGES images)
+endif()
+add_test(NAME engine.Install.RunsOutsideTheSourceTree
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_BINARY_DIR} ${IMROBUST_INSTALL_IMAGES})
+set_tests_properties(engine.Install.RunsOutsideTheSourceTree PROPERTIES TIMEOUT 120)
