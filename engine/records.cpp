@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 
@@ -39,6 +40,20 @@ std::string header_line(const Study& st, const StudySource& src, const Shard& sh
   j["study_name"] = st.name;
   j["shard"] = {shard.k, shard.n};
   j["cells"] = st.grid_speed.size() * st.grid_torque.size();
+  j["source"] = {{"path", src.path}, {"sets", src.sets}, {"text", src.text}};
+  j["identity"] = study_identity(st);
+  return sealed_line(j.dump());
+}
+
+std::string task_header_line(const Study& st, const StudySource& src, const Shard& shard, const std::string& command,
+                             std::size_t tasks) {
+  json j;
+  j["imrobust_records"] = kRecordsVersion;
+  j["command"] = command;
+  j["study_id"] = study_id(st);
+  j["study_name"] = st.name;
+  j["shard"] = {shard.k, shard.n};
+  j["tasks"] = tasks;
   j["source"] = {{"path", src.path}, {"sets", src.sets}, {"text", src.text}};
   j["identity"] = study_identity(st);
   return sealed_line(j.dump());
@@ -101,7 +116,9 @@ RecordHeader parse_header(const fs::path& file, const std::string& line) {
     if (h.shard.n < 1 || h.shard.n > kMaxShards || h.shard.k < 1 || h.shard.k > h.shard.n)
       throw std::runtime_error("shard " + h.shard.text() + " is not K/N with 1 <= K <= N <= " +
                                std::to_string(kMaxShards));
-    h.cells = j.at("cells").get<std::size_t>();
+    // linearize's records name their command and count tasks; run's name neither.
+    h.command = j.value("command", std::string("run"));
+    h.cells = j.at(h.command == "run" ? "cells" : "tasks").get<std::size_t>();
     h.source.path = j.at("source").at("path").get<std::string>();
     h.source.sets = j.at("source").at("sets").get<std::vector<std::string>>();
     h.source.text = j.at("source").at("text").get<std::string>();
@@ -121,14 +138,9 @@ RecordHeader read_header(const fs::path& file) {
   return parse_header(file, line);
 }
 
-namespace {
-
-// Reads the records of `file` line by line. A line that fails its checks is
-// either the last one (torn by a crash: left out) or damage, passed to
-// `damaged` with its line number and reason.
-template <class Damaged>
-RecordHeader scan_records(RecordSet& set, const fs::path& file, const RecordShape& shape, std::uint64_t* good_size,
-                          std::vector<std::string>* good_lines, Damaged damaged) {
+RecordHeader scan_record_lines(const fs::path& file, const RecordKey& key, const RecordUse& use,
+                               const std::function<void(long, const std::string&)>& damaged, std::uint64_t* good_size,
+                               std::vector<std::string>* good_lines) {
   std::ifstream in(file, std::ios::binary);
   std::string line;
   if (!in || !std::getline(in, line) || in.eof())
@@ -137,34 +149,22 @@ RecordHeader scan_records(RecordSet& set, const fs::path& file, const RecordShap
   if (h.version != kRecordsVersion)
     throw std::runtime_error(file.string() + ": records of an earlier imrobust (format " + std::to_string(h.version) +
                              ", without checksums): compute them again with --force");
-  if (h.id != shape.study_id)
+  if (h.command != key.command)
+    throw std::runtime_error(file.string() + ": records of imrobust " + h.command + ", not of " + key.command);
+  if (h.id != key.study_id)
     throw std::runtime_error(file.string() + ": records of study '" + h.study_name + "' (id " + h.id +
-                             "), not this study's (id " + shape.study_id + ")");
-  if (h.cells != shape.cells)
-    throw std::runtime_error(file.string() + ": records of " + std::to_string(h.cells) + " cells, the study has " +
-                             std::to_string(shape.cells));
+                             "), not this study's (id " + key.study_id + ")");
+  if (h.cells != key.items)
+    throw std::runtime_error(file.string() + ": records of " + std::to_string(h.cells) + " " + key.unit +
+                             ", the study has " + std::to_string(key.items));
   if (good_lines) good_lines->push_back(line + "\n");
-  if (set.where.empty()) {
-    set.where.resize(shape.cells);
-    set.map_rows.resize(shape.cells);
-  }
-  const int index = int(set.files.size());
-  set.files.push_back(file);
   std::uint64_t offset = std::uint64_t(in.tellg()), good = offset;
   for (long number = 2;; ++number) {
     if (!std::getline(in, line)) break;
     const bool whole = !in.eof();  // ends with its newline
     try {
       if (!whole) throw std::runtime_error("no newline");
-      CheckedRecord r = check_record(line, shape);
-      if (!h.shard.owns(r.cell))
-        throw std::runtime_error("cell " + std::to_string(r.cell) + " is not in shard " + h.shard.text());
-      if (!set.has(r.cell)) {
-        set.where[r.cell] = {index, offset};
-        set.map_rows[r.cell] = std::move(r.map_rows);
-        ++set.count;
-        if (good_lines) good_lines->push_back(line + "\n");
-      }
+      if (use(line, offset, h.shard) && good_lines) good_lines->push_back(line + "\n");
     } catch (const std::exception& e) {
       // A crash can tear the last line only; anything else is damage.
       if (!whole || in.peek() == std::ifstream::traits_type::eof()) break;
@@ -174,6 +174,38 @@ RecordHeader scan_records(RecordSet& set, const fs::path& file, const RecordShap
     good = offset;
   }
   if (good_size) *good_size = good;
+  return h;
+}
+
+namespace {
+
+// Reads the records of `file` line by line (scan_record_lines with run's
+// check_record). A line that fails its checks is either the last one (torn
+// by a crash: left out) or damage, passed to `damaged` with its line number
+// and reason.
+RecordHeader scan_records(RecordSet& set, const fs::path& file, const RecordShape& shape, std::uint64_t* good_size,
+                          std::vector<std::string>* good_lines,
+                          const std::function<void(long, const std::string&)>& damaged) {
+  const RecordKey key{"run", shape.study_id, shape.cells, "cells"};
+  if (set.where.empty()) {
+    set.where.resize(shape.cells);
+    set.map_rows.resize(shape.cells);
+  }
+  const int index = int(set.files.size());
+  const RecordHeader h = scan_record_lines(
+      file, key,
+      [&](const std::string& line, std::uint64_t offset, const Shard& shard) {
+        CheckedRecord r = check_record(line, shape);
+        if (!shard.owns(r.cell))
+          throw std::runtime_error("cell " + std::to_string(r.cell) + " is not in shard " + shard.text());
+        if (set.has(r.cell)) return false;
+        set.where[r.cell] = {index, offset};
+        set.map_rows[r.cell] = std::move(r.map_rows);
+        ++set.count;
+        return true;
+      },
+      damaged, good_size, good_lines);
+  set.files.push_back(file);
   return h;
 }
 
@@ -190,6 +222,17 @@ std::size_t drop_damaged_records(const fs::path& file, const RecordShape& shape)
   std::vector<std::string> lines;
   std::size_t dropped = 0;
   scan_records(set, file, shape, nullptr, &lines, [&](long, const std::string&) { ++dropped; });
+  if (dropped == 0) return 0;
+  write_atomically(file, [&](std::ostream& out) {
+    for (const std::string& l : lines) out << l;
+  });
+  return dropped;
+}
+
+std::size_t drop_damaged_lines(const fs::path& file, const RecordKey& key, const RecordUse& use) {
+  std::vector<std::string> lines;
+  std::size_t dropped = 0;
+  scan_record_lines(file, key, use, [&](long, const std::string&) { ++dropped; }, nullptr, &lines);
   if (dropped == 0) return 0;
   write_atomically(file, [&](std::ostream& out) {
     for (const std::string& l : lines) out << l;

@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -55,14 +56,19 @@ struct StudySource {
 // The first line of a records file.
 struct RecordHeader {
   int version = 0;
+  std::string command = "run";  // whose records: run's (cells.jsonl) or linearize's (linear.jsonl)
   std::string id;
   Shard shard;
-  std::size_t cells = 0;  // of the whole study
+  std::size_t cells = 0;  // the items recorded, of the whole study: run's cells, linearize's tasks
   StudySource source;
   std::string study_name;
   nlohmann::json study;  // the resolved study, without the build
 };
 std::string header_line(const Study& st, const StudySource& src, const Shard& shard);
+// The header of another command's records of tasks (linearize's): the same
+// keys but "cells", plus "command" and "tasks", the number of the study's tasks.
+std::string task_header_line(const Study& st, const StudySource& src, const Shard& shard, const std::string& command,
+                             std::size_t tasks);
 
 // What every record of the study must look like.
 RecordShape record_shape(const Study& st);
@@ -96,6 +102,26 @@ struct DamagedRecords : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// What a records file must be: whose (the command), of which study, of how
+// many items (cells or tasks, named by `unit` in messages).
+struct RecordKey {
+  std::string command, study_id;
+  std::size_t items = 0;
+  std::string unit;
+};
+// One record line after the header: checked (throws the reason) and used;
+// returns false for a second record of an item (the first one is kept).
+using RecordUse = std::function<bool(const std::string& line, std::uint64_t offset, const Shard& shard)>;
+// Reads a records file of `key` line by line: the header checked (throws
+// std::runtime_error naming the file), each further line given to `use`. A
+// line that fails is either the last one (torn by a crash: left out) or
+// damage, passed to `damaged` with its line number and reason. `good_size`
+// receives the size of the complete lines, `good_lines` the header and the
+// lines `use` kept. The one reader of run's and linearize's records.
+RecordHeader scan_record_lines(const std::filesystem::path& file, const RecordKey& key, const RecordUse& use,
+                               const std::function<void(long, const std::string&)>& damaged,
+                               std::uint64_t* good_size = nullptr, std::vector<std::string>* good_lines = nullptr);
+
 // Adds a records file of the study to `set`, returns its header and the
 // size of its complete lines (a line torn by a crash is left out). Every
 // record is checked (check_record) before it is used. Throws DamagedRecords,
@@ -108,6 +134,10 @@ RecordHeader add_records(RecordSet& set, const std::filesystem::path& file, cons
 // Rewrites `file` (atomically) without its damaged and torn lines, so that
 // --resume computes those cells again; returns how many were dropped.
 std::size_t drop_damaged_records(const std::filesystem::path& file, const RecordShape& shape);
+
+// The same for any records file of `key`: rewrites it without the lines
+// `use` refuses (and the second records of an item).
+std::size_t drop_damaged_lines(const std::filesystem::path& file, const RecordKey& key, const RecordUse& use);
 
 // Appends records to DIR/cells.jsonl; safe to call from several threads.
 class RecordWriter {
