@@ -17,6 +17,7 @@
 #include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/pipeline.h"
+#include "engine/record_dir.h"
 #include "engine/records.h"
 #include "engine/render.h"
 #include "engine/run_plan.h"
@@ -37,6 +38,8 @@ std::string read_text(const fs::path& p) {
   return buf.str();
 }
 
+}  // namespace
+
 std::string shell_quote(const std::string& s) {
   if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-./=:,+@%") ==
                         std::string::npos)
@@ -46,46 +49,45 @@ std::string shell_quote(const std::string& s) {
   return q + "'";
 }
 
-// Bad usage or a directory we must not write into: exit 2, nothing written.
-struct Refusal : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+std::string resume_command(const std::vector<std::string>& argv, const std::string& prefix) {
+  std::string line = prefix;
+  for (const std::string& w : argv) {
+    if (w == "--force" || w == "--resume") continue;
+    if (!line.empty()) line += ' ';
+    line += shell_quote(w);
+  }
+  return line + (line.empty() ? "" : " ") + "--resume";
+}
 
-// What an output directory holds, looked at before any work.
-struct DirState {
-  bool records = false;     // DIR/cells.jsonl of this study and shard
-  std::uint64_t keep = 0;   // its size without a torn last line
-  std::vector<char> has;    // per cell: recorded
-  std::size_t recorded() const { return std::size_t(std::count(has.begin(), has.end(), char(1))); }
-};
+std::size_t DirState::recorded() const { return std::size_t(std::count(has.begin(), has.end(), char(1))); }
 
-// Checks DIR against the study `id` and shard, creates it and proves it
-// writable; clears it when forced. Throws Refusal when it may not be used.
-DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nlohmann::json& study, const Shard& shard,
-                         bool resume, bool force, bool drop_damaged, bool quiet) {
+DirState prepare_out_dir(const fs::path& dir, const RecordedCommand& cmd, const nlohmann::json& study,
+                         const Shard& shard, bool resume, bool force, bool drop_damaged, bool quiet) {
   DirState state;
-  const std::string& id = shape.study_id;
-  const std::size_t n_cells = shape.cells;
+  const std::string& id = cmd.key.study_id;
+  const std::size_t n_cells = cmd.key.items;
+  const std::string& unit = cmd.key.unit;
   std::error_code ec;
   const bool existed = fs::exists(dir, ec);
-  const fs::path records = dir / kRecordsFile;
+  const fs::path records = dir / cmd.records_file;
   // Without records the contract of every command applies (a file in the
   // way, another command's results, a user's own map.csv); records claim
   // the run's files even before its manifest is written.
   if (!(existed && fs::exists(records, ec))) try {
-      check_output_dir(dir, "run", {"map.csv", "observers.csv", "samples.csv", "instances.csv"}, force);
+      check_output_dir(dir, cmd.command, cmd.files, force);
     } catch (const OutDirRefusal& e) {
       throw Refusal(e.what());
     }
   std::string other;  // why the directory holds someone else's results
   bool same = false, complete = false;
   bool earlier_build = false;  // this study, computed by another build of imrobust
-  std::vector<std::string> old_files = {kRecordsFile,    "map.csv",       "observers.csv",
-                                        "samples.csv",   "instances.csv", "manifest.json"};
+  std::vector<std::string> old_files = {cmd.records_file};
+  old_files.insert(old_files.end(), cmd.files.begin(), cmd.files.end());
+  old_files.push_back("manifest.json");
   if (existed && fs::exists(dir / "manifest.json")) {
     try {
       const nlohmann::json m = nlohmann::json::parse(read_text(dir / "manifest.json"));
-      if (m.value("command", "") != "run") {
+      if (m.value("command", "") != cmd.command) {
         const DirResults theirs = read_dir_results(dir);
         other = results_text(theirs);
         old_files.insert(old_files.end(), theirs.files.begin(), theirs.files.end());  // what --force replaces
@@ -104,6 +106,12 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
       other = "a manifest.json that is not imrobust's (" + std::string(e.what()) + ")";
     }
   }
+  // Another command's records (a shard has no manifest): theirs, not ours.
+  for (const auto& [file, command] : {std::pair<std::string, std::string>{kRecordsFile, "run"}, {"linear.jsonl", "linearize"}})
+    if (file != cmd.records_file && existed && fs::exists(dir / file, ec)) {
+      if (other.empty()) other = "records of imrobust " + command + " (" + file + ")";
+      old_files.push_back(file);
+    }
   if (existed && fs::exists(records)) {
     std::optional<RecordHeader> h;
     try {
@@ -118,23 +126,21 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
     else if (h && (h->shard.k != shard.k || h->shard.n != shard.n))
       other = "records of shard " + h->shard.text() + " of this study";
     else if (h && !force) {
-      RecordSet set;
       try {
         if (drop_damaged && resume)
-          if (const std::size_t dropped = drop_damaged_records(records, shape); dropped > 0 && !quiet)
+          if (const std::size_t dropped = cmd.drop_damaged(records); dropped > 0 && !quiet)
             std::cerr << "imrobust: dropped " << dropped << " damaged record" << (dropped == 1 ? "" : "s") << " from "
-                      << records.string() << "; their cells are computed again\n";
-        add_records(set, records, shape, &state.keep);
+                      << records.string() << "; their " << unit << " are computed again\n";
+        state.has = cmd.read(records, &state.keep);
       } catch (const DamagedRecords& e) {
-        throw Refusal(std::string(e.what()) +
-                      "; --resume --drop-damaged computes the damaged cells again, --force discards every record");
+        throw Refusal(std::string(e.what()) + "; --resume --drop-damaged computes the damaged " + unit +
+                      " again, --force discards every record");
       } catch (const std::exception& e) {
         throw Refusal(std::string(e.what()) + "; --force discards these records");
       }
       state.records = true;
-      for (std::size_t c = 0; c < n_cells; ++c) state.has.push_back(set.has(c));
       same = true;
-      complete = set.count == shard.owned(n_cells);
+      complete = state.recorded() == shard.owned(n_cells);
     }
   }
   const std::string here = dir.string() + " holds ";
@@ -154,12 +160,12 @@ DirState prepare_out_dir(const fs::path& dir, const RecordShape& shape, const nl
   if (same && complete && !resume && !force) {
     if (!quiet)
       std::cerr << "imrobust: " << here << "the complete results of this study: rewriting the files from "
-                << kRecordsFile << " (--force computes them again)\n";
+                << cmd.records_file << " (--force computes them again)\n";
     resume = true;
   }
   if (same && !resume && !force) {
     throw Refusal(here + "unfinished results of this study (" + std::to_string(state.recorded()) + " of " +
-                  std::to_string(shard.owned(n_cells)) + " cells); --resume finishes them, --force starts over");
+                  std::to_string(shard.owned(n_cells)) + " " + unit + "); --resume finishes them, --force starts over");
   }
   try {
     create_writable_dir(dir);
@@ -184,6 +190,26 @@ std::optional<Shard> parse_shard(const std::string& text) {
   if (!(in >> s.k >> slash >> s.n) || slash != '/' || !in.eof() || s.n < 1 || s.n > kMaxShards || s.k < 1 || s.k > s.n)
     return std::nullopt;
   return s;
+}
+
+namespace {
+
+// run's records: DIR/cells.jsonl, checked by check_record.
+RecordedCommand run_records(const RecordShape& shape) {
+  RecordedCommand c;
+  c.command = "run";
+  c.records_file = kRecordsFile;
+  c.files = {"map.csv", "observers.csv", "samples.csv", "instances.csv"};
+  c.key = {"run", shape.study_id, shape.cells, "cells"};
+  c.read = [shape](const fs::path& file, std::uint64_t* keep) {
+    RecordSet set;
+    add_records(set, file, shape, keep);
+    std::vector<char> has;
+    for (std::size_t k = 0; k < shape.cells; ++k) has.push_back(set.has(k));
+    return has;
+  };
+  c.drop_damaged = [shape](const fs::path& file) { return drop_damaged_records(file, shape); };
+  return c;
 }
 
 // Draws the images of a finished result directory (draw_into_manifest).
@@ -248,7 +274,8 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   }
   try {
     p.shape = record_shape(p.st);
-    state = prepare_out_dir(p.dir, p.shape, p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged, a.quiet);
+    state = prepare_out_dir(p.dir, run_records(p.shape), p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged,
+                            a.quiet);
   } catch (const Refusal& e) {
     std::cerr << "imrobust: " << e.what() << "\n";
     return kExitBadInput;
@@ -283,15 +310,7 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
   run["cells_computed"] = stats.cells_done;
   run.update(run_extra);
   if (stats.interrupted) {
-    std::vector<std::string> cmd;
-    for (const std::string& w : a.argv)
-      if (w != "--force" && w != "--resume") cmd.push_back(w);
-    cmd.push_back("--resume");
-    std::string line = resume_prefix;
-    for (const std::string& w : cmd) {
-      if (!line.empty()) line += ' ';
-      line += shell_quote(w);
-    }
+    const std::string line = resume_command(a.argv, resume_prefix);
     // The records are synced: say so before the files for the finished
     // cells, which can take long (under mpirun, SIGKILL follows the SIGTERM
     // that stopped the ranks by one second).
@@ -347,8 +366,12 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
     if (a.dirs.empty()) throw Refusal("merge needs the shard directories");
     std::vector<RecordHeader> headers;
     for (const std::string& d : a.dirs) {
-      const fs::path f = fs::path(d) / kRecordsFile;
-      if (!fs::exists(f)) throw Refusal(d + ": no " + kRecordsFile + " (not the output of imrobust run --shard)");
+      // run's records, or linearize's.
+      fs::path f = fs::path(d) / kRecordsFile;
+      if (!fs::exists(f)) f = fs::path(d) / "linear.jsonl";
+      if (!fs::exists(f))
+        throw Refusal(d + ": no " + kRecordsFile + " or linear.jsonl (not the output of imrobust run --shard or "
+                      "linearize --shard)");
       try {
         headers.push_back(read_header(f));
       } catch (const std::exception& e) {
@@ -359,6 +382,9 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
     std::vector<int> seen(std::size_t(h0.shard.n) + 1, -1);
     for (std::size_t i = 0; i < headers.size(); ++i) {
       const RecordHeader& h = headers[i];
+      if (h.command != h0.command)
+        throw Refusal(a.dirs[i] + " holds records of imrobust " + h.command + ", " + a.dirs[0] + " of imrobust " +
+                      h0.command);
       if (h.id != h0.id)
         throw Refusal(a.dirs[i] + " holds study '" + h.study_name + "' (id " + h.id + "), " + a.dirs[0] +
                       " holds study '" + h0.study_name + "' (id " + h0.id + "): shards of different studies or builds");
@@ -372,6 +398,7 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
     for (int k = 1; k <= h0.shard.n; ++k)
       if (seen[std::size_t(k)] < 0)
         throw Refusal("shard " + std::to_string(k) + "/" + std::to_string(h0.shard.n) + " is missing");
+    if (h0.command == "linearize") return merge_linearize(a, headers, stop);
     // The study as the shards recorded it (its file may have changed since).
     std::optional<Study> loaded = load_or_report(h0.source);
     if (!loaded) return kExitBadInput;
@@ -406,7 +433,7 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
     } catch (const std::runtime_error& e) {
       throw Refusal(e.what());
     }
-    prepare_out_dir(dir, shape, st.resolved, Shard{}, false, a.force, false, a.quiet);
+    prepare_out_dir(dir, run_records(shape), st.resolved, Shard{}, false, a.force, false, a.quiet);
     const auto t0 = std::chrono::steady_clock::now();
     nlohmann::json manifest = write_results(dir, st, set, {}, stop);
     manifest["run"] = {{"merged_shards", h0.shard.n},

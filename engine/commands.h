@@ -26,7 +26,7 @@ struct RunArgs {
 };
 int run_command(const RunArgs& a, const std::atomic<bool>* stop);
 
-// Shards' records -> the files of one run.
+// Shards' records -> the files of one run (or of one linearize).
 struct MergeArgs {
   std::vector<std::string> dirs;
   std::string out;
@@ -53,7 +53,8 @@ struct SimulateArgs {
 int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop = nullptr);
 
 // Linearized stability (engine/linearize.cpp): linear_map.csv over the grid
-// for every observer, spectra.csv for [linear.sweep], manifest.json, PNGs.
+// for every observer, spectra.csv for [linear.sweep], manifest.json, PNGs;
+// every task recorded in DIR/linear.jsonl, resumed and sharded like run.
 struct LinearizeArgs {
   std::string study;
   std::string out;  // empty: out/<study name>/linear
@@ -61,7 +62,11 @@ struct LinearizeArgs {
   std::vector<std::string> sets;
   bool quiet = false;
   bool render = true;
-  bool force = false;  // replace another command's results in DIR
+  bool force = false;  // replace whatever results DIR holds
+  bool resume = false;  // continue from DIR/linear.jsonl
+  bool drop_damaged = false;  // with resume: drop damaged records, compute their tasks again
+  std::string shard;    // "K/N": only that share of the tasks, records only
+  std::vector<std::string> argv;  // the command line as typed, for the resume hint
 };
 int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop);
 

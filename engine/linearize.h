@@ -1,6 +1,7 @@
 // imrobust linearize: the linearized stability map (linear_map.csv) over the
 // study's grid and the spectra of its sweeps (spectra.csv), from
-// kernels/linear.h, one cell per task, written in a fixed order.
+// kernels/linear.h, one cell per task, each task a record of
+// DIR/linear.jsonl, the files written from the records in a fixed order.
 #pragma once
 
 #include <filesystem>

@@ -49,9 +49,9 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   run_cmd->add_option("--shard", run.shard, "K/N: compute only shard K of N (records only; see merge)");
 
   MergeArgs merge;
-  CLI::App* merge_cmd = app.add_subcommand("merge", "combine the records of every shard into the files of one run");
-  merge_cmd->add_option("dirs", merge.dirs, "the shard directories (run --shard K/N --out DIR_K)")->required();
-  merge_cmd->add_option("--out", merge.out, "output directory (default out/<study name>)");
+  CLI::App* merge_cmd = app.add_subcommand("merge", "combine the records of every shard into the files of one run or linearize");
+  merge_cmd->add_option("dirs", merge.dirs, "the shard directories (run or linearize --shard K/N --out DIR_K)")->required();
+  merge_cmd->add_option("--out", merge.out, "output directory (default out/<study name>, or out/<study name>/linear for linearize shards)");
   merge_cmd->add_flag("--force", merge.force, "replace whatever results the output directory holds");
   merge_cmd->add_flag("--quiet", merge.quiet, "no messages on stderr");
   bool merge_no_render = false;
@@ -81,7 +81,14 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   CLI::App* lin_cmd = app.add_subcommand("linearize", "linearized stability: linear_map.csv, spectra.csv of sweeps");
   lin_cmd->add_option("study", lin.study, "study file (TOML)")->required();
   lin_cmd->add_option("--out", lin.out, "output directory (default out/<study name>/linear)");
-  lin_cmd->add_flag("--force", lin.force, "replace another command's results in the output directory");
+  CLI::Option* lin_resume =
+      lin_cmd->add_flag("--resume", lin.resume, "compute only the tasks missing from DIR/linear.jsonl");
+  lin_cmd->add_flag("--force", lin.force, "replace whatever results the output directory holds")->excludes(lin_resume);
+  lin_cmd
+      ->add_flag("--drop-damaged", lin.drop_damaged,
+                 "with --resume: drop the records that fail their checks and compute their tasks again")
+      ->needs(lin_resume);
+  lin_cmd->add_option("--shard", lin.shard, "K/N: compute only shard K of N's tasks (records only; see merge)");
   lin_cmd->add_option("--threads", lin.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 4096));
   lin_cmd->add_option("--set", lin.sets, "override a study key: KEY=VALUE with a TOML value")->take_all();
   lin_cmd->add_flag("--quiet", lin.quiet, "no messages on stderr");
@@ -131,6 +138,7 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   }
   if (*lin_cmd) {
     lin.render = !lin_no_render;
+    lin.argv.assign(argv, argv + argc);
     return linearize_command(lin, &g_stop);
   }
   if (*render_cmd) return render_command(render_dir);

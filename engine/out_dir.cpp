@@ -107,7 +107,8 @@ void claim_output_dir(const fs::path& dir, const std::string& command, const std
   if (force && fs::is_directory(dir, ec)) {
     const DirResults r = read_dir_results(dir);
     for (const std::string& f : r.files) fs::remove(dir / f, ec);
-    if (r.command == "run") fs::remove(dir / "cells.jsonl", ec);  // its records, never listed
+    if (r.command == "run") fs::remove(dir / "cells.jsonl", ec);  // their records, never listed
+    if (r.command == "linearize") fs::remove(dir / "linear.jsonl", ec);
     for (const std::string& f : writes) fs::remove(dir / f, ec);
     fs::remove(dir / "manifest.json", ec);
   }

@@ -5,8 +5,8 @@
 // way, a directory it cannot create or write, another command's results, and
 // files it would write that no manifest claims (a user's own map.csv);
 // --force replaces them. What a command may replace without --force is its
-// own: simulate and linearize recompute theirs whole; run keeps its records
-// (engine/commands.cpp: resume, rewrite, another study).
+// own: simulate recomputes its whole; run and linearize keep their records
+// (engine/record_dir.h: resume, rewrite, another study).
 #pragma once
 
 #include <filesystem>
