@@ -64,11 +64,14 @@ What is compared, for every command's output directory:
   compared: it is the same for two builds of the same sources with the same
   options. --ignore KEY (a dotted path, fnmatch wildcards per key, e.g.
   --ignore build.flags) removes more where a change is intended;
-- cells.jsonl (run's records) line by line as JSON, the records in cell
-  order (threads finish cells in any order), without each line's seal
-  (crc32) and the study id (study_id, and each record's "study"), which
-  hash the build facts including executable_fnv1a, and without the header's
-  identity.build keys ignored in the manifest.
+- cells.jsonl and linear.jsonl (run's and linearize's records) line by
+  line as JSON, the records in cell or task order (threads finish them in
+  any order), without each line's seal (crc32) and the study id (study_id,
+  and each record's "study"), which hash the build facts including
+  executable_fnv1a, and without the header's identity.build keys ignored
+  in the manifest. A linear.jsonl only in AFTER, and a run.tasks_computed
+  only in AFTER's manifest, are not a difference: an executable from
+  before linearize's records writes neither.
 
 Output: one line per study and command, `STUDY COMMAND: same`, or
 `STUDY COMMAND: differs: FILE ...` followed by indented lines with the first
@@ -412,15 +415,24 @@ def compare_manifest(name, a, b, patterns):
         ja, jb = json.loads(a), json.loads(b)
     except ValueError as e:
         return compare_text(name, a, b) or [f"{name}: not JSON: {e}"]
-    d = first_json_difference(strip(ja, patterns), strip(jb, patterns))
+    new = [k for k in NEW_KEYS if not has_path(ja, k)]
+    d = first_json_difference(strip(ja, patterns), strip(jb, patterns + new))
     return json_report(name, d) if d else None
+
+
+def has_path(obj, dotted):
+    for k in dotted.split("."):
+        if not isinstance(obj, dict) or k not in obj:
+            return False
+        obj = obj[k]
+    return True
 
 
 RECORD_SEAL = ["crc32", "study_id", "study"]
 
 
 def records(text, patterns):
-    """cells.jsonl as (header, {cell: record}, problems) without seals and ids."""
+    """cells.jsonl or linear.jsonl as (header, {cell or task: record}, problems) without seals and ids."""
     lines = text.decode("utf-8", "replace").splitlines()
     header, cells, problems = None, {}, []
     for n, line in enumerate(lines, 1):
@@ -432,12 +444,13 @@ def records(text, patterns):
         j = {k: v for k, v in j.items() if k not in RECORD_SEAL}
         if n == 1:
             header = strip(j, ["identity." + p for p in patterns])
-        elif "cell" in j:
-            if j["cell"] in cells:
-                problems.append(f"cell {j['cell']} recorded twice")
-            cells[j["cell"]] = j
+        elif "cell" in j or "task" in j:
+            key = j["cell"] if "cell" in j else j["task"]
+            if key in cells:
+                problems.append(f"cell or task {key} recorded twice")
+            cells[key] = j
         else:
-            problems.append(f"line {n} has no cell")
+            problems.append(f"line {n} has no cell or task")
     return header, cells, problems
 
 
@@ -452,7 +465,7 @@ def compare_records(name, a, b, patterns):
     keys = sorted(set(ca) | set(cb), key=lambda c: (not isinstance(c, int), c if isinstance(c, int) else str(c)))
     for c in keys:
         if c not in ca or c not in cb:
-            return [f"{name}: cell {c} recorded only in {'AFTER' if c not in ca else 'BEFORE'}"]
+            return [f"{name}: cell or task {c} recorded only in {'AFTER' if c not in ca else 'BEFORE'}"]
         d = first_json_difference(ca[c], cb[c])
         if d:
             return json_report(f"{name} cell {c}", d)
@@ -460,6 +473,11 @@ def compare_records(name, a, b, patterns):
 
 
 MAPS = ("map.csv", "linear_map.csv", "trace.csv")
+RECORDS = ("cells.jsonl", "linear.jsonl")
+# Records and manifest keys an executable before them does not write: only
+# in AFTER they are not a difference (both sides' are compared).
+NEW_FILES = ("linear.jsonl",)
+NEW_KEYS = ("run.tasks_computed",)
 
 
 def rank(rel):
@@ -467,7 +485,7 @@ def rank(rel):
     base = os.path.basename(rel)
     if base == "manifest.json":
         return 4
-    if base == "cells.jsonl":
+    if base in RECORDS:
         return 3
     if base in MAPS:
         return 0
@@ -486,6 +504,7 @@ def compare_dirs(a, b, patterns):
     """None if the two output directories hold the same results, else report lines:
     the first difference, then the other files that differ."""
     fa, fb = listing(a), listing(b)
+    fb -= {r for r in fb - fa if os.path.basename(r) in NEW_FILES}
     only = sorted(fa ^ fb, key=lambda r: (rank(r), r))
     if only:
         return [f"{only[0]}: only in {'BEFORE' if only[0] in fa else 'AFTER'}",
