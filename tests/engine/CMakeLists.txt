@@ -8,6 +8,7 @@ add_executable(engine_test
   linearize_test.cpp
   reliability_test.cpp
   records_test.cpp
+  linear_records_test.cpp
   paper_test.cpp
 )
 target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)
