@@ -84,9 +84,346 @@ Range quantity_range(const char* key) {
   throw std::logic_error(std::string("no uncertain quantity ") + key);
 }
 
+void add_machine_section(std::vector<SectionSchema<S>>& all) {
+  // The machine is read by hand: its values may be SI, converted once.
+  const auto param = [](const char* name, auto get, double lo, double hi, std::string doc) {
+    const bool r = name[0] == 'R';
+    Key<S> k = listed<S>(name, Type::number, nullptr, r ? "p.u. (ohm if SI)" : "p.u. (H if SI)", std::move(doc));
+    k.get = get;
+    k.range = {lo, hi, false, false};
+    k.range_text = k.range.text() + " in p.u. (after an SI conversion)";
+    return k;
+  };
+  SectionSchema<S> m{"machine", "", "",
+                     "The manifest records the p.u. values under `machine.per_unit`.", {}};
+  m.keys.push_back(listed<S>("units", Type::choice, "pu", "",
+                             "`\"pu\"`, or `\"si\"` (ohm and henry, converted once with `[machine.base]`)"));
+  m.keys.back().choices = {"pu", "si"};
+  m.keys.push_back(param("Rs", [](const S& s) { return json(s.machine.Rs); }, 1e-5, 10, "stator resistance"));
+  m.keys.push_back(param("Rr", [](const S& s) { return json(s.machine.Rr); }, 1e-5, 10, "rotor resistance"));
+  m.keys.push_back(param("Lm", [](const S& s) { return json(s.machine.Lm); }, 1e-3, 1000,
+                         "magnetizing inductance; `Lm^2 < Ls*Lr` is required"));
+  m.keys.push_back(param("Ls", [](const S& s) { return json(s.machine.Ls); }, 1e-3, 1000, "stator inductance"));
+  m.keys.push_back(param("Lr", [](const S& s) { return json(s.machine.Lr); }, 1e-3, 1000, "rotor inductance"));
+  Key<S> j = listed<S>("J", Type::number, nullptr, "p.u. (kg m^2 if SI)",
+                       "inertia: p.u. (`J = omega_b * T_M`, `T_M = 0.2 s`: the paper gives none), or kg m^2 when "
+                       "`units = \"si\"`, converted as `J_pu = omega_b * J * (omega_b/p)^2 / P_b` (needs the base "
+                       "power); an SI study without `J` keeps the p.u. default");
+  j.get = [](const S& s) { return json(s.machine.J); };
+  j.range = positive();
+  m.keys.push_back(j);
+  m.keys.push_back(listed<S>("pole_pairs", Type::integer, 2, "",
+                             "Table I: 1430 rpm at 50 Hz; used only to convert an SI inertia"));
+  m.keys.back().lo = 1, m.keys.back().hi = 64;
+  m.keys.push_back(listed<S>("base.frequency", Type::number, 50.0, "Hz",
+                             "`omega_b`, for SI inductances and the p.u. time"));
+  m.keys.back().range = {0, 1e6, true, false};
+  m.keys.push_back(with_default(listed<S>("base.impedance", Type::number, nullptr, "ohm",
+                                          "SI only: the base impedance `Z_b`"),
+                                "`voltage/current`"));
+  m.keys.back().range = nonnegative();
+  m.keys.push_back(with_default(listed<S>("base.voltage", Type::number, nullptr, "V",
+                                          "SI only, for `base.impedance` and `base.power` when they are absent"),
+                                "—"));
+  m.keys.back().range = nonnegative();
+  m.keys.push_back(with_default(listed<S>("base.current", Type::number, nullptr, "A",
+                                          "SI only, as `base.voltage`"),
+                                "—"));
+  m.keys.back().range = nonnegative();
+  m.keys.push_back(with_default(listed<S>("base.power", Type::number, nullptr, "W",
+                                          "SI only: the base power `P_b` (Table I: 400 V x 19 A = 7.6 kW), for an "
+                                          "SI inertia"),
+                                "`voltage*current`"));
+  m.keys.back().range = nonnegative();
+  all.push_back(std::move(m));
+}
+
+void add_control_section(std::vector<SectionSchema<S>>& all) {
+  SectionSchema<S> c{"control", "", "", "", {}};
+  c.keys.push_back(choice_by<S>(
+      "mode", {"dynamometer", "speed"}, [](const S& s) { return s.mode == ControlMode::speed ? 1 : 0; },
+      [](S& s, int i) { s.mode = i ? ControlMode::speed : ControlMode::dynamometer; },
+      "`\"dynamometer\"`: speed imposed by a load machine, sensorless torque control (map coordinates are "
+      "exact); `\"speed\"`: speed control, the profile's load torque acts"));
+  c.keys.push_back(number<S, &S::control, &ControllerParams<double>::speed, &PiGains<double>::kp>(
+      "speed_kp", nonnegative(), "", "speed PI's proportional gain (Table II)"));
+  c.keys.push_back(number<S, &S::control, &ControllerParams<double>::speed, &PiGains<double>::ki>(
+      "speed_ki", nonnegative(), "per sample", "speed PI's integral gain (Table II)"));
+  c.keys.push_back(listed<S>("torque_limit", Type::number, kPaperTorqueLimit, "p.u.",
+                             "torque limit, the speed PI's limit on the x12 reference"));
+  c.keys.back().range = positive();
+  using C = ControllerParams<double>;
+  using P = PiGains<double>;
+  c.keys.push_back(number<S, &S::control, &C::x12, &P::kp>("x12_kp", nonnegative(), "", "x12 PI"));
+  c.keys.push_back(number<S, &S::control, &C::x12, &P::ki>("x12_ki", nonnegative(), "per sample", "x12 PI"));
+  c.keys.push_back(number<S, &S::control, &C::x12, &P::limit>("x12_limit", positive(), "p.u.", "x12 PI"));
+  c.keys.push_back(number<S, &S::control, &C::flux, &P::kp>("flux_kp", nonnegative(), "", "x21 (flux) PI"));
+  c.keys.push_back(number<S, &S::control, &C::flux, &P::ki>("flux_ki", nonnegative(), "per sample", "x21 (flux) PI"));
+  c.keys.push_back(number<S, &S::control, &C::flux, &P::limit>("flux_limit", positive(), "p.u.", "x21 (flux) PI"));
+  c.keys.push_back(number<S, &S::control, &C::x22, &P::kp>("x22_kp", nonnegative(), "", "x22 PI"));
+  c.keys.push_back(number<S, &S::control, &C::x22, &P::ki>("x22_ki", nonnegative(), "per sample", "x22 PI"));
+  c.keys.push_back(number<S, &S::control, &C::x22, &P::limit>("x22_limit", positive(), "p.u.", "x22 PI"));
+  c.keys.push_back(number<S, &S::control, &C::x21_ref>("flux_ref", Range{0, 4, true, false}, "p.u.",
+                                                       "x21* = psi_r^2 reference"));
+  c.keys.push_back(number<S, &S::control, &C::u_max>("u_max", positive(), "p.u.", "stator voltage circle"));
+  c.keys.push_back(integer<S, &S::control, &C::delay>(
+      "delay", 0, 1, "samples", "0: u[k] applied in period k; 1: one period of computation delay"));
+  c.keys.push_back(listed<S>("current_feedback", Type::choice, "measured", "",
+                             "current fed to the controller: `\"measured\"` or `\"estimated\"`"));
+  c.keys.back().choices = {"measured", "estimated"};
+  all.push_back(std::move(c));
+}
+
+void add_inverter_and_sensors_sections(std::vector<SectionSchema<S>>& all) {
+  using I = InverterParams<double>;
+  SectionSchema<S> v{"inverter", " (nominal values)", "", "", {}};
+  v.keys.push_back(number<S, &S::inverter, &I::dead_voltage>(
+      "dead_voltage", quantity_range("inverter.dead_voltage"), "p.u.",
+      "dead-time voltage error per phase before compensation (`t_d * f_sw * U_dc / U_b`)"));
+  v.keys.push_back(number<S, &S::inverter, &I::compensation>(
+      "compensation", quantity_range("inverter.compensation"), "", "fraction of it compensated"));
+  v.keys.push_back(number<S, &S::inverter, &I::threshold>("threshold", quantity_range("inverter.threshold"),
+                                                            "p.u.", "device threshold voltage"));
+  v.keys.push_back(
+      number<S, &S::inverter, &I::r_on>("r_on", quantity_range("inverter.r_on"), "p.u.", "device on-resistance"));
+  v.keys.push_back(number<S, &S::inverter, &I::i_linear>(
+      "i_linear", positive(), "p.u.", "phase current below which the error is linear in the current"));
+  v.keys.push_back(number<S, &S::inverter, &I::dc_gain_error>(
+      "dc_gain_error", quantity_range("inverter.dc_gain_error"), "", "measured/true DC-link voltage - 1"));
+  all.push_back(std::move(v));
+  using N = SensorParams<double>;
+  SectionSchema<S> n{"sensors", " (nominal values)", "", "", {}};
+  n.keys.push_back(number<S, &S::sensors, &N::offset_a>("offset_a", quantity_range("sensors.offset_a"), "p.u.",
+                                                          "current-sensor offset of phase a"));
+  n.keys.push_back(number<S, &S::sensors, &N::offset_b>("offset_b", quantity_range("sensors.offset_b"), "p.u.",
+                                                          "current-sensor offset of phase b"));
+  n.keys.push_back(number<S, &S::sensors, &N::gain_a>("gain_a", quantity_range("sensors.gain_a"), "",
+                                                        "relative gain error of phase a"));
+  n.keys.push_back(number<S, &S::sensors, &N::gain_b>("gain_b", quantity_range("sensors.gain_b"), "",
+                                                        "relative gain error of phase b"));
+  n.keys.push_back(number<S, &S::sensors, &N::noise>(
+      "noise", between(0, 1), "p.u.", "standard deviation per sample and phase (turns on the noise stream)"));
+  n.keys.push_back(number<S, &S::sensors, &N::quantum>("quantum", between(0, 1), "p.u.", "ADC step (0: none)"));
+  all.push_back(std::move(n));
+}
+
+void add_uncertainty_section(std::vector<SectionSchema<S>>& all) {
+  SectionSchema<S> u{"uncertainty", "", "", "", {}};
+  u.keys.push_back(choice_by<S>(
+      "side", {"model", "plant"}, [](const S& s) { return s.perturb_model ? 0 : 1; },
+      [](S& s, int i) { s.perturb_model = i == 0; },
+      "which side the machine-parameter errors perturb: `\"model\"` (the drive's observer and controller; the "
+      "plant stays nominal, so map coordinates and the omega_s = 0 line do not move) or `\"plant\"`"));
+  u.keys.push_back(number<S, &S::copper_alpha>(
+      "copper_alpha", nonnegative(), "1/K", "a temperature error dT multiplies Rs and Rr by `1 + copper_alpha*dT`"));
+  u.keys.push_back(listed<S>("step_at", Type::number, "none", "s",
+                             "with `side = \"plant\"`: the machine runs with its nominal parameters until this "
+                             "time and with the drawn ones from then on (Table III steps Rs and Rr in operation); "
+                             "the metrics window must start after it"));
+  u.keys.back().range = positive();
+  for (int q = 0; q < kQuantityCount; ++q) {
+    const QuantityInfo& i = quantity_info(Quantity(q));
+    std::string doc, unit;
+    switch (i.kind) {
+      case QuantityInfo::Kind::ratio:
+        unit = "ratio";
+        doc = std::string("the machine's ") + i.key + " as a ratio (perturbed/nominal)";
+        if (Quantity(q) == Quantity::Lsigma_s || Quantity(q) == Quantity::Lsigma_r)
+          doc += std::string(": the leakage ") + (Quantity(q) == Quantity::Lsigma_s ? "`Ls - Lm`" : "`Lr - Lm`") +
+                 ", so `Ls*Lr > Lm^2` holds for any positive ratios (the validation checks the extreme draws in "
+                 "floating point)";
+        break;
+      case QuantityInfo::Kind::temperature:
+        unit = "K";
+        doc = "copper temperature error (additive, nominal 0): scales Rs and Rr by `1 + copper_alpha*dT`";
+        break;
+      case QuantityInfo::Kind::additive: {
+        const std::string key = i.key, section = key.substr(0, key.find('.'));
+        unit = i.inverter && (Quantity(q) == Quantity::compensation || Quantity(q) == Quantity::dc_gain_error)
+                   ? ""
+                   : i.sensor && (Quantity(q) == Quantity::gain_a || Quantity(q) == Quantity::gain_b) ? "" : "p.u.";
+        doc = "the actual value around the nominal `[" + section + "] " + key.substr(section.size() + 1) +
+              "`; every draw must stay in its range (" + between(i.lo, i.hi).text() + ")";
+        break;
+      }
+    }
+    Key<S> k = listed<S>(i.key, Type::other, "none", unit, doc);
+    k.range_text = "a distribution (below)";
+    u.keys.push_back(std::move(k));
+  }
+  all.push_back(std::move(u));
+}
+
+void add_grid_section(std::vector<SectionSchema<S>>& all) {
+  SectionSchema<S> g{"grid", "", "", "", {}};
+  g.keys.push_back(with_range(
+      listed<S>("speed", Type::other, json::array({-0.3, -0.2, -0.1, -0.05, 0, 0.05, 0.1, 0.2, 0.3}), "p.u.",
+                "the speed values: a list (any spacing) or `{ from, to, steps }` (`steps` points, ends included)"),
+      "finite, within +-10"));
+  g.keys.push_back(with_range(listed<S>("torque", Type::other, json::array({-0.85, -0.5, 0, 0.5, 0.85}), "p.u.",
+                                        "the torque values, in the same forms"),
+                              "finite, within +-10"));
+  g.keys.push_back(choice<S, &S::speed_axis>(
+      "speed_axis", {"rotor", "stator_frequency"},
+      "`\"rotor\"`: the speed values are rotor speed; `\"stator_frequency\"`: they are omega_s and each cell runs "
+      "at `omega = omega_s - Rr*T/flux_ref`"));
+  all.push_back(std::move(g));
+}
+
+void add_init_section(std::vector<SectionSchema<S>>& all) {
+  SectionSchema<S> i{"init", "", "",
+                     "The boundary a simulation finds moves with the initial error and the horizon; both are in "
+                     "the manifest (`initial_error`, `horizon`).",
+                     {}};
+  Key<S> start = choice<S, &S::start>("start", {"operating_point", "standstill"},
+                                      "start at the cell's steady state, or from a magnetised standstill");
+  start.prepare = [](S& s) {
+    s.start = s.mode == ControlMode::speed ? StartKind::standstill : StartKind::operating_point;
+  };
+  start.default_text = "`\"operating_point\"` (dynamometer), `\"standstill\"` (speed mode)";
+  i.keys.push_back(start);
+  i.keys.push_back(number<S, &S::init_speed_error>("speed_error", between(-1, 1), "p.u.",
+                                                   "omega_hat - omega at the start (operating-point start)"));
+  i.keys.push_back(number<S, &S::init_flux_error>("flux_error", Range{-0.9, 1, false, false}, "",
+                                                  "relative flux-estimate error at the start (operating-point start)"));
+  all.push_back(std::move(i));
+}
+
+void add_profile_section(std::vector<SectionSchema<S>>& all) {
+  SectionSchema<S> p{"profile", "", "", "", {}};
+  p.keys.push_back(with_default(
+      with_range(listed<S>("speed", Type::other, nullptr, "s, factor",
+                           "`[[time_s, factor], ...]`: the speed reference (speed mode) or imposed speed "
+                           "(dynamometer) is factor x the cell's speed; piecewise linear, two points at one time "
+                           "make a step"),
+                 "at most 6 points, times >= 0 and non-decreasing"),
+      "`[[0, 1]]`, or `[[0, 0], [ramp, 1]]` from standstill"));
+  p.keys.push_back(with_default(
+      with_range(listed<S>("torque", Type::other, nullptr, "s, factor",
+                           "the same for the load torque (speed mode) or torque reference (dynamometer)"),
+                 "as `speed`"),
+      "`[[0, 1]]`, or `[[0, 0], [load_step, 0], [load_step, 1]]` from standstill"));
+  p.keys.push_back(listed<S>("ramp", Type::number, 1.0, "s", "the default standstill speed ramp's end"));
+  p.keys.back().range = nonnegative();
+  p.keys.push_back(listed<S>("load_step", Type::number, 2.0, "s", "the default standstill load step's time"));
+  p.keys.back().range = nonnegative();
+  all.push_back(std::move(p));
+}
+
+void add_run_section(std::vector<SectionSchema<S>>& all) {
+  SectionSchema<S> r{"run", "", "", "", {}};
+  r.keys.push_back(number<S, &S::duration_s>(
+      "duration", positive(), "s",
+      "simulated time per instance (at least 8 samples); the metrics window must start after the last profile "
+      "point"));
+  r.keys.push_back(number<S, &S::Ts_s>("Ts", Range{1e-7, 1e-2, false, false}, "s", "control and observer sample time"));
+  r.keys.push_back(number<S, &S::window>("window", Range{0, 1, true, false}, "",
+                                         "final fraction of the horizon the metrics see (at least 2 samples)"));
+  r.keys.push_back(choice<S, &S::base_config, &DriveConfig::plant>("plant_method", {"rk4", "exact_hold"},
+                                                                   "`\"rk4\"` sub-steps, or `\"exact_hold\"`"));
+  r.keys.push_back(integer<S, &S::base_config, &DriveConfig::plant_substeps>("plant_substeps", 1, 64, "",
+                                                                             "RK4 sub-steps of the plant per sample"));
+  r.keys.push_back(integer<S, &S::base_config, &DriveConfig::hold_terms>("hold_terms", 2, 40, "",
+                                                                         "series terms of the exact-hold solution"));
+  r.keys.push_back(choice<S, &S::precision>("precision", {"double", "float"}, "`\"double\"` or `\"float\"` lanes"));
+  // One 512-bit vector per variable: at two per variable (16 doubles, 32
+  // floats) GCC 12 spills the step's ~75 live values (bench/README.md).
+  Key<S> lanes = integer<S, &S::lanes>(
+      "lanes", 1, 32, "",
+      "lane width: double 1, 8, 16; float 1, 16, 32. Results are byte-identical across widths of one precision; "
+      "the defaults are the fastest measured here (bench/README.md)");
+  lanes.prepare = [](S& s) { s.lanes = s.precision == Precision::f64 ? 8 : 16; };
+  lanes.default_text = "8 (double), 16 (float)";
+  lanes.range_text = "double: 1, 8, 16; float: 1, 16, 32";
+  r.keys.push_back(lanes);
+  all.push_back(std::move(r));
+}
+
+void add_thresholds_section(std::vector<SectionSchema<S>>& all) {
+  using O = OutcomeThresholds;
+  SectionSchema<S> t{"thresholds", " (outcome classes)", "", "", {}};
+  t.keys.push_back(number<S, &S::thresholds, &O::diverge_error>(
+      "diverge_error", positive(), "p.u.", "estimation-error norm at which a lane is frozen as diverged"));
+  t.keys.push_back(number<S, &S::thresholds, &O::bias>("bias", positive(), "p.u.", "|mean speed error| above this: biased"));
+  t.keys.push_back(number<S, &S::thresholds, &O::oscillation>(
+      "oscillation", positive(), "p.u.", "peak-to-peak speed error above this: oscillating"));
+  t.keys.push_back(number<S, &S::thresholds, &O::limit_fraction>(
+      "limit_fraction", between(0, 1), "", "fraction of the window at the torque or voltage limit: limit"));
+  t.keys.push_back(number<S, &S::thresholds, &O::growth>(
+      "growth", positive(), "1/p.u. time", "error growth rate above which a lane diverges"));
+  t.keys.push_back(number<S, &S::thresholds, &O::lost>(
+      "lost", positive(), "p.u.",
+      "a lane whose RMS estimation-error norm and largest |speed error| in the window are both above this is lost "
+      "(diverged): a wrong equilibrium far from the machine, or a limit cycle swinging that far"));
+  t.keys.push_back(number<S, &S::thresholds, &O::flux_bias>(
+      "flux_bias", positive(), "",
+      "flux estimate off by more than this (relative magnitude |psi^|/|psi| - 1 of the window's RMS values, or "
+      "angle in rad): biased"));
+  t.keys.push_back(number<S, &S::thresholds, &O::flux_lost>(
+      "flux_lost", positive(), "",
+      "a lane whose flux estimate is off by more than this (relative magnitude: collapsed or run away; or angle in "
+      "rad: the field orientation lost) is lost (diverged); must be above `flux_bias`"));
+  t.keys.push_back(number<S, &S::feasible_torque>(
+      "feasible_torque", positive(), "p.u.",
+      "the cell's sensored run must reach its torque (dynamometer) within this, off the limits, for the cell to be "
+      "feasible"));
+  t.keys.push_back(number<S, &S::feasible_speed>(
+      "feasible_speed", positive(), "p.u.", "the same for its speed (speed mode)"));
+  all.push_back(std::move(t));
+}
+
+void add_linear_section(std::vector<SectionSchema<S>>& all) {
+  SectionSchema<S> l{"linear", "", "", "", {}};
+  l.keys.push_back(choice<S, &S::linear, &LinearStudy::closed_loop>(
+      "analysis", {"estimator", "closed_loop"},
+      "`\"estimator\"`: the observer driven by the true plant at steady state (the paper's (51)-(53)); "
+      "`\"closed_loop\"`: plant + controller + observer, sensorless, discrete-time, the rotation's eigenvalue 1 "
+      "removed"));
+  l.keys.push_back(with_range(
+      listed<S>("tolerance", Type::other, "accuracy", "1/(p.u. time)",
+                "classification band on max Re(s): stable below -tol, marginal within, unstable above. "
+                "`\"accuracy\"`: each cell's own bound on the error of max Re(s) (the dominant eigenvalue's "
+                "condition number times the Jacobian's rounding and the fixed point's residual, "
+                "kernels/LINEAR.md), written as `linear_map.csv`'s `max_real_tol`, about 1e-10 at most cells; "
+                "a number: that band everywhere"),
+      "`\"accuracy\"`, or a number > 0"));
+  l.keys.push_back(boolean<S, &S::linear, &LinearStudy::monte_carlo>(
+      "monte_carlo",
+      "also linearize every cell for each of the `[mc]` samples drawn from `[uncertainty]` (the same paired draws "
+      "as `imrobust run`, `[uncertainty] side` respected): `linear_map.csv` gains `mc_*` columns. Only machine "
+      "parameters may be uncertain (inverter and sensor errors have no equilibrium: exit 2). Cost: about 1.5-1.8 x "
+      "10^4 sample-cells per CPU second (kernels/LINEAR.md)"));
+  all.push_back(std::move(l));
+}
+
+void add_linear_headline_section(std::vector<SectionSchema<S>>& all) {
+  using H = LinearHeadlineSpec;
+  SectionSchema<S> h{"linear.headline", "",
+                     "The headline number of each observer, printed and in the manifest (`linear.headline`): the "
+                     "smallest |omega_s| at which `torque` is held linearly stable for every model error of the "
+                     "tolerance set (each given parameter of the model at 1 - d and 1 + d, every corner, and the "
+                     "nominal point), scanning the speed down from `speed_from` to `speed_to`.",
+                     "", {}};
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::torque>(
+      "torque", between(-2, 2), "p.u.", "the torque held (the paper's machine's rated regenerating torque)"));
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::speed_from>(
+      "speed_from", between(-2, 2), "p.u.", "the scan's first speed, deepest regeneration first"));
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::speed_to>(
+      "speed_to", between(-2, 2), "p.u.", "the scan's last speed, below `speed_from`"));
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::speed_step>(
+      "speed_step", Range{0, 1, true, false}, "p.u.", "the scan's step (at most 1e5 speeds)"));
+  const Range fraction{0, 1, false, true};
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Rs>(
+      "Rs", fraction, "", "the tolerance set: the model's relative error d in Rs (0 leaves it exact)"));
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Rr>("Rr", fraction, "", "the same for Rr"));
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Lm>("Lm", fraction, "", "the same for Lm"));
+  h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Lsigma>(
+      "Lsigma", fraction, "", "the same for both leakages together"));
+  all.push_back(std::move(h));
+}
+
 std::vector<SectionSchema<S>> make_study_sections() {
   std::vector<SectionSchema<S>> all;
-
   all.push_back({"study", "", "", "", {
       with_default(with_range(listed<S>("name", Type::text, nullptr, "",
                                         "names the default output directory `out/<name>`"),
@@ -94,193 +431,11 @@ std::vector<SectionSchema<S>> make_study_sections() {
                    "the file name without `.toml`, other characters replaced by `_`"),
       text<S, &S::description>("description", "free text, copied to the manifest"),
   }});
-
-  {
-    // The machine is read by hand: its values may be SI, converted once.
-    const auto param = [](const char* name, auto get, double lo, double hi, std::string doc) {
-      const bool r = name[0] == 'R';
-      Key<S> k = listed<S>(name, Type::number, nullptr, r ? "p.u. (ohm if SI)" : "p.u. (H if SI)", std::move(doc));
-      k.get = get;
-      k.range = {lo, hi, false, false};
-      k.range_text = k.range.text() + " in p.u. (after an SI conversion)";
-      return k;
-    };
-    SectionSchema<S> m{"machine", "", "",
-                       "The manifest records the p.u. values under `machine.per_unit`.", {}};
-    m.keys.push_back(listed<S>("units", Type::choice, "pu", "",
-                               "`\"pu\"`, or `\"si\"` (ohm and henry, converted once with `[machine.base]`)"));
-    m.keys.back().choices = {"pu", "si"};
-    m.keys.push_back(param("Rs", [](const S& s) { return json(s.machine.Rs); }, 1e-5, 10, "stator resistance"));
-    m.keys.push_back(param("Rr", [](const S& s) { return json(s.machine.Rr); }, 1e-5, 10, "rotor resistance"));
-    m.keys.push_back(param("Lm", [](const S& s) { return json(s.machine.Lm); }, 1e-3, 1000,
-                           "magnetizing inductance; `Lm^2 < Ls*Lr` is required"));
-    m.keys.push_back(param("Ls", [](const S& s) { return json(s.machine.Ls); }, 1e-3, 1000, "stator inductance"));
-    m.keys.push_back(param("Lr", [](const S& s) { return json(s.machine.Lr); }, 1e-3, 1000, "rotor inductance"));
-    Key<S> j = listed<S>("J", Type::number, nullptr, "p.u. (kg m^2 if SI)",
-                         "inertia: p.u. (`J = omega_b * T_M`, `T_M = 0.2 s`: the paper gives none), or kg m^2 when "
-                         "`units = \"si\"`, converted as `J_pu = omega_b * J * (omega_b/p)^2 / P_b` (needs the base "
-                         "power); an SI study without `J` keeps the p.u. default");
-    j.get = [](const S& s) { return json(s.machine.J); };
-    j.range = positive();
-    m.keys.push_back(j);
-    m.keys.push_back(listed<S>("pole_pairs", Type::integer, 2, "",
-                               "Table I: 1430 rpm at 50 Hz; used only to convert an SI inertia"));
-    m.keys.back().lo = 1, m.keys.back().hi = 64;
-    m.keys.push_back(listed<S>("base.frequency", Type::number, 50.0, "Hz",
-                               "`omega_b`, for SI inductances and the p.u. time"));
-    m.keys.back().range = {0, 1e6, true, false};
-    m.keys.push_back(with_default(listed<S>("base.impedance", Type::number, nullptr, "ohm",
-                                            "SI only: the base impedance `Z_b`"),
-                                  "`voltage/current`"));
-    m.keys.back().range = nonnegative();
-    m.keys.push_back(with_default(listed<S>("base.voltage", Type::number, nullptr, "V",
-                                            "SI only, for `base.impedance` and `base.power` when they are absent"),
-                                  "—"));
-    m.keys.back().range = nonnegative();
-    m.keys.push_back(with_default(listed<S>("base.current", Type::number, nullptr, "A",
-                                            "SI only, as `base.voltage`"),
-                                  "—"));
-    m.keys.back().range = nonnegative();
-    m.keys.push_back(with_default(listed<S>("base.power", Type::number, nullptr, "W",
-                                            "SI only: the base power `P_b` (Table I: 400 V x 19 A = 7.6 kW), for an "
-                                            "SI inertia"),
-                                  "`voltage*current`"));
-    m.keys.back().range = nonnegative();
-    all.push_back(std::move(m));
-  }
-
-  {
-    SectionSchema<S> c{"control", "", "", "", {}};
-    c.keys.push_back(choice_by<S>(
-        "mode", {"dynamometer", "speed"}, [](const S& s) { return s.mode == ControlMode::speed ? 1 : 0; },
-        [](S& s, int i) { s.mode = i ? ControlMode::speed : ControlMode::dynamometer; },
-        "`\"dynamometer\"`: speed imposed by a load machine, sensorless torque control (map coordinates are "
-        "exact); `\"speed\"`: speed control, the profile's load torque acts"));
-    c.keys.push_back(number<S, &S::control, &ControllerParams<double>::speed, &PiGains<double>::kp>(
-        "speed_kp", nonnegative(), "", "speed PI's proportional gain (Table II)"));
-    c.keys.push_back(number<S, &S::control, &ControllerParams<double>::speed, &PiGains<double>::ki>(
-        "speed_ki", nonnegative(), "per sample", "speed PI's integral gain (Table II)"));
-    c.keys.push_back(listed<S>("torque_limit", Type::number, kPaperTorqueLimit, "p.u.",
-                               "torque limit, the speed PI's limit on the x12 reference"));
-    c.keys.back().range = positive();
-    using C = ControllerParams<double>;
-    using P = PiGains<double>;
-    c.keys.push_back(number<S, &S::control, &C::x12, &P::kp>("x12_kp", nonnegative(), "", "x12 PI"));
-    c.keys.push_back(number<S, &S::control, &C::x12, &P::ki>("x12_ki", nonnegative(), "per sample", "x12 PI"));
-    c.keys.push_back(number<S, &S::control, &C::x12, &P::limit>("x12_limit", positive(), "p.u.", "x12 PI"));
-    c.keys.push_back(number<S, &S::control, &C::flux, &P::kp>("flux_kp", nonnegative(), "", "x21 (flux) PI"));
-    c.keys.push_back(number<S, &S::control, &C::flux, &P::ki>("flux_ki", nonnegative(), "per sample", "x21 (flux) PI"));
-    c.keys.push_back(number<S, &S::control, &C::flux, &P::limit>("flux_limit", positive(), "p.u.", "x21 (flux) PI"));
-    c.keys.push_back(number<S, &S::control, &C::x22, &P::kp>("x22_kp", nonnegative(), "", "x22 PI"));
-    c.keys.push_back(number<S, &S::control, &C::x22, &P::ki>("x22_ki", nonnegative(), "per sample", "x22 PI"));
-    c.keys.push_back(number<S, &S::control, &C::x22, &P::limit>("x22_limit", positive(), "p.u.", "x22 PI"));
-    c.keys.push_back(number<S, &S::control, &C::x21_ref>("flux_ref", Range{0, 4, true, false}, "p.u.",
-                                                         "x21* = psi_r^2 reference"));
-    c.keys.push_back(number<S, &S::control, &C::u_max>("u_max", positive(), "p.u.", "stator voltage circle"));
-    c.keys.push_back(integer<S, &S::control, &C::delay>(
-        "delay", 0, 1, "samples", "0: u[k] applied in period k; 1: one period of computation delay"));
-    c.keys.push_back(listed<S>("current_feedback", Type::choice, "measured", "",
-                               "current fed to the controller: `\"measured\"` or `\"estimated\"`"));
-    c.keys.back().choices = {"measured", "estimated"};
-    all.push_back(std::move(c));
-  }
-
-  {
-    using I = InverterParams<double>;
-    SectionSchema<S> v{"inverter", " (nominal values)", "", "", {}};
-    v.keys.push_back(number<S, &S::inverter, &I::dead_voltage>(
-        "dead_voltage", quantity_range("inverter.dead_voltage"), "p.u.",
-        "dead-time voltage error per phase before compensation (`t_d * f_sw * U_dc / U_b`)"));
-    v.keys.push_back(number<S, &S::inverter, &I::compensation>(
-        "compensation", quantity_range("inverter.compensation"), "", "fraction of it compensated"));
-    v.keys.push_back(number<S, &S::inverter, &I::threshold>("threshold", quantity_range("inverter.threshold"),
-                                                              "p.u.", "device threshold voltage"));
-    v.keys.push_back(
-        number<S, &S::inverter, &I::r_on>("r_on", quantity_range("inverter.r_on"), "p.u.", "device on-resistance"));
-    v.keys.push_back(number<S, &S::inverter, &I::i_linear>(
-        "i_linear", positive(), "p.u.", "phase current below which the error is linear in the current"));
-    v.keys.push_back(number<S, &S::inverter, &I::dc_gain_error>(
-        "dc_gain_error", quantity_range("inverter.dc_gain_error"), "", "measured/true DC-link voltage - 1"));
-    all.push_back(std::move(v));
-    using N = SensorParams<double>;
-    SectionSchema<S> n{"sensors", " (nominal values)", "", "", {}};
-    n.keys.push_back(number<S, &S::sensors, &N::offset_a>("offset_a", quantity_range("sensors.offset_a"), "p.u.",
-                                                            "current-sensor offset of phase a"));
-    n.keys.push_back(number<S, &S::sensors, &N::offset_b>("offset_b", quantity_range("sensors.offset_b"), "p.u.",
-                                                            "current-sensor offset of phase b"));
-    n.keys.push_back(number<S, &S::sensors, &N::gain_a>("gain_a", quantity_range("sensors.gain_a"), "",
-                                                          "relative gain error of phase a"));
-    n.keys.push_back(number<S, &S::sensors, &N::gain_b>("gain_b", quantity_range("sensors.gain_b"), "",
-                                                          "relative gain error of phase b"));
-    n.keys.push_back(number<S, &S::sensors, &N::noise>(
-        "noise", between(0, 1), "p.u.", "standard deviation per sample and phase (turns on the noise stream)"));
-    n.keys.push_back(number<S, &S::sensors, &N::quantum>("quantum", between(0, 1), "p.u.", "ADC step (0: none)"));
-    all.push_back(std::move(n));
-  }
-
-  {
-    SectionSchema<S> u{"uncertainty", "", "", "", {}};
-    u.keys.push_back(choice_by<S>(
-        "side", {"model", "plant"}, [](const S& s) { return s.perturb_model ? 0 : 1; },
-        [](S& s, int i) { s.perturb_model = i == 0; },
-        "which side the machine-parameter errors perturb: `\"model\"` (the drive's observer and controller; the "
-        "plant stays nominal, so map coordinates and the omega_s = 0 line do not move) or `\"plant\"`"));
-    u.keys.push_back(number<S, &S::copper_alpha>(
-        "copper_alpha", nonnegative(), "1/K", "a temperature error dT multiplies Rs and Rr by `1 + copper_alpha*dT`"));
-    u.keys.push_back(listed<S>("step_at", Type::number, "none", "s",
-                               "with `side = \"plant\"`: the machine runs with its nominal parameters until this "
-                               "time and with the drawn ones from then on (Table III steps Rs and Rr in operation); "
-                               "the metrics window must start after it"));
-    u.keys.back().range = positive();
-    for (int q = 0; q < kQuantityCount; ++q) {
-      const QuantityInfo& i = quantity_info(Quantity(q));
-      std::string doc, unit;
-      switch (i.kind) {
-        case QuantityInfo::Kind::ratio:
-          unit = "ratio";
-          doc = std::string("the machine's ") + i.key + " as a ratio (perturbed/nominal)";
-          if (Quantity(q) == Quantity::Lsigma_s || Quantity(q) == Quantity::Lsigma_r)
-            doc += std::string(": the leakage ") + (Quantity(q) == Quantity::Lsigma_s ? "`Ls - Lm`" : "`Lr - Lm`") +
-                   ", so `Ls*Lr > Lm^2` holds for any positive ratios (the validation checks the extreme draws in "
-                   "floating point)";
-          break;
-        case QuantityInfo::Kind::temperature:
-          unit = "K";
-          doc = "copper temperature error (additive, nominal 0): scales Rs and Rr by `1 + copper_alpha*dT`";
-          break;
-        case QuantityInfo::Kind::additive: {
-          const std::string key = i.key, section = key.substr(0, key.find('.'));
-          unit = i.inverter && (Quantity(q) == Quantity::compensation || Quantity(q) == Quantity::dc_gain_error)
-                     ? ""
-                     : i.sensor && (Quantity(q) == Quantity::gain_a || Quantity(q) == Quantity::gain_b) ? "" : "p.u.";
-          doc = "the actual value around the nominal `[" + section + "] " + key.substr(section.size() + 1) +
-                "`; every draw must stay in its range (" + between(i.lo, i.hi).text() + ")";
-          break;
-        }
-      }
-      Key<S> k = listed<S>(i.key, Type::other, "none", unit, doc);
-      k.range_text = "a distribution (below)";
-      u.keys.push_back(std::move(k));
-    }
-    all.push_back(std::move(u));
-  }
-
-  {
-    SectionSchema<S> g{"grid", "", "", "", {}};
-    g.keys.push_back(with_range(
-        listed<S>("speed", Type::other, json::array({-0.3, -0.2, -0.1, -0.05, 0, 0.05, 0.1, 0.2, 0.3}), "p.u.",
-                  "the speed values: a list (any spacing) or `{ from, to, steps }` (`steps` points, ends included)"),
-        "finite, within +-10"));
-    g.keys.push_back(with_range(listed<S>("torque", Type::other, json::array({-0.85, -0.5, 0, 0.5, 0.85}), "p.u.",
-                                          "the torque values, in the same forms"),
-                                "finite, within +-10"));
-    g.keys.push_back(choice<S, &S::speed_axis>(
-        "speed_axis", {"rotor", "stator_frequency"},
-        "`\"rotor\"`: the speed values are rotor speed; `\"stator_frequency\"`: they are omega_s and each cell runs "
-        "at `omega = omega_s - Rr*T/flux_ref`"));
-    all.push_back(std::move(g));
-  }
-
+  add_machine_section(all);
+  add_control_section(all);
+  add_inverter_and_sensors_sections(all);
+  add_uncertainty_section(all);
+  add_grid_section(all);
   all.push_back({"mc", "", "",
                  "Parameter draws are keyed by (seed, sample) only; sensor noise by (seed, sample, cell) and the step.",
                  {
@@ -290,165 +445,18 @@ std::vector<SectionSchema<S>> make_study_sections() {
                      choice<S, &S::sampling>("sampling", {"random", "lhs"},
                                              "`\"random\"` or `\"lhs\"` (Latin hypercube over the samples)"),
                  }});
-
-  {
-    SectionSchema<S> i{"init", "", "",
-                       "The boundary a simulation finds moves with the initial error and the horizon; both are in "
-                       "the manifest (`initial_error`, `horizon`).",
-                       {}};
-    Key<S> start = choice<S, &S::start>("start", {"operating_point", "standstill"},
-                                        "start at the cell's steady state, or from a magnetised standstill");
-    start.prepare = [](S& s) {
-      s.start = s.mode == ControlMode::speed ? StartKind::standstill : StartKind::operating_point;
-    };
-    start.default_text = "`\"operating_point\"` (dynamometer), `\"standstill\"` (speed mode)";
-    i.keys.push_back(start);
-    i.keys.push_back(number<S, &S::init_speed_error>("speed_error", between(-1, 1), "p.u.",
-                                                     "omega_hat - omega at the start (operating-point start)"));
-    i.keys.push_back(number<S, &S::init_flux_error>("flux_error", Range{-0.9, 1, false, false}, "",
-                                                    "relative flux-estimate error at the start (operating-point start)"));
-    all.push_back(std::move(i));
-  }
-
-  {
-    SectionSchema<S> p{"profile", "", "", "", {}};
-    p.keys.push_back(with_default(
-        with_range(listed<S>("speed", Type::other, nullptr, "s, factor",
-                             "`[[time_s, factor], ...]`: the speed reference (speed mode) or imposed speed "
-                             "(dynamometer) is factor x the cell's speed; piecewise linear, two points at one time "
-                             "make a step"),
-                   "at most 6 points, times >= 0 and non-decreasing"),
-        "`[[0, 1]]`, or `[[0, 0], [ramp, 1]]` from standstill"));
-    p.keys.push_back(with_default(
-        with_range(listed<S>("torque", Type::other, nullptr, "s, factor",
-                             "the same for the load torque (speed mode) or torque reference (dynamometer)"),
-                   "as `speed`"),
-        "`[[0, 1]]`, or `[[0, 0], [load_step, 0], [load_step, 1]]` from standstill"));
-    p.keys.push_back(listed<S>("ramp", Type::number, 1.0, "s", "the default standstill speed ramp's end"));
-    p.keys.back().range = nonnegative();
-    p.keys.push_back(listed<S>("load_step", Type::number, 2.0, "s", "the default standstill load step's time"));
-    p.keys.back().range = nonnegative();
-    all.push_back(std::move(p));
-  }
-
-  {
-    SectionSchema<S> r{"run", "", "", "", {}};
-    r.keys.push_back(number<S, &S::duration_s>(
-        "duration", positive(), "s",
-        "simulated time per instance (at least 8 samples); the metrics window must start after the last profile "
-        "point"));
-    r.keys.push_back(number<S, &S::Ts_s>("Ts", Range{1e-7, 1e-2, false, false}, "s", "control and observer sample time"));
-    r.keys.push_back(number<S, &S::window>("window", Range{0, 1, true, false}, "",
-                                           "final fraction of the horizon the metrics see (at least 2 samples)"));
-    r.keys.push_back(choice<S, &S::base_config, &DriveConfig::plant>("plant_method", {"rk4", "exact_hold"},
-                                                                     "`\"rk4\"` sub-steps, or `\"exact_hold\"`"));
-    r.keys.push_back(integer<S, &S::base_config, &DriveConfig::plant_substeps>("plant_substeps", 1, 64, "",
-                                                                               "RK4 sub-steps of the plant per sample"));
-    r.keys.push_back(integer<S, &S::base_config, &DriveConfig::hold_terms>("hold_terms", 2, 40, "",
-                                                                           "series terms of the exact-hold solution"));
-    r.keys.push_back(choice<S, &S::precision>("precision", {"double", "float"}, "`\"double\"` or `\"float\"` lanes"));
-    // One 512-bit vector per variable: at two per variable (16 doubles, 32
-    // floats) GCC 12 spills the step's ~75 live values (bench/README.md).
-    Key<S> lanes = integer<S, &S::lanes>(
-        "lanes", 1, 32, "",
-        "lane width: double 1, 8, 16; float 1, 16, 32. Results are byte-identical across widths of one precision; "
-        "the defaults are the fastest measured here (bench/README.md)");
-    lanes.prepare = [](S& s) { s.lanes = s.precision == Precision::f64 ? 8 : 16; };
-    lanes.default_text = "8 (double), 16 (float)";
-    lanes.range_text = "double: 1, 8, 16; float: 1, 16, 32";
-    r.keys.push_back(lanes);
-    all.push_back(std::move(r));
-  }
-
-  {
-    using O = OutcomeThresholds;
-    SectionSchema<S> t{"thresholds", " (outcome classes)", "", "", {}};
-    t.keys.push_back(number<S, &S::thresholds, &O::diverge_error>(
-        "diverge_error", positive(), "p.u.", "estimation-error norm at which a lane is frozen as diverged"));
-    t.keys.push_back(number<S, &S::thresholds, &O::bias>("bias", positive(), "p.u.", "|mean speed error| above this: biased"));
-    t.keys.push_back(number<S, &S::thresholds, &O::oscillation>(
-        "oscillation", positive(), "p.u.", "peak-to-peak speed error above this: oscillating"));
-    t.keys.push_back(number<S, &S::thresholds, &O::limit_fraction>(
-        "limit_fraction", between(0, 1), "", "fraction of the window at the torque or voltage limit: limit"));
-    t.keys.push_back(number<S, &S::thresholds, &O::growth>(
-        "growth", positive(), "1/p.u. time", "error growth rate above which a lane diverges"));
-    t.keys.push_back(number<S, &S::thresholds, &O::lost>(
-        "lost", positive(), "p.u.",
-        "a lane whose RMS estimation-error norm and largest |speed error| in the window are both above this is lost "
-        "(diverged): a wrong equilibrium far from the machine, or a limit cycle swinging that far"));
-    t.keys.push_back(number<S, &S::thresholds, &O::flux_bias>(
-        "flux_bias", positive(), "",
-        "flux estimate off by more than this (relative magnitude |psi^|/|psi| - 1 of the window's RMS values, or "
-        "angle in rad): biased"));
-    t.keys.push_back(number<S, &S::thresholds, &O::flux_lost>(
-        "flux_lost", positive(), "",
-        "a lane whose flux estimate is off by more than this (relative magnitude: collapsed or run away; or angle in "
-        "rad: the field orientation lost) is lost (diverged); must be above `flux_bias`"));
-    t.keys.push_back(number<S, &S::feasible_torque>(
-        "feasible_torque", positive(), "p.u.",
-        "the cell's sensored run must reach its torque (dynamometer) within this, off the limits, for the cell to be "
-        "feasible"));
-    t.keys.push_back(number<S, &S::feasible_speed>(
-        "feasible_speed", positive(), "p.u.", "the same for its speed (speed mode)"));
-    all.push_back(std::move(t));
-  }
-
+  add_init_section(all);
+  add_profile_section(all);
+  add_run_section(all);
+  add_thresholds_section(all);
   all.push_back({"output", "", "", "", {
       boolean<S, &S::write_instances>("instances", "write `instances.csv` (one row per instance)"),
       boolean<S, &S::render>("render", "draw the PNGs after `run` (also `--no-render`)"),
       integer<S, &S::trace_every>("trace_every", 1, 1000000, "",
                                   "`simulate` and one-cell `run`s: keep every N-th sample in `trace.csv`"),
   }});
-
-  {
-    SectionSchema<S> l{"linear", "", "", "", {}};
-    l.keys.push_back(choice<S, &S::linear, &LinearStudy::closed_loop>(
-        "analysis", {"estimator", "closed_loop"},
-        "`\"estimator\"`: the observer driven by the true plant at steady state (the paper's (51)-(53)); "
-        "`\"closed_loop\"`: plant + controller + observer, sensorless, discrete-time, the rotation's eigenvalue 1 "
-        "removed"));
-    l.keys.push_back(with_range(
-        listed<S>("tolerance", Type::other, "accuracy", "1/(p.u. time)",
-                  "classification band on max Re(s): stable below -tol, marginal within, unstable above. "
-                  "`\"accuracy\"`: each cell's own bound on the error of max Re(s) (the dominant eigenvalue's "
-                  "condition number times the Jacobian's rounding and the fixed point's residual, "
-                  "kernels/LINEAR.md), written as `linear_map.csv`'s `max_real_tol`, about 1e-10 at most cells; "
-                  "a number: that band everywhere"),
-        "`\"accuracy\"`, or a number > 0"));
-    l.keys.push_back(boolean<S, &S::linear, &LinearStudy::monte_carlo>(
-        "monte_carlo",
-        "also linearize every cell for each of the `[mc]` samples drawn from `[uncertainty]` (the same paired draws "
-        "as `imrobust run`, `[uncertainty] side` respected): `linear_map.csv` gains `mc_*` columns. Only machine "
-        "parameters may be uncertain (inverter and sensor errors have no equilibrium: exit 2). Cost: about 1.5-1.8 x "
-        "10^4 sample-cells per CPU second (kernels/LINEAR.md)"));
-    all.push_back(std::move(l));
-  }
-
-  {
-    using H = LinearHeadlineSpec;
-    SectionSchema<S> h{"linear.headline", "",
-                       "The headline number of each observer, printed and in the manifest (`linear.headline`): the "
-                       "smallest |omega_s| at which `torque` is held linearly stable for every model error of the "
-                       "tolerance set (each given parameter of the model at 1 - d and 1 + d, every corner, and the "
-                       "nominal point), scanning the speed down from `speed_from` to `speed_to`.",
-                       "", {}};
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::torque>(
-        "torque", between(-2, 2), "p.u.", "the torque held (the paper's machine's rated regenerating torque)"));
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::speed_from>(
-        "speed_from", between(-2, 2), "p.u.", "the scan's first speed, deepest regeneration first"));
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::speed_to>(
-        "speed_to", between(-2, 2), "p.u.", "the scan's last speed, below `speed_from`"));
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::speed_step>(
-        "speed_step", Range{0, 1, true, false}, "p.u.", "the scan's step (at most 1e5 speeds)"));
-    const Range fraction{0, 1, false, true};
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Rs>(
-        "Rs", fraction, "", "the tolerance set: the model's relative error d in Rs (0 leaves it exact)"));
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Rr>("Rr", fraction, "", "the same for Rr"));
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Lm>("Lm", fraction, "", "the same for Lm"));
-    h.keys.push_back(number<S, &S::linear, &LinearStudy::headline, &H::Lsigma>(
-        "Lsigma", fraction, "", "the same for both leakages together"));
-    all.push_back(std::move(h));
-  }
+  add_linear_section(all);
+  add_linear_headline_section(all);
   return all;
 }
 
