@@ -28,6 +28,7 @@ configure_file(${IMROBUST_ROOT}/engine/default_study.cpp.in ${CMAKE_CURRENT_BINA
 add_executable(study_fuzz
   study_fuzz.cpp
   ${IMROBUST_ROOT}/engine/study.cpp
+  ${IMROBUST_ROOT}/engine/study_schema.cpp
   ${IMROBUST_ROOT}/engine/samples.cpp
   ${IMROBUST_ROOT}/engine/map.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp)
@@ -42,6 +43,7 @@ add_executable(records_fuzz
   records_fuzz.cpp
   ${IMROBUST_ROOT}/engine/record_lines.cpp
   ${IMROBUST_ROOT}/engine/study.cpp
+  ${IMROBUST_ROOT}/engine/study_schema.cpp
   ${IMROBUST_ROOT}/engine/samples.cpp
   ${IMROBUST_ROOT}/engine/map.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp)
