@@ -1,10 +1,8 @@
-// The steps every command shares, written once: load the study or report
-// its problems, the manifest's head, the images listed in the manifest. The
-// output directory's contract is engine/out_dir.h.
+// What every command starts with, written once: load the study or report
+// its problems, and the manifest's head. The output directory's contract is
+// engine/out_dir.h; drawing the images, engine/cmd/images.h.
 #pragma once
 
-#include <filesystem>
-#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,13 +26,5 @@ std::optional<Study> load_or_report(const StudySource& src);
 // The keys every manifest starts with: the tool, the command, the study as
 // resolved, its file and overrides, the observers' labels.
 nlohmann::json manifest_head(const Study& st, const std::string& command);
-
-// Draws a result directory's images with `draw` (render_directory or
-// render_linear_directory) and lists them in its manifest (rewritten).
-// The CSVs are the result: no renderer (no GL, no font) is a warning and
-// true; an image that could not be written is an error naming the images
-// that were (they stay listed) and false, for exit 1.
-bool draw_into_manifest(const std::filesystem::path& dir, nlohmann::json& manifest,
-                        const std::function<std::vector<std::string>()>& draw);
 
 }  // namespace imr::engine

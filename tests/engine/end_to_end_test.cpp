@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
-#include "engine/render.h"
+#include "engine/figures/render.h"
 
 namespace {
 

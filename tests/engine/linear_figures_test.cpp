@@ -10,8 +10,8 @@
 #include <string>
 
 #include "cli_support.h"
-#include "engine/linear_figures.h"
-#include "engine/panels.h"
+#include "engine/figures/linear_figures.h"
+#include "engine/figures/panels.h"
 #include "plots/renderer.h"
 
 namespace {

@@ -11,8 +11,8 @@
 
 #include <unistd.h>
 
-#include "engine/manifest_facts.h"
-#include "engine/panels.h"
+#include "engine/figures/manifest_facts.h"
+#include "engine/figures/panels.h"
 #include "engine/study.h"
 #include "plots/renderer.h"
 #include "plots/text.h"

@@ -16,7 +16,7 @@
 #include <string>
 
 #include "engine/csv_table.h"
-#include "engine/manifest_facts.h"
+#include "engine/figures/manifest_facts.h"
 #include "engine/record_lines.h"
 
 namespace {

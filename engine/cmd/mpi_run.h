@@ -3,7 +3,7 @@
 
 #include <atomic>
 
-#include "engine/commands.h"
+#include "engine/cmd/commands.h"
 
 namespace imr::engine {
 

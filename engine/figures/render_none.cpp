@@ -1,7 +1,7 @@
 // Built when the plots library is off: rendering is a no-op with a note.
 #include <iostream>
 
-#include "engine/render.h"
+#include "engine/figures/render.h"
 
 namespace imr::engine {
 

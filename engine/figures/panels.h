@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "engine/manifest_facts.h"
+#include "engine/figures/manifest_facts.h"
 #include "plots/figure.h"
 
 namespace imr::engine {

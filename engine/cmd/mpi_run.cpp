@@ -4,7 +4,7 @@
 // the same records as a single process, so the same bytes. Only the main
 // thread of a rank calls MPI (MPI_THREAD_FUNNELED); the cells run in a
 // second thread.
-#include "engine/mpi_run.h"
+#include "engine/cmd/mpi_run.h"
 
 #include <mpi.h>
 
@@ -15,7 +15,7 @@
 #include <mutex>
 #include <thread>
 
-#include "engine/run_plan.h"
+#include "engine/cmd/run_plan.h"
 #include "engine/study.h"
 
 namespace imr::engine {

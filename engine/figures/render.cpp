@@ -1,11 +1,11 @@
 // Map images from map.csv (and trace images from trace.csv), drawn with
 // plots/. Reads only the result directory: `imrobust render DIR` and the
 // end of `imrobust run` go through the same function.
-#include "engine/render.h"
+#include "engine/figures/render.h"
 #include "engine/csv_table.h"
-#include "engine/drive_lines.h"
-#include "engine/manifest_facts.h"
-#include "engine/panels.h"
+#include "engine/figures/drive_lines.h"
+#include "engine/figures/manifest_facts.h"
+#include "engine/figures/panels.h"
 
 #include <algorithm>
 #include <cmath>

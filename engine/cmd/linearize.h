@@ -19,8 +19,4 @@ const std::vector<std::string>& linear_mc_columns();
 const std::vector<std::string>& adaptation_tf_columns();
 const std::vector<std::string>& estimation_error_columns();
 
-// Draws linear_map*.png and spectra*.png from the CSVs of `dir` (nothing when
-// neither file is there or the plots library is not built); returns the names.
-std::vector<std::string> render_linear_directory(const std::filesystem::path& dir, bool quiet);
-
 }  // namespace imr::engine

@@ -1,7 +1,7 @@
 // Built when the plots library is off: no linearization images.
-#include <iostream>
+#include "engine/figures/render.h"
 
-#include "engine/linearize.h"
+#include <iostream>
 
 namespace imr::engine {
 

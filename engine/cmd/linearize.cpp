@@ -6,7 +6,7 @@
 // from the records in task order (observer, torque, speed; sweep, observer,
 // value, eigenvalue), so they are byte-identical for any number of threads,
 // after a resume and after merging shards.
-#include "engine/linearize.h"
+#include "engine/cmd/linearize.h"
 #include "engine/durable.h"
 
 #include <algorithm>
@@ -24,15 +24,16 @@
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 
-#include "engine/commands.h"
+#include "engine/cmd/commands.h"
+#include "engine/cmd/images.h"
 #include "engine/csv_table.h"
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/pipeline.h"
-#include "engine/record_dir.h"
+#include "engine/cmd/record_dir.h"
 #include "engine/records.h"
-#include "engine/render.h"
+#include "engine/figures/render.h"
 #include "engine/samples.h"
 #include "engine/study.h"
 #include "kernels/linear.h"

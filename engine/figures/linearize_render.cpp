@@ -16,12 +16,11 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/csv_table.h"
-#include "engine/drive_lines.h"
-#include "engine/linear_figures.h"
-#include "engine/linearize.h"
-#include "engine/manifest_facts.h"
-#include "engine/panels.h"
-#include "engine/render.h"
+#include "engine/figures/drive_lines.h"
+#include "engine/figures/linear_figures.h"
+#include "engine/figures/manifest_facts.h"
+#include "engine/figures/panels.h"
+#include "engine/figures/render.h"
 #include "kernels/linear_names.h"
 #include "plots/renderer.h"
 

@@ -8,7 +8,6 @@
 #include <string>
 #include <vector>
 
-
 namespace imr::engine {
 
 // An image that could not be written (a full disk, a directory in the
@@ -21,6 +20,9 @@ struct ImageWriteError : std::runtime_error {
 
 // Draws every PNG for the CSVs in `dir`; returns the file names written.
 std::vector<std::string> render_directory(const std::filesystem::path& dir, bool quiet);
+// Draws linear_map*.png and spectra*.png from the CSVs of `dir` (nothing when
+// neither file is there or the plots library is not built); returns the names.
+std::vector<std::string> render_linear_directory(const std::filesystem::path& dir, bool quiet);
 bool rendering_available();
 
 }  // namespace imr::engine

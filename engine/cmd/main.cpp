@@ -6,10 +6,10 @@
 
 #include <CLI/CLI.hpp>
 
-#include "engine/commands.h"
+#include "engine/cmd/commands.h"
 #include "engine/output.h"
 #ifdef IMROBUST_MPI
-#include "engine/mpi_run.h"
+#include "engine/cmd/mpi_run.h"
 #endif
 
 namespace {

@@ -5,13 +5,14 @@
 #include <filesystem>
 #include <iostream>
 
-#include "engine/commands.h"
+#include "engine/cmd/commands.h"
+#include "engine/cmd/images.h"
 #include "engine/durable.h"
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/pipeline.h"
-#include "engine/render.h"
+#include "engine/figures/render.h"
 #include "engine/samples.h"
 #include "engine/slices.h"
 #include "engine/traces.h"

@@ -18,7 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "engine/drive_lines.h"
+#include "engine/figures/drive_lines.h"
 
 namespace imr::engine {
 

@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "engine/commands.h"
+#include "engine/cmd/commands.h"
 #include "engine/records.h"
 
 namespace imr::engine {

@@ -1,4 +1,5 @@
-#include "engine/commands.h"
+#include "engine/cmd/commands.h"
+#include "engine/cmd/images.h"
 
 #include <unistd.h>
 
@@ -12,15 +13,15 @@
 
 #include "engine/csv_table.h"
 #include "engine/durable.h"
-#include "engine/linearize.h"
+#include "engine/cmd/linearize.h"
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/pipeline.h"
-#include "engine/record_dir.h"
+#include "engine/cmd/record_dir.h"
 #include "engine/records.h"
-#include "engine/render.h"
-#include "engine/run_plan.h"
+#include "engine/figures/render.h"
+#include "engine/cmd/run_plan.h"
 #include "engine/study.h"
 #include "engine/study_schema.h"
 #include "engine/traces.h"
