@@ -117,7 +117,9 @@ filter = "s_omega"
     const bool none = !std::isfinite(growth.values[k]);
     EXPECT_EQ(none, !std::isfinite(bias.values[k])) << "ratio " << growth.time[k];
     gaps += none;
-    if (growth.time[k] >= 0.95) EXPECT_FALSE(none) << "ratio " << growth.time[k];
+    if (growth.time[k] >= 0.95) {
+      EXPECT_FALSE(none) << "ratio " << growth.time[k];
+    }
   }
   EXPECT_GE(gaps, 5);
   EXPECT_NE(figs[0].figure.subtitle.find("gaps: no equilibrium (" + std::to_string(gaps) + " points)"), std::string::npos)
