@@ -6,7 +6,7 @@
 // files it would write that no manifest claims (a user's own map.csv);
 // --force replaces them. What a command may replace without --force is its
 // own: simulate recomputes its whole; run and linearize keep their records
-// (engine/record_dir.h: resume, rewrite, another study).
+// (engine/cmd/record_dir.h: resume, rewrite, another study).
 #pragma once
 
 #include <filesystem>

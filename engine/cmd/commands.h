@@ -52,7 +52,7 @@ struct SimulateArgs {
 // `stop` (the first SIGINT/SIGTERM): exit 130 with nothing written.
 int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop = nullptr);
 
-// Linearized stability (engine/linearize.cpp): linear_map.csv over the grid
+// Linearized stability (engine/cmd/linearize.cpp): linear_map.csv over the grid
 // for every observer, spectra.csv for [linear.sweep], manifest.json, PNGs;
 // every task recorded in DIR/linear.jsonl, resumed and sharded like run.
 struct LinearizeArgs {

@@ -2,7 +2,7 @@
 // every cell) and along its sweeps. Every cell, sweep, [[linear.tf]] and
 // [[linear.mismatch]] point and each observer's headline scan is one task,
 // and each finished task one sealed record of DIR/linear.jsonl (run's
-// machinery: engine/records.h, engine/record_dir.h); the files are written
+// machinery: engine/records.h, engine/cmd/record_dir.h); the files are written
 // from the records in task order (observer, torque, speed; sweep, observer,
 // value, eigenvalue), so they are byte-identical for any number of threads,
 // after a resume and after merging shards.

@@ -1,4 +1,4 @@
-// What run and linearize share around their records (engine/commands.cpp):
+// What run and linearize share around their records (engine/cmd/commands.cpp):
 // the output directory checked against the records before any work
 // (resume, rewrite from complete records, another study or build refused or
 // computed again, damaged records refused or dropped), --shard's parsing,
@@ -61,7 +61,7 @@ std::string shell_quote(const std::string& s);
 // quoted for a shell, after `prefix` (mpirun's) if not empty.
 std::string resume_command(const std::vector<std::string>& argv, const std::string& prefix);
 
-// merge of linearize's shards (engine/linearize.cpp): `headers` are the
+// merge of linearize's shards (engine/cmd/linearize.cpp): `headers` are the
 // shards' (checked by merge: one study, shards 1..N once each), in the order
 // of a.dirs. Throws Refusal.
 int merge_linearize(const MergeArgs& a, const std::vector<RecordHeader>& headers, const std::atomic<bool>* stop);

@@ -1,5 +1,5 @@
 // `imrobust run` in its three steps, shared by the plain command and the
-// MPI one (engine/mpi_run.cpp): plan (study, output directory, what is
+// MPI one (engine/cmd/mpi_run.cpp): plan (study, output directory, what is
 // recorded), compute (cells -> records), finish (files, messages, status).
 #pragma once
 

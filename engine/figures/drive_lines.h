@@ -14,7 +14,7 @@
 
 namespace imr::engine {
 
-// From the result's manifest (engine/manifest_facts.h); without one, the
+// From the result's manifest (engine/figures/manifest_facts.h); without one, the
 // paper's machine and drive.
 struct DriveLines {
   double Rr = table1_pu().Rr, flux_ref = 1.0, torque_limit = kPaperTorqueLimit;

@@ -1,6 +1,6 @@
 // What the renderers need from a result directory's manifest.json, read in
-// one place for both (engine/render.cpp for imrobust run, engine/
-// linearize_render.cpp for imrobust linearize): the drive's lines, the
+// one place for both (engine/figures/render.cpp for imrobust run,
+// engine/figures/linearize_render.cpp for imrobust linearize): the drive's lines, the
 // study's name, the analysis, each observer's gains and the sampled errors.
 // A missing or hand-made manifest gives the paper's values.
 #pragma once
@@ -308,7 +308,7 @@ inline std::string run_observer_subtitle(const ManifestFacts& f) {
 }
 
 // The subtitle of imrobust simulate's trace_<label>_<sample>.png (its title
-// is trace_title, engine/panels.h): the study, the cell and what was sampled.
+// is trace_title, engine/figures/panels.h): the study, the cell and what was sampled.
 inline std::string trace_subtitle(const ManifestFacts& f) {
   return escaped_markup(f.study) + (f.operating_point.empty() ? "" : " \u00b7 " + f.operating_point) +
          manifest_detail::run_facts(f);

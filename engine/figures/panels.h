@@ -1,6 +1,6 @@
 // Several observers side by side in one map figure: each panel's title and
-// the grid of panels, the same for imrobust run's map.png (engine/render.cpp)
-// and imrobust linearize's linear_*.png (engine/linearize_render.cpp).
+// the grid of panels, the same for imrobust run's map.png (engine/figures/render.cpp)
+// and imrobust linearize's linear_*.png (engine/figures/linearize_render.cpp).
 #pragma once
 
 #include <string>

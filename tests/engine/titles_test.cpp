@@ -68,7 +68,7 @@ TEST(Titles, FilterNamesPrintAsSymbols) {
 }
 
 // The map subtitle of a study, through the manifest as imrobust run writes
-// it (the resolved study) and engine/render.cpp reads it.
+// it (the resolved study) and engine/figures/render.cpp reads it.
 imr::engine::ManifestFacts facts_of(const imr::engine::Study& st) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("imrobust_titles_" + std::to_string(::getpid()) + "_" + st.name);
@@ -259,7 +259,7 @@ void expect_header_fits(const imr::plots::RenderedFigure& r, const imr::plots::M
   count = h.size();
 }
 
-// At the widths engine/render.cpp gives five observers and one, the map's
+// At the widths engine/figures/render.cpp gives five observers and one, the map's
 // header lines fit: five panels' width holds the title and the three given
 // lines as they are; one panel's (880 px) breaks the first line between facts.
 TEST(Titles, SubtitleLinesAreDrawnApart) {
@@ -289,7 +289,7 @@ TEST(Titles, SubtitleLinesAreDrawnApart) {
   }
 }
 
-// One observer's image (900 px, as engine/render.cpp draws it): its title
+// One observer's image (900 px, as engine/figures/render.cpp draws it): its title
 // with the observer's gains and its subtitle with the map's facts fit.
 TEST(Titles, ObserverImageHeaderFits) {
   namespace plots = imr::plots;
