@@ -5,8 +5,6 @@ find_package(benchmark REQUIRED)
 add_library(imrobust_bench_common STATIC counts.cpp)
 target_include_directories(imrobust_bench_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(imrobust_bench_common PUBLIC imrobust_kernels)
-# stdx::simd masked helpers trip -Wmaybe-uninitialized inside GCC 12 intrinsics headers.
-target_compile_options(imrobust_bench_common PUBLIC -Wno-maybe-uninitialized)
 
 add_executable(count_ops count_ops.cpp)
 target_link_libraries(count_ops PRIVATE imrobust_bench_common)

@@ -105,7 +105,7 @@ TEST(Linearize, ClassicalAfoUnstableOnlyInLowSpeedRegenerationInsideTheZeroSynch
 }
 
 // The headline's torque, scan and tolerance set are study keys
-// ([linear.headline]; they were constants of engine/cmd/linearize.cpp). A set of
+// ([linear.headline]), read by linearize as given. A set of
 // fewer errors cannot hold the torque at a higher |omega_s| than the whole
 // set, and the manifest says which set and torque it used.
 TEST(Linearize, HeadlineFollowsItsStudyKeys) {
