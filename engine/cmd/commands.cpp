@@ -184,6 +184,20 @@ DirState prepare_out_dir(const fs::path& dir, const RecordedCommand& cmd, const 
 
 fs::path default_dir(const std::string& out, const fs::path& fallback) { return out.empty() ? fallback : fs::path(out); }
 
+fs::path claim_merge_dir(const MergeArgs& a, const fs::path& fallback, const RecordedCommand& cmd,
+                         const nlohmann::json& study) {
+  const fs::path dir = default_dir(a.out, fallback);
+  for (const std::string& d : a.dirs)
+    if (fs::exists(dir) && fs::equivalent(dir, d)) throw Refusal("--out " + dir.string() + " is one of the shards");
+  try {
+    lock_output_dir(dir);
+  } catch (const std::runtime_error& e) {
+    throw Refusal(e.what());
+  }
+  prepare_out_dir(dir, cmd, study, Shard{}, false, a.force, false, a.quiet);
+  return dir;
+}
+
 std::optional<Shard> parse_shard(const std::string& text) {
   Shard s;
   char slash = 0;
@@ -426,15 +440,7 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
                       std::to_string(set.count - before) + " of " + std::to_string(owned) +
                       " cells); finish it with imrobust run ... --shard " + headers[i].shard.text() + " --resume");
     }
-    const fs::path dir = default_dir(a.out, fs::path("out") / st.name);
-    for (const std::string& d : a.dirs)
-      if (fs::exists(dir) && fs::equivalent(dir, d)) throw Refusal("--out " + dir.string() + " is one of the shards");
-    try {
-      lock_output_dir(dir);
-    } catch (const std::runtime_error& e) {
-      throw Refusal(e.what());
-    }
-    prepare_out_dir(dir, run_records(shape), st.resolved, Shard{}, false, a.force, false, a.quiet);
+    const fs::path dir = claim_merge_dir(a, fs::path("out") / st.name, run_records(shape), st.resolved);
     const auto t0 = std::chrono::steady_clock::now();
     nlohmann::json manifest = write_results(dir, st, set, {}, stop);
     manifest["run"] = {{"merged_shards", h0.shard.n},

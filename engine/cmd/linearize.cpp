@@ -902,15 +902,7 @@ int merge_linearize(const MergeArgs& a, const std::vector<RecordHeader>& headers
                     std::to_string(set.count - before) + " of " + std::to_string(owned) +
                     " tasks); finish it with imrobust linearize ... --shard " + headers[i].shard.text() + " --resume");
   }
-  const fs::path dir = default_dir(a.out, fs::path("out") / st.name / "linear");
-  for (const std::string& d : a.dirs)
-    if (fs::exists(dir) && fs::equivalent(dir, d)) throw Refusal("--out " + dir.string() + " is one of the shards");
-  try {
-    lock_output_dir(dir);
-  } catch (const std::runtime_error& e) {
-    throw Refusal(e.what());
-  }
-  prepare_out_dir(dir, linear_records(st, p, id), st.resolved, Shard{}, false, a.force, false, a.quiet);
+  const fs::path dir = claim_merge_dir(a, fs::path("out") / st.name / "linear", linear_records(st, p, id), st.resolved);
   if (stop && stop->load()) throw Interrupted("interrupted before " + (dir / "manifest.json").string() + " was written");
   const auto t0 = std::chrono::steady_clock::now();
   const nlohmann::json run = {{"merged_shards", h0.shard.n}, {"wall_time_s", 0.0}};

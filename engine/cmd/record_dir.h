@@ -55,6 +55,11 @@ DirState prepare_out_dir(const std::filesystem::path& dir, const RecordedCommand
                          const Shard& shard, bool resume, bool force, bool drop_damaged, bool quiet);
 
 std::filesystem::path default_dir(const std::string& out, const std::filesystem::path& fallback);
+// merge's output directory (`--out`, else `fallback`): not one of the
+// shards, locked, and checked against the merged study's records as a run
+// without --resume would check it. Throws Refusal.
+std::filesystem::path claim_merge_dir(const MergeArgs& a, const std::filesystem::path& fallback,
+                                      const RecordedCommand& cmd, const nlohmann::json& study);
 std::optional<Shard> parse_shard(const std::string& text);
 std::string shell_quote(const std::string& s);
 // The command line as typed, without --force and --resume, then --resume;
