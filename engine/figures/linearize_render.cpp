@@ -21,6 +21,7 @@
 #include "engine/figures/manifest_facts.h"
 #include "engine/figures/panels.h"
 #include "engine/figures/render.h"
+#include "engine/figures/write_image.h"
 #include "kernels/linear_names.h"
 #include "plots/renderer.h"
 
@@ -294,12 +295,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   const ManifestFacts facts = read_manifest_facts(dir);
   plots::Renderer renderer;
   const auto save = [&](const plots::RenderedFigure& r, const std::string& name) {
-    try {
-      plots::write_png(dir / name, r.image);
-    } catch (const std::exception& e) {
-      throw ImageWriteError(e.what(), written);
-    }
-    written.push_back(name);
+    write_image(dir, name, r, written);
     if (!quiet) std::cerr << "imrobust: drew " << (dir / name).string() << "\n";
   };
   const std::string analysis = analysis_text(facts);

@@ -2,6 +2,7 @@
 // plots/. Reads only the result directory: `imrobust render DIR` and the
 // end of `imrobust run` go through the same function.
 #include "engine/figures/render.h"
+#include "engine/figures/write_image.h"
 #include "engine/csv_table.h"
 #include "engine/figures/drive_lines.h"
 #include "engine/figures/manifest_facts.h"
@@ -99,14 +100,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
   if (!have_map && !have_trace) return written;
   plots::Renderer renderer;
   const ManifestFacts ov = read_manifest_facts(dir);
-  const auto save = [&](const plots::RenderedFigure& r, const std::string& name) {
-    try {
-      plots::write_png(dir / name, r.image);
-    } catch (const std::exception& e) {
-      throw ImageWriteError(e.what(), written);
-    }
-    written.push_back(name);
-  };
+  const auto save = [&](const plots::RenderedFigure& r, const std::string& name) { write_image(dir, name, r, written); };
 
   if (have_map) {
     const Table t = read_csv_table(dir / "map.csv");
