@@ -57,7 +57,7 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
     std::vector<InstanceResult> results(n_sensorless + nb);
     WorkPlan plan;
     // The sensored runs first: a cell needs its feasibility.
-    WorkGroup sensored{sensored_config(st), {}};
+    WorkGroup sensored{sensored_config(st), sensored_observer(), {}};
     for (std::size_t b = 0; b < nb; ++b) sensored.slots.push_back(n_sensorless + b);
     plan.groups.push_back(std::move(sensored));
     // Then cell-major, so cells finish (and become durable) one after the
@@ -67,7 +67,7 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
     for (std::size_t b0 = 0; b0 < nb; b0 += chunk) {
       const std::size_t b1 = std::min(nb, b0 + chunk);
       for (std::size_t o = 0; o < n_obs; ++o) {
-        WorkGroup g{block_config(st, st.observers[o]), {}};
+        WorkGroup g{block_config(st, st.observers[o]), st.observers[o].observer, {}};
         for (std::size_t k = b0 * n_samples; k < b1 * n_samples; ++k) g.slots.push_back(o * nb * n_samples + k);
         plan.groups.push_back(std::move(g));
       }

@@ -24,6 +24,7 @@ struct InstanceResult {
 // observer (and the sensored runs form a group of their own).
 struct WorkGroup {
   DriveConfig config;
+  int observer = 0;  // its index in kernels/observers.h's list
   std::vector<std::size_t> slots;  // result slots, in order
 };
 

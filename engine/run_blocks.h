@@ -91,7 +91,7 @@ void execute_plan(const WorkPlan& plan) {
       const Job& job = jobs[j];
       const WorkGroup& grp = plan.groups[job.group];
       bool done = true;
-      with_observer(grp.config.observer,
+      with_observer(grp.observer,
                     [&]<class O>() { done = run_job<L, O>(plan, grp, job.first, job.count); });
       if (!done) return;
     }

@@ -199,21 +199,24 @@ InstanceSpec make_instance(const Study& st, const Cell& cell, std::size_t cell_i
     if (i.inverter) spec.p.inverter.*i.inverter = r(Quantity(q));
     if (i.sensor) spec.p.sensors.*i.sensor = r(Quantity(q));
   }
-  spec.p.gains = obs.gains;
-  spec.observer_keys = obs.observer_keys;
+  spec.observer = obs.observer;
+  spec.observer_keys = obs.keys;
   spec.p.sensored = 0;
   start(st, spec, cell, st.init_speed_error, st.init_flux_error);
   spec.noise_key = stream_key(st.seed, sample, cell_index);
   return spec;
 }
 
+int sensored_observer() { return observer_index(FullOrderAfo::name); }
+
 InstanceSpec make_sensored_instance(const Study& st, const Cell& cell, std::size_t cell_index) {
   InstanceSpec spec = base_instance(st);
-  // An open-loop observer (no adaptation, exact start) that only watches: the
-  // controller is fed the plant's true state.
-  spec.p.gains = paper_gains();
-  spec.p.gains.gamma = 0;
-  spec.p.gains.k_c = 0;
+  // An open-loop observer (the paper's AFO without adaptation, exact start)
+  // that only watches: the controller is fed the plant's true state.
+  spec.observer = sensored_observer();
+  spec.observer_keys = default_keys<FullOrderAfo>();
+  spec.observer_keys[fo_key::gamma] = 0;
+  spec.observer_keys[fo_key::k_c] = 0;
   spec.p.sensored = 1;
   start(st, spec, cell, 0.0, 0.0);
   spec.noise_key = stream_key(st.seed, ~std::uint64_t(0), cell_index);
@@ -222,7 +225,6 @@ InstanceSpec make_sensored_instance(const Study& st, const Cell& cell, std::size
 
 DriveConfig block_config(const Study& st, const ObserverChoice& obs) {
   DriveConfig c = st.base_config;
-  c.observer = obs.config;
   c.observer_current = obs.current_input;
   c.mode = st.mode;
   c.noise = st.sensors.noise > 0;
@@ -232,7 +234,7 @@ DriveConfig block_config(const Study& st, const ObserverChoice& obs) {
 
 DriveConfig sensored_config(const Study& st) {
   DriveConfig c = st.base_config;
-  c.observer = ObserverConfig{};
+  c.controller_uses_estimated_current = false;  // fed the plant's current
   c.mode = st.mode;
   c.noise = st.sensors.noise > 0;
   // The watching observer may drift in speed mode; it must not freeze the lane.

@@ -31,6 +31,8 @@ InstanceSpec make_instance(const Study& st, const Cell& cell, std::size_t cell_i
 
 // The cell's sensored reference run (nominal drive, controller fed the true
 // state): tells an unreachable operating point from an unstable observer.
+// The sensored reference runs this observer (its index), only watching.
+int sensored_observer();
 InstanceSpec make_sensored_instance(const Study& st, const Cell& cell, std::size_t cell_index);
 // The study's nominal drive (model = plant: machine, controller, inverter,
 // sensors), before any cell, sample or observer is applied.

@@ -505,221 +505,148 @@ Distribution read_distribution(Section& parent, const std::string& key, bool rat
   return d;
 }
 
-// The rotated-error ("shift angle") speed law of the paper's refs. [1], [2]:
-// the current error turned by phi in (21)'s bracket is (28) with
-// k_c k_f = tan(phi) and gamma, gamma1 scaled by cos(phi) (kernels/README.md),
-// so the key sets those and the kernel is unchanged. k_f says how the angle's
-// sign follows the drive: "sign_hat" (phi sgn(w^), what shift_angle sets
-// unless k_f is given beside it), "sign_ref", or "const" (phi itself).
-void read_shift_angle(Section& s, ObserverChoice& o, const ObserverChoice& base) {
-  ObserverGains<double>& g = o.gains;
-  const double phi = s.number("shift_angle", base.shift_angle, Range{-90, 90, true, true});
-  o.shift_angle = phi;
-  if (phi == 0) return;
-  const std::string why = s.has("shift_angle") ? "" : " (shift_angle = " + format_number(phi) + " is inherited from [observer]; set it to 0 here to give this key)";
-  if (o.config.kind != ObserverKind::afo)
-    s.issue("shift_angle", "rotates the AFO's adaptation error; the NAFO's speed (48) is algebraic (kind = \"nafo\")" + why);
-  if (s.has("k_c")) s.issue("k_c", "shift_angle sets k_c = tan(shift_angle); give one of the two" + why);
-  if (s.has("shift_angle") && !s.has("k_f")) {
-    o.config.kf = KfMode::sign_hat;
-    s.out()["k_f"] = "sign_hat";  // the manifest records the rule in force
-  }
-  const KfMode kf = o.config.kf;
-  if (kf != KfMode::sign_hat && kf != KfMode::sign_ref && kf != KfMode::constant)
-    s.issue("k_f", "with shift_angle, k_f is the sign the angle follows: \"sign_hat\", \"sign_ref\" or \"const\"" + why);
-  if (o.config.kf == KfMode::constant && g.k_f_const != 1)
-    s.issue("k_f_const", "with shift_angle the angle carries its own sign; k_f_const must stay 1" + why);
-  const double a = phi * std::numbers::pi / 180;
-  g.k_c = std::tan(a);
-  g.gamma *= std::cos(a);
-  g.gamma1 *= std::cos(a);
-}
-
-// ObserverChoice::filter_preset before any filter_bandwidth is given.
-constexpr const char* kFilterByPlace = "by_place";
-
-struct Remark4Scale {
-  double a3, psi_sq;  // of the nominal model: a3 (4)-(5) and the flux reference |psi|^2
-};
-
-// observer.current_input: what the observer's step sees of the measured
-// current over the sample. An observer that discretizes itself (its own
-// `advance`, as reduced_order) has no such choice; one without a current
-// estimate (mras) cannot hold the current error.
-constexpr const char* kCurrentInputNames[] = {"held", "error_held", "interpolated", "continuous"};
-
-void read_current_input(Section& s, ObserverChoice& o, const ObserverChoice& base, bool own_step, bool has_i_hat) {
-  if (own_step) {
+// What the observer's step sees of the measured current over the sample
+// (observer.current_input, kernels/README.md "The observer step"), among
+// those its step takes (kernels/observer_concept.h, current_inputs): none
+// for an observer that discretizes itself, error_held only with a current
+// estimate. An inherited choice it cannot take falls back to the default.
+void read_current_input(Section& s, ObserverChoice& o, const ObserverChoice& base, unsigned accepted) {
+  if (accepted == 0) {
     if (s.node("current_input"))
       s.issue("current_input", "this observer discretizes itself (its own step at the sample instant); the key does not apply");
     return;
   }
-  // An inherited choice this observer cannot take falls back to the default.
   ObserverCurrent def = base.current_input;
-  if (def == ObserverCurrent::error_held && !has_i_hat) def = DriveConfig{}.observer_current;
-  const std::string name =
-      s.choice("current_input", kCurrentInputNames[int(def)], {"held", "error_held", "interpolated", "continuous"});
-  o.current_input = ObserverCurrent(std::find_if(std::begin(kCurrentInputNames), std::end(kCurrentInputNames),
-                                                 [&](const char* x) { return name == x; }) -
-                                    std::begin(kCurrentInputNames));
-  if (o.current_input == ObserverCurrent::error_held && !has_i_hat)
-    s.issue("current_input", "\"error_held\" holds the error of a current estimate, which this observer does not have");
+  if (!(accepted & current_bit(def))) def = DriveConfig{}.observer_current;
+  const std::vector<const char*> names(std::begin(kObserverCurrentNames), std::end(kObserverCurrentNames));
+  const std::string name = s.choice("current_input", kObserverCurrentNames[int(def)], names);
+  o.current_input = ObserverCurrent(std::find(names.begin(), names.end(), name) - names.begin());
+  if (!(accepted & current_bit(o.current_input)))
+    s.issue("current_input", o.current_input == ObserverCurrent::error_held
+                                 ? "\"error_held\" holds the error of a current estimate, which this observer does not have"
+                                 : "\"" + name + "\" is not a current input this observer's step takes");
 }
 
-// Remark 4's filter bandwidth: a number (rad per p.u. time), or the paper's
-// values by name, computed from the nominal model: "simulation" 1/T_i =
-// 1/(a3 psi^2), "laboratory" 1/T_i = 0.01 a3, "table2" 1/T_i = 0.01 (Table
-// II's upper value). `filter_reading` says what 1/T_i is: the filter's
-// bandwidth ("bandwidth"), or its time constant ("time_constant": bandwidth
-// T_i). Unless given, the filter's place chooses (studies/README.md,
-// "remark4.toml"): s_omega "laboratory", the NAFO's whole speed "table2".
-void read_filter_bandwidth(Section& s, ObserverChoice& o, const ObserverChoice& base, const Remark4Scale& r4) {
-  const toml::node* n = s.node("filter_bandwidth");
-  const std::string reading = s.choice("filter_reading", base.filter_reading, {"bandwidth", "time_constant"});
-  if (n ? !n->is_string() : base.filter_preset.empty()) {  // a number, given or inherited
-    o.filter_preset.clear();
-    o.gains.filter_bw = s.number("filter_bandwidth", o.gains.filter_bw, positive());
-    if (s.has("filter_reading"))
-      s.issue("filter_reading", "applies to a named filter_bandwidth (\"simulation\", \"laboratory\", \"table2\"); a number is the bandwidth itself");
-    return;
+// One of the observer's own keys (kernels/observer_concept.h, ObserverKey),
+// read against the value it inherits.
+void read_observer_key(Section& s, const ObserverKey& key, double& v) {
+  const auto names = [&] {
+    std::string_view all = key.choices ? key.choices : "";
+    std::vector<std::string> list;
+    for (std::size_t bar; (bar = all.find('|')) != std::string_view::npos; all.remove_prefix(bar + 1))
+      list.emplace_back(all.substr(0, bar));
+    if (!all.empty()) list.emplace_back(all);
+    return list;
+  };
+  const auto find = [](const std::vector<std::string>& list, const std::string& x) {
+    return double(std::find(list.begin(), list.end(), x) - list.begin());
+  };
+  const auto pointers = [](const std::vector<std::string>& list) {
+    std::vector<const char*> out;
+    for (const std::string& x : list) out.push_back(x.c_str());
+    return out;
+  };
+  switch (key.kind) {
+    case KeyKind::number:
+      v = s.number(key.name, v, Range{key.lo, key.hi, key.lo_open, key.hi_open});
+      return;
+    case KeyKind::choice: {
+      const std::vector<std::string> list = names();
+      v = find(list, s.choice(key.name, std::string(choice_name(key, v)), pointers(list)));
+      return;
+    }
+    case KeyKind::sign:
+      v = double(s.integer(key.name, (long long)v, -1, 1));
+      if (s.has(key.name) && v == 0) s.issue(key.name, "must be -1 or +1");
+      return;
+    case KeyKind::number_or_name: {
+      // A name is -1 - its index; 0 (never given) leaves the choice to the observer's rules.
+      const toml::node* n = s.node(key.name);
+      if (n && n->is_string()) {
+        const std::vector<std::string> list = names();
+        v = -1 - find(list, s.choice(key.name, list.front(), pointers(list)));
+      } else if (n || v > 0) {
+        v = s.number(key.name, v > 0 ? v : key.value, Range{key.lo, key.hi, key.lo_open, key.hi_open});
+      }
+      return;
+    }
+    case KeyKind::hidden: return;
   }
-  // Not given and never named: chosen by the place, and so for each entry
-  // that inherits it; the name in force is recorded where a filter runs.
-  const bool by_place = !n && base.filter_preset == kFilterByPlace;
-  const bool filtered = o.config.filter != FilterPlace::none;
-  std::string name;
-  if (n)
-    name = s.choice("filter_bandwidth", "laboratory", {"simulation", "laboratory", "table2"});
-  else if (by_place)
-    name = o.config.filter == FilterPlace::speed ? "table2" : "laboratory";
-  else
-    name = base.filter_preset;
-  o.filter_preset = by_place ? kFilterByPlace : name;
-  if (!n && (!by_place || filtered)) s.out()["filter_bandwidth"] = name;
-  o.filter_reading = reading;
-  const double inv_ti = name == "simulation" ? 1.0 / (r4.a3 * r4.psi_sq) : name == "laboratory" ? 0.01 * r4.a3 : 0.01;
-  o.gains.filter_bw = reading == "bandwidth" ? inv_ti : 1.0 / inv_ti;
-  if (!by_place || filtered) s.out()["filter_bandwidth_value"] = o.gains.filter_bw;  // what the kernel runs
 }
 
+// An observer's table as its rules (O::check_keys) see it.
+class StudyKeyTable final : public ObserverKeyTable {
+ public:
+  template <class Keys>
+  StudyKeyTable(Section& s, const Keys& keys, ObserverChoice& o, double a3, double psi_sq)
+      : s_(s), keys_(keys.data()), n_(keys.size()), o_(o), a3_(a3), psi_sq_(psi_sq) {}
+  bool given(const char* key) const override { return s_.has(key); }
+  double get(const char* key) const override { return o_.keys[index(key)]; }
+  void set(const char* key, double v) override {
+    o_.keys[index(key)] = v;
+    if (keys_[index(key)].kind != KeyKind::hidden) record(key, v);
+  }
+  void record(const char* key, double v) override {
+    const ObserverKey& k = keys_[index(key)];
+    json& out = s_.out()[key];
+    if (k.kind == KeyKind::choice)
+      out = std::string(choice_name(k, v));
+    else if (k.kind == KeyKind::sign)
+      out = int(v);
+    else if (k.kind == KeyKind::number_or_name && v < 0)
+      out = std::string(choice_name(k, -1 - v));
+    else
+      out = v;
+  }
+  void refuse(const char* key, const std::string& why) override { s_.issue(key, why); }
+  ObserverCurrent current_input() const override { return o_.current_input; }
+  void set_current_input(ObserverCurrent c) override {
+    o_.current_input = c;
+    s_.out()["current_input"] = kObserverCurrentNames[int(c)];
+  }
+  double nominal_a3() const override { return a3_; }
+  double psi_sq_ref() const override { return psi_sq_; }
+
+ private:
+  std::size_t index(const char* key) const {
+    for (std::size_t k = 0; k < n_; ++k)
+      if (std::string_view(keys_[k].name) == key) return k;
+    throw std::logic_error(std::string("an observer's rules name a key it does not declare: ") + key);
+  }
+  Section& s_;
+  const ObserverKey* keys_;
+  std::size_t n_;
+  ObserverChoice& o_;
+  double a3_, psi_sq_;
+};
+
+// The nominal drive an observer's rules may compute presets from.
+struct NominalDrive {
+  double a3, psi_sq;  // of the nominal model: a3 (4)-(5) and the reference of |psi|^2
+};
+
+// One [observer] table or [[observers]] entry: its kind, the observer's own
+// keys (inherited from `base` when it is of the same family of keys,
+// otherwise from the observer's defaults), its current input, its rules and
+// its label.
 ObserverChoice read_observer(Section& s, const ObserverChoice& base, const std::string& default_label,
-                             const Remark4Scale& r4) {
+                             const NominalDrive& nominal) {
   ObserverChoice o = base;
-  ObserverGains<double>& g = o.gains;
-  ObserverConfig& c = o.config;
   std::vector<const char*> kinds;
   for_each_observer([&]<class O>() { kinds.push_back(O::name); });
-  const char* base_kind = kinds[std::size_t(observer_index(c))];
-  const std::string kind = s.choice("kind", base_kind, kinds);
-  const int model = observer_index(kind);
-  bool paper = true;
-  with_observer(ObserverConfig{.model = model}, [&]<class O>() {
-    if constexpr (requires { O::builtin; }) {
-      c.model = -1;
-      c.kind = O::kind;
-    } else {
-      // Another registered observer: its own keys (kernels/observers.h), and
-      // none of the paper's (Section::finish refuses them as unknown).
-      paper = false;
-      c.model = model;
-      read_current_input(s, o, base, SelfAdvancing<O, double>, false);
-      const bool same = base.config.model == model;
-      for (std::size_t k = 0; k < O::keys.size(); ++k) {
-        const ObserverKey& key = O::keys[k];
-        o.observer_keys[k] =
-            s.number(key.name, same ? base.observer_keys[k] : key.value, Range{key.lo, key.hi, false, false});
-      }
+  const std::string kind = s.choice("kind", kinds[std::size_t(base.observer)], kinds);
+  o.observer = observer_index(kind);
+  const ObserverKey* base_keys = nullptr;
+  with_observer(base.observer, [&]<class B>() { base_keys = B::keys.data(); });
+  with_observer(o.observer, [&]<class O>() {
+    if (O::keys.data() != base_keys) o.keys = default_keys<O>();
+    for (std::size_t k = 0; k < O::keys.size(); ++k) read_observer_key(s, O::keys[k], o.keys[k]);
+    read_current_input(s, o, base, current_inputs<O>());
+    if constexpr (requires(ObserverKeyTable& t) { O::check_keys(t); }) {
+      StudyKeyTable t(s, O::keys, o, nominal.a3, nominal.psi_sq);
+      O::check_keys(t);
     }
   });
-  if (!paper) {
-    o.label = s.string("label", default_label);
-    if ((s.has("label") || !default_label.empty()) &&
-        (o.label.empty() || o.label.find_first_of("/\\ ,\"") != std::string::npos))
-      s.issue("label", "a label names files and CSV rows: non-empty, without spaces, commas, quotes or slashes");
-    return o;
-  }
-  // The keys are read against the base's unrotated gains: shift_angle is applied last.
-  if (base.shift_angle != 0) {
-    const double cb = std::cos(base.shift_angle * std::numbers::pi / 180);
-    g.gamma /= cb, g.gamma1 /= cb, g.k_c = 0;
-  }
-  g.gamma = s.number("gamma", g.gamma, positive());
-  g.gamma1 = s.number("gamma1", g.gamma1, nonnegative());
-  // Kubota's PI speed law: the proportional gain on (21)'s bracket.
-  g.gamma_p = s.number("gamma_p", g.gamma_p, nonnegative());
-  c.pi_law = g.gamma_p != 0;
-  if (c.pi_law && c.kind == ObserverKind::nafo)
-    s.issue("gamma_p", "a proportional part of the AFO's speed law (21); the NAFO's speed (48) is algebraic");
-  else if (c.pi_law && g.gamma1 != 0)
-    s.issue("gamma_p", "the PI speed law is offered without the leakage gamma1 (gamma1 = " + number_text(g.gamma1) + ")");
-  g.c_alpha = s.number("c_alpha", g.c_alpha, nonnegative());
-  g.c_psi = s.number("c_psi", g.c_psi, any_finite());
-  g.c_psi1 = s.number("c_psi1", g.c_psi1, any_finite());
-  g.k_c = s.number("k_c", g.k_c, nonnegative());
-  static const char* gain_names[] = {"paper", "zero", "kubota", "inverse_gamma", "hinkkanen_luomi", "sangwongwanich"};
-  const std::string gain = s.choice("gain", gain_names[int(c.gain)],
-                                    {"paper", "zero", "kubota", "inverse_gamma", "hinkkanen_luomi", "sangwongwanich"});
-  c.gain = GainDesign(std::find_if(std::begin(gain_names), std::end(gain_names), [&](const char* x) { return gain == x; }) -
-                      std::begin(gain_names));
-  g.pole_factor = s.number("pole_factor", g.pole_factor, Range{1, kInf, false, false});
-  g.lambda_s.a = s.number("lambda_s", g.lambda_s.a, any_finite());
-  g.lambda_s.b = s.number("lambda_s_im", g.lambda_s.b, any_finite());
-  g.lambda_r.a = s.number("lambda_r", g.lambda_r.a, any_finite());
-  g.lambda_r.b = s.number("lambda_r_im", g.lambda_r.b, any_finite());
-  g.lambda0 = s.number("lambda0", g.lambda0, nonnegative());
-  g.omega_lambda = s.number("omega_lambda", g.omega_lambda, positive());  // divides the gain above it
-  g.kappa = s.number("kappa", g.kappa, nonnegative());
-  // A design's own keys next to another design would be silently ignored.
-  const auto only_with = [&](GainDesign d, std::initializer_list<const char*> keys) {
-    for (const char* k : keys)
-      if (s.has(k) && c.gain != d)
-        s.issue(k, std::string("applies to gain = \"") + gain_names[int(d)] + "\" only (gain is \"" + gain + "\")");
-  };
-  only_with(GainDesign::paper, {"c_alpha", "c_psi", "c_psi1"});
-  only_with(GainDesign::kubota, {"pole_factor"});
-  only_with(GainDesign::inverse_gamma, {"lambda_s", "lambda_s_im", "lambda_r", "lambda_r_im"});
-  only_with(GainDesign::hinkkanen_luomi, {"lambda0", "omega_lambda"});
-  only_with(GainDesign::sangwongwanich, {"kappa"});
-  static const char* kf_names[] = {"const", "omega_hat", "sign_ref", "sign_hat", "eq49", "eq50"};
-  const std::string kf =
-      s.choice("k_f", kf_names[int(c.kf)], {"const", "omega_hat", "sign_ref", "sign_hat", "eq49", "eq50"});
-  c.kf = KfMode(std::find_if(std::begin(kf_names), std::end(kf_names), [&](const char* x) { return kf == x; }) -
-                std::begin(kf_names));
-  g.k_f_const = s.number("k_f_const", g.k_f_const, any_finite());
-  read_shift_angle(s, o, base);
-  static const char* filter_names[] = {"none", "s_omega", "speed"};
-  const std::string filter = s.choice("filter", filter_names[int(c.filter)], {"none", "s_omega", "speed"});
-  c.filter = filter == "none" ? FilterPlace::none : filter == "s_omega" ? FilterPlace::s_omega : FilterPlace::speed;
-  if (c.filter == FilterPlace::speed && c.kind == ObserverKind::afo)
-    s.issue("filter", "\"speed\" filters the NAFO's algebraic speed; an AFO takes \"none\" or \"s_omega\"");
-  read_filter_bandwidth(s, o, base, r4);
-  g.hysteresis = s.number("hysteresis", g.hysteresis, nonnegative());
-  static const char* method_names[] = {"rk4", "euler", "exact_hold"};
-  const std::string method = s.choice("method", method_names[int(c.method)], {"rk4", "euler", "exact_hold"});
-  c.method = method == "rk4" ? ObserverMethod::rk4 : method == "euler" ? ObserverMethod::euler : ObserverMethod::exact_hold;
-  const std::string inputs =
-      s.choice("inputs", c.inputs == SpeedLawInputs::held ? "held" : "per_stage", {"held", "per_stage"});
-  c.inputs = inputs == "held" ? SpeedLawInputs::held : SpeedLawInputs::per_stage;
-  read_current_input(s, o, base, false, true);
-  // exact_hold solves the sample with i[k] held: it implies "held" unless told otherwise.
-  if (c.method == ObserverMethod::exact_hold && o.current_input != ObserverCurrent::held) {
-    if (s.has("current_input"))
-      s.issue("current_input", "method = \"exact_hold\" solves the sample with i[k] held; it takes current_input = \"held\" (got \"" +
-                                   std::string(kCurrentInputNames[int(o.current_input)]) + "\")");
-    o.current_input = ObserverCurrent::held;
-    s.out()["current_input"] = "held";
-  }
-  if (c.method == ObserverMethod::euler && o.current_input == ObserverCurrent::continuous)
-    s.issue(s.has("current_input") ? "current_input" : "method",
-            "current_input = \"continuous\" integrates the observer with the plant by RK4; it takes method = \"rk4\"");
-  c.sgn_zero = s.number("sgn_zero", c.sgn_zero, between(-1, 1));
-  // The reading preset expands to the two sign options; explicit keys win.
-  o.reading = s.choice("reading", base.reading, {"working", "literal"});
-  const bool literal = o.reading == "literal";
-  c.nafo_sign = int(s.integer("nafo_sign", literal ? 1 : -1, -1, 1));
-  c.kf_rule_sign = int(s.integer("kf_rule_sign", literal ? -1 : 1, -1, 1));
-  for (const char* k : {"nafo_sign", "kf_rule_sign"})
-    if (s.has(k) && s.out()[k] == 0) s.issue(k, "must be -1 or +1");
   o.label = s.string("label", default_label);
   if ((s.has("label") || !default_label.empty()) && (o.label.empty() || o.label.find_first_of("/\\ ,\"") != std::string::npos))
     s.issue("label", "a label names files and CSV rows: non-empty, without spaces, commas, quotes or slashes");
@@ -1041,7 +968,6 @@ struct StudyReader {
   json& R;
   Study& st;
   const std::string& path;
-  ObserverConfig shared_config;  // keys of [control] that live in the observer config
   double step_at_s = 0;          // uncertainty.step_at (s), converted once [run] has Ts
 
   // [study]
@@ -1165,7 +1091,7 @@ struct StudyReader {
         // The torque limit enters the speed PI as a limit on x12* in the model's inductances.
         st.control.speed.limit = x12_limit_of_torque(read_key(s, K.key(key)).get<double>(), st.machine);
       } else if (key == "current_feedback") {
-        shared_config.controller_uses_estimated_current = read_key(s, K.key(key)) == 1;
+        st.base_config.controller_uses_estimated_current = read_key(s, K.key(key)) == 1;
       }
     });
     s.finish();
@@ -1174,16 +1100,15 @@ struct StudyReader {
   // [observer] and [[observers]]
   void read_observers() {
     ObserverChoice base;
-    base.config = shared_config;
-    base.gains = paper_gains();
-    base.reading = "working";
+    base.observer = observer_index(FullOrderAfo::name);
+    base.keys = default_keys<FullOrderAfo>();
     Section s = top.sub("observer");
-    const Remark4Scale r4{coefficients(st.machine).a3, st.control.x21_ref};
-    base = read_observer(s, base, "", r4);
+    const NominalDrive nominal{coefficients(st.machine).a3, st.control.x21_ref};
+    base = read_observer(s, base, "", nominal);
     s.finish();
     const toml::node* list = top.node("observers");
     if (!list) {
-      if (base.label.empty()) with_observer(base.config, [&]<class O>() { base.label = O::name; });
+      if (base.label.empty()) with_observer(base.observer, [&]<class O>() { base.label = O::name; });
       R["observer"]["label"] = base.label;
       st.observers.push_back(base);
     } else if (const toml::array* a = list->as_array(); a && a->is_array_of_tables() && !a->empty()) {
@@ -1191,7 +1116,7 @@ struct StudyReader {
       for (std::size_t k = 0; k < a->size(); ++k) {
         out.push_back(json::object());
         Section e(cx, (*a)[k].as_table(), "observers[" + std::to_string(k) + "]", out.back());
-        ObserverChoice o = read_observer(e, base, "observer" + std::to_string(k + 1), r4);
+        ObserverChoice o = read_observer(e, base, "observer" + std::to_string(k + 1), nominal);
         e.finish();
         for (const ObserverChoice& prev : st.observers)
           if (prev.label == o.label) e.issue("label", "duplicate observer label '" + o.label + "'");
@@ -1373,7 +1298,7 @@ struct StudyReader {
       });
       check_observer(e, p.observer);
       for (const ObserverChoice& c : st.observers)
-        if (c.label == p.observer && c.config.model >= 0)
+        if (c.label == p.observer && !has_adaptation_tf(c.observer))
           e.issue("observer", "the adaptation transfer function is of the paper's speed laws (afo, nafo); '" +
                                   p.observer + "' is another observer");
       e.finish();
@@ -1463,11 +1388,14 @@ struct StudyReader {
         }
       });
       check_observer(e, w.observer);
-      // The gains swept here are the paper's; another observer would ignore them.
+      // A gain swept is a key of the observer; another observer would ignore it.
       for (const std::string& p : w.params) {
-        if (p == "speed" || p == "torque" || p.find("_ratio") != std::string::npos) continue;
+        const int sp = sweep_param_index(p);
+        const char* key = sp >= 0 ? sweep_observer_key(SweepParam(sp)) : nullptr;
+        if (!key) continue;
+        double v = 0;
         for (const ObserverChoice& c : st.observers)
-          if (c.config.model >= 0 && (w.observer.empty() || w.observer == c.label)) {
+          if (!observer_key_value(c.observer, c.keys, key, v) && (w.observer.empty() || w.observer == c.label)) {
             e.issue("param", "'" + p + "' is a gain of the paper's observers; observer '" + c.label +
                                  "' has its own keys (name the paper's observer with observer = \"LABEL\")");
             break;
@@ -1475,7 +1403,8 @@ struct StudyReader {
         // shift_angle made k_c, gamma and gamma1 from one angle; a sweep of one would break the rotation.
         const bool rotated = p == "k_c" || p == "gamma" || p == "gamma1";
         for (const ObserverChoice& c : st.observers)
-          if (rotated && c.shift_angle != 0 && (w.observer.empty() || w.observer == c.label)) {
+          if (rotated && observer_key_value(c.observer, c.keys, "shift_angle", v) && v != 0 &&
+              (w.observer.empty() || w.observer == c.label)) {
             e.issue("param", "'" + p + "' is set by observer '" + c.label + "''s shift_angle (k_c = tan, gamma and gamma1 times cos); sweep an observer without it");
             break;
           }
@@ -1538,7 +1467,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
   json& R = st.resolved;
   R = json::object();
   Section top(cx, &root, "", R);
-  StudyReader reader{cx, root, top, R, st, path, {}, 0};
+  StudyReader reader{cx, root, top, R, st, path, 0};
   reader.read_study();
   reader.read_machine();
   reader.read_control();

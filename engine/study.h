@@ -73,20 +73,10 @@ inline bool is_ratio_quantity(Quantity q) { return quantity_info(q).kind == Quan
 
 struct ObserverChoice {
   std::string label;
-  ObserverConfig config;        // config.model >= 0: a registered observer other than the paper's
-  ObserverGains<double> gains;  // the paper's observers
-  std::array<double, kMaxObserverKeys> observer_keys{};  // another observer's key values, in its keys' order
-  std::string reading;  // "working" or "literal"
-  // The AFO's rotated-error speed law (degrees, 0: none). gains.k_c, gamma
-  // and gamma1 already carry it (engine/study.cpp, read_observer).
-  double shift_angle = 0;
+  int observer = 0;        // its index in kernels/observers.h's list
+  ObserverKeyValues keys{};  // its key values in force, in the order of its keys
   // What the observer's step sees of the measured current (kernels/README.md, "The observer step").
   ObserverCurrent current_input = DriveConfig{}.observer_current;
-  // Remark 4's filter bandwidth by name ("simulation", "laboratory",
-  // "table2"; "by_place": not given, chosen by the filter's place; empty: the
-  // number in gains.filter_bw) and what its 1/T_i is read as.
-  std::string filter_preset = "by_place";
-  std::string filter_reading = "bandwidth";
 };
 
 enum class StartKind { operating_point, standstill };
@@ -171,9 +161,9 @@ struct Study {
   double Ts_s = 150e-6;
   long steps = 0;              // duration / Ts
   double window = 0.25;        // final fraction of the horizon the metrics see
-  DriveConfig base_config;     // plant method, sub-steps, Ts, diverge threshold (observer set per block)
+  DriveConfig base_config;     // plant method, sub-steps, Ts, diverge threshold, current feedback
   Precision precision = Precision::f64;
-  int lanes = 16;
+  int lanes = 8;               // run.lanes unless given: 8 in double, 16 in float (engine/study_schema.cpp)
 
   OutcomeThresholds thresholds;
   double feasible_torque = 0.05, feasible_speed = 0.05;

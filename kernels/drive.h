@@ -53,8 +53,10 @@ struct DriveState {
   OS<L> obs;
 };
 
-template <class L, template <class> class OS = ObserverState, template <class> class OP = ObserverGains>
+template <class L, template <class> class OS = ObserverState, template <class> class OP = ObserverGains,
+          class OO = FullOrderOptions>
 struct Block {
+  OO opt;  // the observer's choices (uniform over the block)
   DriveParams<L, OP> p;
   DriveState<L, OS> x;
   MetricAccum<L> m;
@@ -63,7 +65,7 @@ struct Block {
 };
 
 template <class L, class O>
-using BlockFor = Block<L, O::template State, O::template Params>;
+using BlockFor = Block<L, O::template State, O::template Params, typename O::Options>;
 
 // Lane-wise select and finiteness over a per-lane aggregate (every member a lane).
 template <class L, template <class> class S>
@@ -121,7 +123,7 @@ template <class L, class O, class Sink = NoTrace>
   const Coeffs<L>& pc = p.plant;
   const Coeffs<L>& mc = p.model;
   ObserverInputs<L> in{i_meas, {zero, zero}, x.ctrl.u_prev, speed_prof, h, {zero, zero}};
-  const Estimate<L> est = O::template sample<L>(cfg, mc, p.gains, x.obs, in);
+  const Estimate<L> est = O::template sample<L>(cfg, blk.opt, mc, p.gains, x.obs, in);
   const L omega_hat = est.omega;  // the speed this sample's observer and controller use
 
   // Metrics at the sample instant (before the step), inside the window.
@@ -133,7 +135,7 @@ template <class L, class O, class Sink = NoTrace>
 
   // Control u[k] from the observer (sensorless) or the plant (sensored).
   const auto sensored = p.sensored > splat<L>(0.5);
-  const Vec2<L> i_fb_sensorless = cfg.observer.controller_uses_estimated_current ? est.i : i_meas;
+  const Vec2<L> i_fb_sensorless = cfg.controller_uses_estimated_current ? est.i : i_meas;
   const L fb_omega = select(sensored, x.plant.omega, omega_hat);
   const Vec2<L> fb_psi = select(sensored, x.plant.psi, est.psi);
   const Vec2<L> fb_i = select(sensored, i_meas, i_fb_sensorless);
@@ -168,7 +170,7 @@ template <class L, class O, class Sink = NoTrace>
         ObserverInputs<L> is = in;
         is.i_meas = measure_current<L, false>(p.sensors, y.plant.i, blk.noise_key, std::uint64_t(k));
         if (cfg.noise) is.i_meas = is.i_meas + noise_held;
-        return Joint{plant_rhs(pc, y.plant, u_plant, torque_prof, mech), O::template rhs<L>(cfg, mc, p.gains, y.obs, is, est)};
+        return Joint{plant_rhs(pc, y.plant, u_plant, torque_prof, mech), O::template rhs<L>(cfg, blk.opt, mc, p.gains, y.obs, is, est)};
       });
     pn = jn.plant;
     on = jn.obs;
@@ -193,13 +195,13 @@ template <class L, class O, class Sink = NoTrace>
       in.i_slope = (one / h) * (i_next - i_meas);
     }
     if constexpr (SelfAdvancing<O, L>) {
-      on = O::template advance<L>(cfg, mc, p.gains, x.obs, in, est);
+      on = O::template advance<L>(cfg, blk.opt, mc, p.gains, x.obs, in, est);
     } else if (cfg.observer_current == ObserverCurrent::interpolated) {
       on = rk4_step<L>(x.obs, h, [&](const L& tau, const OState& y) {
-        return O::template rhs<L>(cfg, mc, p.gains, y, in.at(tau), est);
+        return O::template rhs<L>(cfg, blk.opt, mc, p.gains, y, in.at(tau), est);
       });
     } else {
-      on = rk4_step<L>(x.obs, h, [&](const L&, const OState& y) { return O::template rhs<L>(cfg, mc, p.gains, y, in, est); });
+      on = rk4_step<L>(x.obs, h, [&](const L&, const OState& y) { return O::template rhs<L>(cfg, blk.opt, mc, p.gains, y, in, est); });
     }
   }
 
@@ -254,19 +256,6 @@ template <class L, class O, class Sink = NoTrace>
   }
 }
 
-// The paper's observers by kind (the spelling most tests and benchmarks use).
-template <class L, ObserverKind kKind, class Sink = NoTrace>
-[[gnu::always_inline]] inline void drive_step(Block<L>& blk, const DriveConfig& cfg, long k, Sink& sink) {
-  drive_step<L, FullOrder<kKind>, Sink>(blk, cfg, k, sink);
-}
-
-// Older spelling with the mode and noise as template arguments; they must
-// agree with cfg, which is what the step reads.
-template <class L, ObserverKind kKind, ControlMode, bool, class Sink = NoTrace>
-[[gnu::always_inline]] inline void drive_step(Block<L>& blk, const DriveConfig& cfg, long k, Sink& sink) {
-  drive_step<L, FullOrder<kKind>, Sink>(blk, cfg, k, sink);
-}
-
 // The time loop of one block: all `steps` samples, then the metrics are
 // final. A block whose lanes have all diverged stops early.
 template <class L, class O, class Sink>
@@ -279,29 +268,12 @@ template <class L, class O, class Sink>
   }
   return first + steps;
 }
-template <class L, ObserverKind kKind, class Sink>
-inline long run_block_t(Block<L>& blk, const DriveConfig& cfg, long first, long steps, Sink& sink) {
-  return run_block_t<L, FullOrder<kKind>, Sink>(blk, cfg, first, steps, sink);
-}
-template <class L, ObserverKind kKind, ControlMode, bool, class Sink>
-inline long run_block_t(Block<L>& blk, const DriveConfig& cfg, long first, long steps, Sink& sink) {
-  return run_block_t<L, FullOrder<kKind>, Sink>(blk, cfg, first, steps, sink);
-}
-
 // A block of observer O (its type fixes the instantiation).
-template <class O, class L, template <class> class OS, template <class> class OP, class Sink = NoTrace>
+template <class O, class L, class Sink = NoTrace>
   requires SpeedObserver<O>
-inline long run_block_of(Block<L, OS, OP>& blk, const DriveConfig& cfg, long first, long steps, Sink&& sink = Sink{}) {
+inline long run_block_of(BlockFor<L, O>& blk, const DriveConfig& cfg, long first, long steps, Sink&& sink = Sink{}) {
   using S = std::remove_reference_t<Sink>;
   return run_block_t<L, O, S>(blk, cfg, first, steps, sink);
-}
-
-// The paper's observers: dispatch of the kind to its instantiation.
-template <class L, class Sink = NoTrace>
-inline long run_block(Block<L>& blk, const DriveConfig& cfg, long first, long steps, Sink&& sink = Sink{}) {
-  using S = std::remove_reference_t<Sink>;
-  if (cfg.observer.kind == ObserverKind::afo) return run_block_t<L, FullOrderAfo, S>(blk, cfg, first, steps, sink);
-  return run_block_t<L, FullOrderNafo, S>(blk, cfg, first, steps, sink);
 }
 
 }  // namespace imr

@@ -5,23 +5,35 @@
 #include <cmath>
 #include <array>
 #include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "kernels/drive.h"
 
 namespace imr {
 
+// A drive's observer carries no parameters in the instance: they are made
+// from its key values for the lane's model machine (load_lane).
+template <class L>
+struct NoObserverParams {};
+
 struct InstanceSpec {
   MachineParams<double> plant_machine = table1_pu();
   MachineParams<double> model_machine = table1_pu();
-  DriveParams<double> p{};   // coefficients filled from the machines by prepare()
+  DriveParams<double, NoObserverParams> p{};  // coefficients filled from the machines by prepare()
+  // The initial state: plant, controller, and the observer's initial
+  // estimate (current, flux, speed) from which its own start makes its state.
   DriveState<double> x0{};
   std::vector<ProfilePoint> speed{{0, 0}};
   std::vector<ProfilePoint> torque{{0, 0}};
   std::uint64_t noise_key = 0;
-  // An observer other than the paper's: its key values (in the order of its
-  // `keys`), from which load_lane makes its parameters for the model machine.
-  std::array<double, kMaxObserverKeys> observer_keys{};
+  // The observer: its index in kernels/observers.h's list and its key values
+  // (in the order of its `keys`), from which load_lane makes its options and
+  // its parameters for the model machine.
+  int observer = 0;
+  ObserverKeyValues observer_keys = default_key_values(kFullOrderKeys);
   double Ts = 0;  // set by prepare()
   // A change of the plant during the run (Table III steps Rs and Rr in
   // operation): from sample `plant_step_at` on (-1: never) the plant is
@@ -31,26 +43,12 @@ struct InstanceSpec {
   MachineParams<double> plant_after = table1_pu();
 };
 
-// Table II gains and MODEL.md defaults.
-inline ObserverGains<double> paper_gains() {
-  ObserverGains<double> g{};
-  g.gamma = 0.8;
-  g.gamma1 = 0;
-  g.gamma_p = 0;
-  g.c_alpha = 1.0;
-  g.c_psi = 0.2;
-  g.c_psi1 = 0;
-  g.k_c = 0;
-  g.k_f_const = 1.0;
-  g.filter_bw = 0.2;  // Remark 4: 1/T_i ~ 0.2 p.u. (Table II's 0.01 per sample)
-  g.hysteresis = 0;
-  g.pole_factor = 1.5;  // Kubota et al. ask for k > 1; 1.5 is this project's choice
-  g.lambda_s = {0, 0};
-  g.lambda_r = {0, 0};
-  g.lambda0 = 1.0;       // hinkkanen_luomi: this project's choice (the paper's values were not retrieved)
-  g.omega_lambda = 0.5;  // p.u.; likewise this project's choice
-  g.kappa = 6.0;         // sangwongwanich reconstruction: this project's choice (>= 5 for the sensorless loop)
-  return g;
+// The value of key `name` of the spec's observer keys `keys` (a choice by its index).
+template <class Keys>
+double& observer_key(InstanceSpec& s, const Keys& keys, std::string_view name) {
+  const int k = key_index(keys, name);
+  if (k < 0) throw std::invalid_argument("no observer key '" + std::string(name) + "'");
+  return s.observer_keys[std::size_t(k)];
 }
 
 inline ControllerParams<double> paper_control(const MachineParams<double>& model) {
@@ -70,7 +68,6 @@ inline SensorParams<double> ideal_sensors() { return {0, 0, 0, 0, 0, 0}; }
 
 inline InstanceSpec paper_instance() {
   InstanceSpec s;
-  s.p.gains = paper_gains();
   s.p.control = paper_control(s.model_machine);
   s.p.inverter = ideal_inverter();
   s.p.sensors = ideal_sensors();
@@ -78,11 +75,10 @@ inline InstanceSpec paper_instance() {
   return s;
 }
 
-// Coefficients and per-sample filter constants from the parameters.
+// Coefficients from the machines.
 inline void prepare(InstanceSpec& s, double Ts) {
   s.p.plant = coefficients(s.plant_machine);
   s.p.model = coefficients(s.model_machine);
-  s.p.gains.filter_alpha = 1.0 - std::exp(-s.p.gains.filter_bw * Ts);
   s.Ts = Ts;
 }
 
@@ -94,7 +90,6 @@ inline void start_at_standstill(InstanceSpec& s) {
   s.x0.plant = {{1.0 / lm, 0}, {1, 0}, 0};
   s.x0.obs.i = s.x0.plant.i;
   s.x0.obs.psi = s.x0.plant.psi;
-  s.x0.obs.k_f = 1;
   s.x0.ctrl.i_flux = 1.0 / s.model_machine.Lm;  // x22* holding x21 = 1
   s.x0.ctrl.i_x22 = 1.0 / s.model_machine.Lm;
 }
@@ -110,8 +105,6 @@ inline void start_at_operating_point(InstanceSpec& s, double omega, double torqu
   s.x0.obs.i = ss.i;
   s.x0.obs.psi = (1.0 + flux_error) * ss.psi;
   s.x0.obs.omega = omega + speed_error;
-  s.x0.obs.omega_filt = omega + speed_error;
-  s.x0.obs.k_f = omega >= 0 ? 1 : -1;
   const double x12 = cross(ss.psi, ss.i), x22 = dot(ss.psi, ss.i);
   s.x0.ctrl.i_speed = x12;
   s.x0.ctrl.i_x12 = x12;
@@ -142,10 +135,11 @@ S<double> get_lane(const S<L>& src, int lane) {
   return out;
 }
 
-// One lane of a block of observer O (the paper's: O = FullOrder<kind>, its
-// gains and initial state as the spec holds them).
-template <class O, class L, template <class> class OS, template <class> class OP>
-void load_lane(Block<L, OS, OP>& b, int lane, const InstanceSpec& s) {
+// One lane of a block of observer O: its options (the same in every lane of
+// a block), its parameters for the lane's model machine and its state from
+// the initial estimate.
+template <class O, class L>
+void load_lane(BlockFor<L, O>& b, int lane, const InstanceSpec& s) {
   set_lane(b.p.plant, lane, s.p.plant);
   set_lane(b.p.model, lane, s.p.model);
   set_lane(b.p.control, lane, s.p.control);
@@ -156,15 +150,11 @@ void load_lane(Block<L, OS, OP>& b, int lane, const InstanceSpec& s) {
   set_profile_lane(b.p.torque, lane, s.torque);
   set_lane(b.x.plant, lane, s.x0.plant);
   set_lane(b.x.ctrl, lane, s.x0.ctrl);
-  if constexpr (requires { O::builtin; }) {
-    set_lane(b.p.gains, lane, s.p.gains);
-    set_lane(b.x.obs, lane, s.x0.obs);
-  } else {
-    const typename O::template Params<double> g = O::params(s.model_machine, s.observer_keys.data(), s.Ts);
-    set_lane(b.p.gains, lane, g);
-    const Estimate<double> guess{s.x0.obs.i, s.x0.obs.psi, s.x0.obs.omega, 0, 0};
-    set_lane(b.x.obs, lane, O::start(s.p.model, g, guess));
-  }
+  b.opt = O::options(s.observer_keys.data());
+  const typename O::template Params<double> g = O::params(s.model_machine, s.observer_keys.data(), s.Ts);
+  set_lane(b.p.gains, lane, g);
+  const Estimate<double> guess{s.x0.obs.i, s.x0.obs.psi, s.x0.obs.omega, 0, 0};
+  set_lane(b.x.obs, lane, O::start(s.p.model, g, guess));
   lane_set(b.noise_key, lane, s.noise_key);
   if constexpr (width_v<L> == 1) {
     b.active = true;
@@ -177,14 +167,9 @@ void load_lane(Block<L, OS, OP>& b, int lane, const InstanceSpec& s) {
 }
 // The stepped plant of the spec into lane `lane` (its coefficients only:
 // the state goes on from where it is).
-template <class L, template <class> class OS, template <class> class OP>
-void step_plant_lane(Block<L, OS, OP>& b, int lane, const InstanceSpec& s) {
+template <class L, template <class> class OS, template <class> class OP, class OO>
+void step_plant_lane(Block<L, OS, OP, OO>& b, int lane, const InstanceSpec& s) {
   set_lane(b.p.plant, lane, coefficients(s.plant_after));
-}
-
-template <class L>
-void load_lane(Block<L>& b, int lane, const InstanceSpec& s) {
-  load_lane<FullOrderAfo>(b, lane, s);
 }
 
 // The whole block from one spec per lane (missing lanes repeat the last).

@@ -75,7 +75,6 @@ struct StateLayout {
   StateGroup group[kMaxState]{};
   int obs_first = 0, obs_count = 0;
   int phase = 0;                // state index fixed to zero (the phase condition)
-  int obs_omega = -1;           // index of the AFO speed integrator (or -1)
 };
 
 namespace lin_detail {
@@ -130,15 +129,6 @@ inline void step_once(BlockFor<L, O>& b, const DriveConfig& cfg) {
   NoTrace sink;
   drive_step<L, O, NoTrace>(b, cfg, 0, sink);
 }
-// The paper's observers, by kind.
-template <class L>
-inline void step_once(Block<L>& b, const DriveConfig& cfg) {
-  if (cfg.observer.kind == ObserverKind::afo)
-    step_once<FullOrderAfo>(b, cfg);
-  else
-    step_once<FullOrderNafo>(b, cfg);
-}
-
 }  // namespace lin_detail
 
 // The state of the map for a configuration and an analysis. Held fixed (not
@@ -146,7 +136,7 @@ inline void step_once(Block<L>& b, const DriveConfig& cfg) {
 // rules (piecewise constant: zero derivative), metrics and profiles; the
 // NAFO's speed when it is algebraic (it is recomputed from i^, psi^ at every
 // sample); u_prev unless it is read (delay = 1 or rule (49)).
-inline StateLayout make_layout(const DriveConfig& cfg, Analysis analysis) {
+inline StateLayout make_layout(const InstanceSpec& spec, const DriveConfig& cfg, Analysis analysis) {
   using namespace lin_detail;
   StateLayout l;
   auto pair = [&](int e, StateGroup g) {
@@ -164,16 +154,14 @@ inline StateLayout make_layout(const DriveConfig& cfg, Analysis analysis) {
   (void)analysis;
   l.obs_first = l.n;
   int phase = -1;
-  with_observer(cfg.observer, [&]<class O>() {
+  with_observer(spec.observer, [&]<class O>() {
     StateElem e[kMaxObserverElems];
-    const int m = O::layout(cfg, e);
+    const int m = O::layout(cfg, O::options(spec.observer_keys.data()), e);
     for (int k = 0; k < m; ++k) {
       if (e[k].kind == ElemKind::pair) {
         if (e[k].phase) phase = l.n + 1;
         pair(kObsFirst + e[k].elem, StateGroup::observer);
       } else {
-        if constexpr (requires { O::builtin; })
-          if (O::kind == ObserverKind::afo && kObsFirst + e[k].elem == kObsOmega) l.obs_omega = l.n;
         scalar(kObsFirst + e[k].elem, StateGroup::observer);
       }
     }
@@ -185,8 +173,9 @@ inline StateLayout make_layout(const DriveConfig& cfg, Analysis analysis) {
 }
 
 // u_prev enters the state (before the observer block) when it is read.
-inline StateLayout make_layout(const DriveConfig& cfg, Analysis analysis, bool u_prev_is_state) {
-  StateLayout l = make_layout(cfg, analysis);
+inline StateLayout make_layout(const InstanceSpec& spec, const DriveConfig& cfg, Analysis analysis,
+                               bool u_prev_is_state) {
+  StateLayout l = make_layout(spec, cfg, analysis);
   if (!u_prev_is_state) return l;
   StateLayout m;
   m.n = 0;
@@ -200,7 +189,6 @@ inline StateLayout make_layout(const DriveConfig& cfg, Analysis analysis, bool u
     m.elem[m.n] = l.elem[k], m.pair_a[m.n] = l.pair_a[k], m.group[m.n] = l.group[k], ++m.n;
   }
   m.obs_count = l.obs_count;
-  m.obs_omega = l.obs_omega < 0 ? -1 : l.obs_omega + 2;
   m.phase = l.phase < l.obs_first ? l.phase : l.phase + 2;
   return m;
 }
@@ -238,13 +226,16 @@ inline CellMap make_cell_map(const InstanceSpec& spec_in, const DriveConfig& cfg
   c.spec.p.sensored = analysis == Analysis::estimator ? 1.0 : 0.0;
   start_at_operating_point(c.spec, op.speed, op.torque, 0, 0);
   prepare(c.spec, c.cfg.Ts);
-  const ObserverConfig& oc = c.cfg.observer;
-  const bool u_prev_state = oc.kf == KfMode::eq49 || c.spec.p.control.delay > 0.5;
-  c.lay = make_layout(c.cfg, analysis, u_prev_state);
+  bool reads_u_prev = c.spec.p.control.delay > 0.5;
+  with_observer(c.spec.observer, [&]<class O>() {
+    if constexpr (requires { O::Linear::reads_last_command(O::options(nullptr)); })
+      reads_u_prev = reads_u_prev || O::Linear::reads_last_command(O::options(c.spec.observer_keys.data()));
+  });
+  c.lay = make_layout(c.spec, c.cfg, analysis, reads_u_prev);
   c.ss = steady_state(c.spec.plant_machine, op.speed, op.torque, c.spec.p.control.x21_ref);
   c.omega_s0 = c.ss.omega_s;
   c.z0.resize(c.lay.n);
-  with_observer(c.cfg.observer, [&]<class O>() {
+  with_observer(c.spec.observer, [&]<class O>() {
     // The observer's own initial state, as load_lane makes it from the spec.
     const auto b = make_block<double, O>({c.spec});
     const auto x0 = leaf_pointers<double>(b.x);
@@ -286,7 +277,7 @@ inline void eval_map_lane(BlockFor<L, O>& b, const DriveState<L, O::template Sta
 // The map on plain doubles (for finite differences and simulations).
 inline VecX map_value(const CellMap& c, const VecX& z, double omega_s) {
   VecX f(c.lay.n);
-  with_observer(c.cfg.observer, [&]<class O>() {
+  with_observer(c.spec.observer, [&]<class O>() {
     auto b = make_block<double, O>({c.spec});
     const auto xb = b.x;
     double out[kMaxState];
@@ -327,7 +318,7 @@ template <class Fn>
 inline void with_dual_mapper(const CellMap& c, Fn&& fn) {
   // The smallest layout (dynamometer, NAFO) has 11 states: 12 directions.
   const int dirs = c.lay.n + 1;
-  with_observer(c.cfg.observer, [&]<class O>() {
+  with_observer(c.spec.observer, [&]<class O>() {
     if (dirs <= 16) {
       lin_detail::DualMapper<16, O> m(c);
       fn(m);
@@ -519,52 +510,13 @@ inline MatX analysed_matrix(const CellMap& c, const MatX& Jz, const VecX& z, dou
   return M.bottomRightCorner(n - 1, n - 1);
 }
 
-// The continuous estimator model's equilibrium data, read off the kernel's
-// fixed point.
-inline EstimatorPoint estimator_point(const CellMap& c, const LinearResult& r) {
-  EstimatorPoint p;
-  p.i = r.x.plant.i;
-  p.psi_hat = r.x.obs.psi;
-  p.i_hat = r.x.obs.i;
-  p.omega = r.omega;
-  p.omega_hat = r.omega_hat;
-  p.omega_s = r.omega_s;
-  const ObserverConfig& oc = c.cfg.observer;
-  const double sz = oc.sgn_zero;
-  auto sgn = [&](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : sz); };
-  switch (oc.kf) {
-    case KfMode::constant: p.k_f = c.spec.p.gains.k_f_const; break;
-    case KfMode::omega_hat: p.k_f = r.omega_hat; p.kf_is_omega_hat = true; break;
-    case KfMode::sign_ref: p.k_f = sgn(c.op.speed); break;
-    case KfMode::sign_hat: p.k_f = sgn(r.omega_hat); break;
-    case KfMode::eq49:
-    case KfMode::eq50: p.k_f = sgn(r.sign_arg); break;
-  }
-  return p;
-}
-
-// The argument of the sign rule in use at the equilibrium, and whether the
-// rule sits on its switching surface there.
-inline double sign_rule_argument(const CellMap& c, const DriveState<double>& x) {
-  const ObserverConfig& oc = c.cfg.observer;
-  const Vec2<double> e = x.obs.i - x.plant.i;  // ideal sensors
-  switch (oc.kf) {
-    case KfMode::constant:
-    case KfMode::omega_hat: return 0;
-    case KfMode::sign_ref: return c.op.speed;
-    case KfMode::sign_hat: return x.obs.omega;
-    case KfMode::eq49: return oc.kf_rule_sign * cross(x.obs.i, x.ctrl.u_prev);
-    case KfMode::eq50: return oc.kf_rule_sign * cross_error(e, x.obs.psi);
-  }
-  return 0;
-}
-
 // The equilibrium state of a fixed point z (into *x when given) and the
-// speed the drive uses at that sample: the AFO integrator, or the NAFO's
-// algebraic speed (what the next step's first line computes).
+// speed the drive uses at that sample (what the next step's first line
+// computes), with the observer's estimate in the full-order state's current,
+// flux and speed (an observer's Linear::equilibrium gives its own).
 inline double equilibrium_omega_hat(const CellMap& c, const VecX& z, DriveState<double>* x_out) {
   double omega_hat = 0;
-  with_observer(c.cfg.observer, [&]<class O>() {
+  with_observer(c.spec.observer, [&]<class O>() {
     auto b = make_block<double, O>({c.spec});
     const auto xs = leaf_pointers<double>(b.x);
     for (int k = 0; k < c.lay.n; ++k) *xs[std::size_t(c.lay.elem[k])] = z[k];
@@ -572,35 +524,21 @@ inline double equilibrium_omega_hat(const CellMap& c, const VecX& z, DriveState<
     DriveState<double> x = c.spec.x0;
     x.plant = b.x.plant;
     x.ctrl = b.x.ctrl;
-    if constexpr (requires { O::builtin; }) {
-      x.obs = b.x.obs;
-      omega_hat = x.obs.omega;
-      if (O::kind == ObserverKind::nafo) {
-        lin_detail::step_once<O>(b, c.cfg);
-        // drive_step writes the speed it used into obs.omega for the NAFO (held).
-        omega_hat = b.x.obs.omega;
-        x.obs.omega = omega_hat;
-      }
+    const Vec2<double> i_meas = measure_current<double, false>(c.spec.p.sensors, b.x.plant.i, b.noise_key, 0);
+    const ObserverInputs<double> in{i_meas, {0, 0}, b.x.ctrl.u_prev, c.op.speed, c.cfg.Ts, {0, 0}};
+    if constexpr (requires { O::Linear::equilibrium(c.cfg, b.opt, b.p.model, b.p.gains, b.x.obs, in); }) {
+      x.obs = O::Linear::equilibrium(c.cfg, b.opt, b.p.model, b.p.gains, b.x.obs, in);
     } else {
-      // Another observer: its estimate at the sample instant, in the
-      // full-order state's current, flux and speed.
-      const Vec2<double> i_meas =
-          measure_current<double, false>(c.spec.p.sensors, b.x.plant.i, b.noise_key, 0);
-      ObserverInputs<double> in{i_meas, {0, 0}, b.x.ctrl.u_prev, c.op.speed, c.cfg.Ts, {0, 0}};
       auto o = b.x.obs;
-      const Estimate<double> e = O::template sample<double>(c.cfg, b.p.model, b.p.gains, o, in);
+      const Estimate<double> e = O::template sample<double>(c.cfg, b.opt, b.p.model, b.p.gains, o, in);
       x.obs = {};
       x.obs.i = e.i, x.obs.psi = e.psi, x.obs.omega = e.omega, x.obs.omega_filt = e.omega, x.obs.k_f = 1;
-      omega_hat = e.omega;
     }
+    omega_hat = x.obs.omega;
     if (x_out) *x_out = x;
   });
   return omega_hat;
 }
-
-// The paper's observers (their options and gains are the ones the
-// estimator analysis of linear_paper.h knows).
-inline bool is_paper_observer(const DriveConfig& cfg) { return cfg.observer.model < 0; }
 
 inline constexpr int kContinuationSteps = 2;
 inline constexpr int kSpeedSteps = 8;
@@ -640,8 +578,11 @@ inline ExactStart exact_start(const InstanceSpec& spec, const DriveConfig& cfg, 
   //   from op/kSpeedSteps to op (speed and torque together, so omega_s keeps
   //   its sign and the ramp never crosses omega_s = 0, where the fixed point
   //   is not isolated), carrying the observer's offset from the plant.
-  const bool biased =
-      !is_paper_observer(cfg) || cfg.observer.kind == ObserverKind::nafo || spec.p.gains.gamma1 != 0;
+  bool biased = true;
+  with_observer(spec.observer, [&]<class O>() {
+    if constexpr (requires { O::Linear::exact_start_is_equilibrium(spec.observer_keys.data()); })
+      biased = !O::Linear::exact_start_is_equilibrium(spec.observer_keys.data());
+  });
   const int speed_steps = biased ? kSpeedSteps : 1;
   InstanceSpec exact = spec;
   exact.model_machine = spec.plant_machine;
@@ -760,8 +701,21 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
   const Vec2<double> e = r.x.obs.i - r.x.plant.i;
   r.cross_err = cross_error(e, r.x.obs.psi);
   r.s_omega = s_omega(e, r.x.obs.psi);
-  const bool paper = is_paper_observer(cfg);
-  r.sign_arg = paper ? sign_rule_argument(c, r.x) : 0;
+  // A sign rule's switching surface, and the adaptation loop's DC gain, where the observer has them.
+  bool on_switching_surface = false;
+  with_observer(spec.observer, [&]<class O>() {
+    if constexpr (requires { typename O::Linear; }) {
+      const auto b = make_block<double, O>({c.spec});
+      const SwitchingRule sw = O::Linear::switching(b.opt, b.p.gains, r.x, op.speed);
+      r.sign_arg = sw.argument;
+      on_switching_surface = sw.rule && std::fabs(sw.argument) <= std::max(opt.discontinuity_tol, sw.band);
+      const EstimatorPoint ep =
+          O::Linear::estimator_point(b.opt, b.p.gains, r.x, r.omega, r.omega_hat, r.omega_s, r.sign_arg, op.speed);
+      const double g0 = O::Linear::adaptation_tf(b.p.model, b.p.gains, b.opt, ep, {0.0, 0.0}).real();
+      r.dc_gain = g0;
+      r.dc_sign = g0 > 0 ? 1 : (g0 < 0 ? -1 : 0);
+    }
+  });
 
   const MatX Jz = jac.J.leftCols(c.lay.n);
   const MatX M = analysed_matrix(c, Jz, z, &r.invariance_residual);
@@ -770,16 +724,7 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
   lin_detail::fill_spectrum(r, M, c.cfg.Ts, r.residual + r.invariance_residual);
   if (opt.tol > 0) r.tolerance = opt.tol;
 
-  // The adaptation loop's DC gain is of the paper's speed laws (linear_paper.h).
-  if (paper) {
-    const EstimatorPoint ep = estimator_point(c, r);
-    const double g0 = adaptation_dc_gain(c.spec, c.cfg, ep);
-    r.dc_gain = g0;
-    r.dc_sign = g0 > 0 ? 1 : (g0 < 0 ? -1 : 0);
-  }
-
-  const bool sign_rule = paper && cfg.observer.kf != KfMode::constant && cfg.observer.kf != KfMode::omega_hat;
-  if (sign_rule && std::fabs(r.sign_arg) <= std::max(opt.discontinuity_tol, c.spec.p.gains.hysteresis)) {
+  if (on_switching_surface) {
     r.cls = LinearClass::discontinuity;
   } else if (r.max_real > r.tolerance) {
     r.cls = LinearClass::unstable;
@@ -791,144 +736,29 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
   return r;
 }
 
-// ---- sweeps and criteria ------------------------------------------------------
+// ---- the adaptation loop ------------------------------------------------------
 
-// The adaptation loop's frequency response G(j w) (kernels/linear_paper.h,
-// adaptation_tf) at a cell's equilibrium `r` (from linearize with the same
-// spec, config and point), for each w in rad per p.u. time. G(0) is
-// r.dc_gain.
+// The adaptation loop's frequency response G(j w) (the observer's
+// Linear::adaptation_tf, kernels/linear_paper.h for the full-order ones) at a
+// cell's equilibrium `r` (from linearize with the same spec, config and
+// point), for each w in rad per p.u. time; empty for an observer without
+// one. G(0) is r.dc_gain.
 inline std::vector<std::complex<double>> adaptation_response(const InstanceSpec& spec, const DriveConfig& cfg,
                                                              const OperatingPoint& op, const LinearResult& r,
                                                              const std::vector<double>& w,
                                                              Analysis analysis = Analysis::estimator) {
   std::vector<std::complex<double>> g;
-  if (!is_paper_observer(cfg)) return g;  // defined for the paper's speed laws only
-  const CellMap c = make_cell_map(spec, cfg, op, analysis);
-  const EstimatorPoint ep = estimator_point(c, r);
-  const bool afo = cfg.observer.kind == ObserverKind::afo;
-  g.reserve(w.size());
-  for (double x : w) g.push_back(adaptation_tf(c.spec.p.model, c.spec.p.gains, afo, ep, {0.0, x}, cfg.observer.gain));
+  with_observer(spec.observer, [&]<class O>() {
+    if constexpr (requires { typename O::Linear; }) {
+      const CellMap c = make_cell_map(spec, cfg, op, analysis);
+      const auto b = make_block<double, O>({c.spec});
+      const EstimatorPoint ep =
+          O::Linear::estimator_point(b.opt, b.p.gains, r.x, r.omega, r.omega_hat, r.omega_s, r.sign_arg, c.op.speed);
+      g.reserve(w.size());
+      for (double x : w) g.push_back(O::Linear::adaptation_tf(b.p.model, b.p.gains, b.opt, ep, {0.0, x}));
+    }
+  });
   return g;
-}
-
-// One parameter of a sweep (kernels/linear_names.h) set on a drive.
-inline void apply_sweep_param(InstanceSpec& s, DriveConfig& cfg, OperatingPoint& op, SweepParam p, double v) {
-  (void)cfg;
-  const MachineParams<double> nom = s.plant_machine;
-  MachineParams<double>& m = s.model_machine;
-  switch (p) {
-    case SweepParam::speed: op.speed = v; break;
-    case SweepParam::torque: op.torque = v; break;
-    case SweepParam::k_c: s.p.gains.k_c = v; break;
-    case SweepParam::c_alpha: s.p.gains.c_alpha = v; break;
-    case SweepParam::c_psi: s.p.gains.c_psi = v; break;
-    case SweepParam::gamma: s.p.gains.gamma = v; break;
-    case SweepParam::gamma1: s.p.gains.gamma1 = v; break;
-    case SweepParam::filter_bw: s.p.gains.filter_bw = v; break;
-    case SweepParam::Rs_ratio: m.Rs = v * nom.Rs; break;
-    case SweepParam::Rr_ratio: m.Rr = v * nom.Rr; break;
-    case SweepParam::Lm_ratio: set_inductances(m, v * nom.Lm, leakage_s(m), leakage_r(m)); break;
-    case SweepParam::Lsigma_ratio: set_inductances(m, m.Lm, v * leakage_s(nom), v * leakage_r(nom)); break;
-  }
-}
-
-struct SweepPoint {
-  double value;
-  LinearResult r;
-};
-
-// Spectra (and every criterion) along one parameter; the other settings from
-// the spec, the config and the operating point.
-inline std::vector<SweepPoint> sweep(const InstanceSpec& spec, const DriveConfig& cfg, const OperatingPoint& op,
-                                     SweepParam p, const std::vector<double>& values, const LinearOptions& opt = {}) {
-  std::vector<SweepPoint> out;
-  out.reserve(values.size());
-  for (double v : values) {
-    InstanceSpec s = spec;
-    DriveConfig c = cfg;
-    OperatingPoint o = op;
-    apply_sweep_param(s, c, o, p, v);
-    out.push_back({v, linearize(s, c, o, opt)});
-  }
-  return out;
-}
-
-// A model error as ratios (model / plant), on the physically independent set.
-struct ModelError {
-  double Rs = 1, Rr = 1, Lm = 1, Lsigma = 1;
-};
-inline void apply_model_error(InstanceSpec& s, const ModelError& e) {
-  DriveConfig cfg;
-  OperatingPoint op;
-  // The drive's torque limit stays what it was, in the new model's x12*.
-  const double torque_limit = torque_of_x12_limit(s.p.control.speed.limit, s.model_machine);
-  s.model_machine = s.plant_machine;
-  apply_sweep_param(s, cfg, op, SweepParam::Rs_ratio, e.Rs);
-  apply_sweep_param(s, cfg, op, SweepParam::Rr_ratio, e.Rr);
-  apply_sweep_param(s, cfg, op, SweepParam::Lm_ratio, e.Lm);
-  apply_sweep_param(s, cfg, op, SweepParam::Lsigma_ratio, e.Lsigma);
-  s.p.control.speed.limit = x12_limit_of_torque(torque_limit, s.model_machine);
-}
-// The corners of a box of ratios (each parameter at 1 - d, 1 + d; d = 0 is
-// left out), plus the nominal point: 2^k + 1 model errors.
-inline std::vector<ModelError> tolerance_box(double dRs, double dRr, double dLm, double dLsigma) {
-  std::vector<ModelError> out{ModelError{}};
-  const double d[4] = {dRs, dRr, dLm, dLsigma};
-  for (int mask = 0; mask < 16; ++mask) {
-    bool skip = false;
-    double f[4];
-    for (int k = 0; k < 4; ++k) {
-      const bool hi = (mask >> k) & 1;
-      if (d[k] == 0 && hi) skip = true;
-      f[k] = 1 + (hi ? d[k] : -d[k]);
-    }
-    if (!skip) out.push_back({f[0], f[1], f[2], f[3]});
-  }
-  return out;
-}
-
-// The headline number: the smallest |omega_s| at which the torque (rated
-// regenerating: -0.74 p.u.) is held stably for every model error of the
-// set. Scans `speeds` from deepest in regeneration (speed * torque most
-// negative) towards and past zero speed; the boundary is the last speed before the first cell where
-// some error is not stable (unstable, marginal, no equilibrium or on a
-// discontinuity). Returns the |omega_s| there (plant nominal, so omega_s
-// depends on the speed only).
-struct Headline {
-  bool found = false;        // false: unstable already at the highest speed scanned
-  double speed = 0;          // the lowest stable speed of the scan
-  double omega_s = 0;        // its synchronous frequency
-  double first_failure = 0;  // the speed just below, where some error fails
-  int cells = 0;
-};
-inline Headline headline_min_omega_s(const InstanceSpec& spec, const DriveConfig& cfg, double torque_pu,
-                                     std::vector<double> speeds, const std::vector<ModelError>& errors,
-                                     const LinearOptions& opt = {}) {
-  // Deepest into regeneration first (speed * torque most negative).
-  const double side = torque_pu < 0 ? 1.0 : -1.0;
-  std::sort(speeds.begin(), speeds.end(), [&](double a, double b) { return side * a > side * b; });
-  Headline h;
-  for (double w : speeds) {
-    bool all_stable = true;
-    for (const ModelError& e : errors) {
-      InstanceSpec s = spec;
-      apply_model_error(s, e);
-      const LinearResult r = linearize(s, cfg, {w, torque_pu}, opt);
-      ++h.cells;
-      if (r.cls != LinearClass::stable) {
-        all_stable = false;
-        break;
-      }
-      if (!h.found || std::fabs(w) <= std::fabs(h.speed)) h.omega_s = r.omega_s;
-    }
-    if (!all_stable) {
-      h.first_failure = w;
-      break;
-    }
-    h.found = true;
-    h.speed = w;
-  }
-  return h;
 }
 
 }  // namespace imr

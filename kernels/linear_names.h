@@ -31,6 +31,19 @@ inline constexpr const char* kSweepParamNames[kSweepParamCount] = {
     "speed", "torque", "k_c", "c_alpha", "c_psi", "gamma", "gamma1", "filter_bw",
     "Rs_ratio", "Rr_ratio", "Lm_ratio", "Lsigma_ratio"};
 inline bool is_model_ratio(SweepParam p) { return int(p) >= int(SweepParam::Rs_ratio); }
+// The observer key a gain's sweep moves ("filter_bw": the bandwidth in
+// force), or nullptr for the operating point and the model ratios.
+inline const char* sweep_observer_key(SweepParam p) {
+  switch (p) {
+    case SweepParam::k_c: return "k_c";
+    case SweepParam::c_alpha: return "c_alpha";
+    case SweepParam::c_psi: return "c_psi";
+    case SweepParam::gamma: return "gamma";
+    case SweepParam::gamma1: return "gamma1";
+    case SweepParam::filter_bw: return "filter_bandwidth";
+    default: return nullptr;
+  }
+}
 // The parameter of a name, or -1.
 inline int sweep_param_index(const std::string& name) {
   for (int k = 0; k < kSweepParamCount; ++k)

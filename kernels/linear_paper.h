@@ -13,6 +13,7 @@
 #include <complex>
 
 #include "kernels/instance.h"
+#include "kernels/full_order.h"
 
 namespace imr {
 
@@ -115,9 +116,8 @@ inline EstimatorBlocks estimator_blocks(const Coeffs<double>& a, const ObserverG
 // i^_d, i^_q, psi^_d, psi^_q, w^ as in (53)), 4x4 for the NAFO (the speed
 // (48) substituted; the previous sample's w^ in (30) is not differentiated).
 // Unfiltered speed laws only: the kernel's Jacobian covers the filters.
-inline Eigen::MatrixXd estimator_matrix(const Coeffs<double>& a, const ObserverGains<double>& g,
-                                        const ObserverConfig& oc, const EstimatorPoint& p) {
-  const bool afo = oc.kind == ObserverKind::afo;
+inline Eigen::MatrixXd estimator_matrix(const Coeffs<double>& a, const ObserverGains<double>& g, bool afo,
+                                        const FullOrderOptions& oc, const EstimatorPoint& p) {
   const EstimatorBlocks k = estimator_blocks(a, g, afo, p, oc.gain);
   if (afo) {
     Eigen::MatrixXd A(5, 5);
@@ -151,10 +151,91 @@ inline std::complex<double> adaptation_tf(const Coeffs<double>& a, const Observe
   return (k.C.cast<std::complex<double>>() * x)(0) + k.D;
 }
 
-inline double adaptation_dc_gain(const InstanceSpec& s, const DriveConfig& cfg, const EstimatorPoint& p) {
-  return adaptation_tf(s.p.model, s.p.gains, cfg.observer.kind == ObserverKind::afo, p, {0.0, 0.0}, cfg.observer.gain)
-      .real();
-}
+// ---- the full-order observers' hooks of the linearization (kernels/linear.h) ----
+
+// A sign rule at an equilibrium: whether the observer runs one, its argument
+// there and the band around zero inside which the equilibrium sits on its
+// switching surface.
+struct SwitchingRule {
+  bool rule = false;
+  double argument = 0, band = 0;
+};
+
+template <ObserverKind kKind>
+struct FullOrderLinear {
+  static constexpr bool afo = kKind == ObserverKind::afo;
+
+  // Rule (49) reads the voltage command u[k-1]: it is then a state of the sampled system.
+  static bool reads_last_command(const FullOrderOptions& o) { return o.kf == KfMode::eq49; }
+
+  // Observer = plant is an equilibrium at every speed for the AFO without the
+  // leakage gamma1; the NAFO's speed (48) (and the AFO's with gamma1, whose
+  // dw^/dt = -gamma a3 (eps + gamma1 w^) needs eps = -gamma1 w^) needs a
+  // current error, so there it holds at zero speed only.
+  static bool exact_start_is_equilibrium(const double* v) { return afo && v[fo_key::gamma1] == 0; }
+
+  // The equilibrium's estimate: the state, with the speed the NAFO computes
+  // at the sample (48) (what drive_step uses and holds).
+  static ObserverState<double> equilibrium(const DriveConfig& cfg, const FullOrderOptions& o, const Coeffs<double>& mc,
+                                           const ObserverGains<double>& g, const ObserverState<double>& x,
+                                           const ObserverInputs<double>& in) {
+    ObserverState<double> e = x;
+    if constexpr (!afo) {
+      ObserverState<double> s = x;
+      FullOrder<kKind>::template sample<double>(cfg, o, mc, g, s, in);
+      e.omega = s.omega;
+    }
+    return e;
+  }
+
+  // The sign rules (sgn w_ref, sgn w^, (49), (50)) at the equilibrium `x`
+  // (ideal sensors); `speed_ref` is the operating point's speed.
+  static SwitchingRule switching(const FullOrderOptions& o, const ObserverGains<double>& g, const DriveState<double>& x,
+                                 double speed_ref) {
+    const Vec2<double> e = x.obs.i - x.plant.i;
+    SwitchingRule r;
+    r.band = g.hysteresis;
+    switch (o.kf) {
+      case KfMode::constant:
+      case KfMode::omega_hat: return r;
+      case KfMode::sign_ref: r.argument = speed_ref; break;
+      case KfMode::sign_hat: r.argument = x.obs.omega; break;
+      case KfMode::eq49: r.argument = o.kf_rule_sign * cross(x.obs.i, x.ctrl.u_prev); break;
+      case KfMode::eq50: r.argument = o.kf_rule_sign * cross_error(e, x.obs.psi); break;
+    }
+    r.rule = true;
+    return r;
+  }
+
+  // The continuous estimator model's equilibrium data, read off the kernel's
+  // fixed point (`x`, the speeds and the sign rule's argument there).
+  static EstimatorPoint estimator_point(const FullOrderOptions& o, const ObserverGains<double>& g,
+                                        const DriveState<double>& x, double omega, double omega_hat, double omega_s,
+                                        double sign_arg, double speed_ref) {
+    EstimatorPoint p;
+    p.i = x.plant.i;
+    p.psi_hat = x.obs.psi;
+    p.i_hat = x.obs.i;
+    p.omega = omega;
+    p.omega_hat = omega_hat;
+    p.omega_s = omega_s;
+    auto sgn = [&](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : o.sgn_zero); };
+    switch (o.kf) {
+      case KfMode::constant: p.k_f = g.k_f_const; break;
+      case KfMode::omega_hat: p.k_f = omega_hat; p.kf_is_omega_hat = true; break;
+      case KfMode::sign_ref: p.k_f = sgn(speed_ref); break;
+      case KfMode::sign_hat: p.k_f = sgn(omega_hat); break;
+      case KfMode::eq49:
+      case KfMode::eq50: p.k_f = sgn(sign_arg); break;
+    }
+    return p;
+  }
+
+  static std::complex<double> adaptation_tf(const Coeffs<double>& model, const ObserverGains<double>& g,
+                                            const FullOrderOptions& o, const EstimatorPoint& p, std::complex<double> s) {
+    return imr::adaptation_tf(model, g, afo, p, s, o.gain);
+  }
+};
 
 // ---- the paper's printed (52)-(53) --------------------------------------------
 

@@ -23,6 +23,9 @@ struct MrasObserver {
       {"ki", 0.04, 0.0, 100.0, "integral gain of the speed law, per p.u. time"},
   }};
 
+  using Options = NoOptions;
+  static Options options(const double*) { return {}; }
+
   template <class L>
   struct Params {
     L k_v;  // Lr/Lm: stator-side voltages to d psi_r/dtau
@@ -65,14 +68,14 @@ struct MrasObserver {
   }
 
   template <class L>
-  static Estimate<L> sample(const DriveConfig&, const Coeffs<L>&, const Params<L>& p, State<L>& x,
+  static Estimate<L> sample(const DriveConfig&, const Options&, const Coeffs<L>&, const Params<L>& p, State<L>& x,
                             const ObserverInputs<L>& in) {
     const L eps = error(p, x, in.i_meas);
     return {in.i_meas, x.psi, p.kp * eps + x.xi, eps, splat<L>(0.0)};  // no current estimate: the measured one
   }
 
   template <class L>
-  static State<L> rhs(const DriveConfig&, const Coeffs<L>& mc, const Params<L>& p, const State<L>& y,
+  static State<L> rhs(const DriveConfig&, const Options&, const Coeffs<L>& mc, const Params<L>& p, const State<L>& y,
                       const ObserverInputs<L>& in, const Estimate<L>&) {
     const Vec2<L> i = in.i_meas;
     const L eps = error(p, y, i);
@@ -86,7 +89,7 @@ struct MrasObserver {
     return d;
   }
 
-  static int layout(const DriveConfig&, StateElem* out) {
+  static int layout(const DriveConfig&, const Options&, StateElem* out) {
     out[0] = {IMR_ELEM(State<double>, w), ElemKind::pair, false};
     out[1] = {IMR_ELEM(State<double>, psi), ElemKind::pair, true};
     out[2] = {IMR_ELEM(State<double>, y), ElemKind::pair, false};

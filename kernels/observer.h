@@ -22,10 +22,9 @@ enum class SpeedLawInputs { held, per_stage };
 // design from the literature (the last two are reconstructions, see README).
 enum class GainDesign { paper, zero, kubota, inverse_gamma, hinkkanen_luomi, sangwongwanich };
 
-struct ObserverConfig {
-  ObserverKind kind = ObserverKind::afo;
-  // Index of the observer in kernels/observers.h's list; -1: the paper's of `kind`.
-  int model = -1;
+// The full-order observers' choices, uniform over a block (decoded from
+// their keys by FullOrder::options, kernels/full_order.h).
+struct FullOrderOptions {
   KfMode kf = KfMode::constant;
   FilterPlace filter = FilterPlace::none;
   ObserverMethod method = ObserverMethod::rk4;
@@ -41,7 +40,6 @@ struct ObserverConfig {
   // The AFO's speed law is PI (gamma_p != 0): the speed used is the
   // integrator plus -gamma_p a3 times (21)'s bracket (Kubota et al. 1993).
   bool pi_law = false;
-  bool controller_uses_estimated_current = false;
 };
 
 template <class L>

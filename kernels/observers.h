@@ -56,25 +56,34 @@ inline bool visit(std::size_t k, F& f, ObserverList<O...>) {
 // The index of the observer named `name` (its study `observer.kind`), or -1.
 inline int observer_index(std::string_view name) { return detail::index_of(name, Observers{}); }
 
-// The registered observer's index a configuration runs: `observer.model`,
-// or for the paper's observers (model < 0) their kind.
-inline int observer_index(const ObserverConfig& oc) {
-  if (oc.model >= 0) return oc.model;
-  return observer_index(oc.kind == ObserverKind::afo ? FullOrderAfo::name : FullOrderNafo::name);
-}
-
-// Calls `f.template operator()<O>()` with the configuration's observer type.
+// Calls `f.template operator()<O>()` with the registered observer of index `k`.
 template <class F>
-inline void with_observer(const ObserverConfig& oc, F&& f) {
-  detail::visit(std::size_t(observer_index(oc)), f, Observers{});
+inline void with_observer(int k, F&& f) {
+  detail::visit(std::size_t(k), f, Observers{});
 }
 
 // An observer's key values at their defaults (what a study without the keys runs).
 template <class O>
-inline std::array<double, kMaxObserverKeys> default_keys() {
-  std::array<double, kMaxObserverKeys> v{};
-  for (std::size_t k = 0; k < O::keys.size(); ++k) v[k] = O::keys[k].value;
-  return v;
+inline ObserverKeyValues default_keys() {
+  return default_key_values(O::keys);
+}
+
+// Whether the observer has an adaptation loop the linearization analyses
+// (its Linear hooks, kernels/linear.h: the DC gain and [[linear.tf]]).
+inline bool has_adaptation_tf(int observer) {
+  bool has = false;
+  with_observer(observer, [&]<class O>() { has = requires { typename O::Linear; }; });
+  return has;
+}
+
+// The value of the observer's key `name` among `keys`; false if it has no such key.
+inline bool observer_key_value(int observer, const ObserverKeyValues& keys, std::string_view name, double& v) {
+  bool found = false;
+  with_observer(observer, [&]<class O>() {
+    const int k = key_index(O::keys, name);
+    if ((found = k >= 0)) v = keys[std::size_t(k)];
+  });
+  return found;
 }
 
 // Calls `f.template operator()<O>()` for every registered observer, in order.

@@ -30,6 +30,9 @@ struct ReducedOrder {
     return k;
   }();
 
+  using Options = NoOptions;
+  static Options options(const double*) { return {}; }
+
   template <class L>
   struct Params {
     L k_v;      // Lr/Lm: stator-side voltages to d psi_r/dtau
@@ -106,7 +109,7 @@ struct ReducedOrder {
   }
 
   template <class L>
-  static Estimate<L> sample(const DriveConfig&, const Coeffs<L>& mc, const Params<L>& p, State<L>& x,
+  static Estimate<L> sample(const DriveConfig&, const Options&, const Coeffs<L>& mc, const Params<L>& p, State<L>& x,
                             const ObserverInputs<L>& in) {
     const Vec2<L> i = in.i_meas;
     const Vec2<L> psi = x.w - p.c_l * i;
@@ -125,7 +128,7 @@ struct ReducedOrder {
   }
 
   template <class L>
-  static State<L> rhs(const DriveConfig&, const Coeffs<L>& mc, const Params<L>& p, const State<L>& y,
+  static State<L> rhs(const DriveConfig&, const Options&, const Coeffs<L>& mc, const Params<L>& p, const State<L>& y,
                       const ObserverInputs<L>& in, const Estimate<L>&) {
     const Vec2<L> i = in.i_meas;
     const Vec2<L> psi = y.w - p.c_l * i;
@@ -154,14 +157,14 @@ struct ReducedOrder {
   // and i are consistent (RK4 stages would rotate psi^ against the held v
   // and bias the equilibrium by about omega_s Ts of the back-EMF).
   template <class L>
-  static State<L> advance(const DriveConfig& cfg, const Coeffs<L>& mc, const Params<L>& p, const State<L>& x,
+  static State<L> advance(const DriveConfig& cfg, const Options& o, const Coeffs<L>& mc, const Params<L>& p, const State<L>& x,
                           const ObserverInputs<L>& in, const Estimate<L>& e) {
-    State<L> n = x + p.h * rhs(cfg, mc, p, x, in, e);
+    State<L> n = x + p.h * rhs(cfg, o, mc, p, x, in, e);
     n.u_prev = in.u;
     return n;
   }
 
-  static int layout(const DriveConfig&, StateElem* out) {
+  static int layout(const DriveConfig&, const Options&, StateElem* out) {
     out[0] = {IMR_ELEM(State<double>, w), ElemKind::pair, true};
     out[1] = {IMR_ELEM(State<double>, omega), ElemKind::scalar, false};
     out[2] = {IMR_ELEM(State<double>, i_prev), ElemKind::pair, false};

@@ -27,6 +27,7 @@
 #include "engine/cmd/commands.h"
 #include "engine/cmd/images.h"
 #include "engine/csv_table.h"
+#include "engine/linear_scans.h"
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
@@ -89,8 +90,8 @@ SweepParam sweep_param_of(const std::string& n) {
 // no samples: model errors enter through Rs_ratio.. sweeps.
 InstanceSpec nominal_instance(const Study& st, const ObserverChoice& obs) {
   InstanceSpec spec = base_instance(st);
-  spec.p.gains = obs.gains;
-  spec.observer_keys = obs.observer_keys;
+  spec.observer = obs.observer;
+  spec.observer_keys = obs.keys;
   spec.p.sensored = 0;
   return spec;
 }
@@ -284,7 +285,7 @@ LinearPlan plan_tasks(const Study& st) {
   for (std::size_t t = 0; t < st.linear.tf.size(); ++t)
     for (std::size_t o = 0; o < p.n_obs; ++o)
       // The adaptation loop's transfer function is of the paper's speed laws.
-      if (applies(st.linear.tf[t].observer, o) && st.observers[o].config.model < 0) p.tfs.push_back({t, o});
+      if (applies(st.linear.tf[t].observer, o) && has_adaptation_tf(st.observers[o].observer)) p.tfs.push_back({t, o});
   for (std::size_t m = 0; m < st.linear.mismatch.size(); ++m)
     for (std::size_t o = 0; o < p.n_obs; ++o)
       if (applies(st.linear.mismatch[m].observer, o))
@@ -614,10 +615,9 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
       const SweepTask& t = p.sweeps[k - p.n_map];
       const LinearSweep& sw = st.linear.sweeps[t.sweep];
       InstanceSpec s = su.specs[t.observer];
-      DriveConfig c = su.cfgs[t.observer];
       OperatingPoint op{sw.speed, sw.torque};
-      for (const std::string& q : sw.params) apply_sweep_param(s, c, op, sweep_param_of(q), t.value);
-      res = linearize(s, c, op, opt);
+      for (const std::string& q : sw.params) apply_sweep_param(s, op, sweep_param_of(q), t.value);
+      res = linearize(s, su.cfgs[t.observer], op, opt);
       rows = spectra_rows(st, t, res, op);
       break;
     }

@@ -51,7 +51,7 @@ CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<Sampl
       "u_b\n";
   auto simulate_one = [&](const DriveConfig& cfg, const InstanceSpec& spec, const std::string& label,
                           const std::string& sample, InstanceResult& r) {
-    with_observer(cfg.observer, [&]<class O>() {
+    with_observer(spec.observer, [&]<class O>() {
       BlockFor<double, O> blk{};
       load_lane<O>(blk, 0, spec);
       TraceRows sink{label + "," + sample + ",", 1.0 / st.omega_base, st.trace_every, &out.trace};

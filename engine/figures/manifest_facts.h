@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/figures/drive_lines.h"
+#include "kernels/observers.h"
 
 namespace imr::engine {
 
@@ -35,47 +36,40 @@ inline std::string escaped_markup(const std::string& s) {
 
 namespace manifest_detail {
 
-// "k_c = 6, k_f = sgn(w^)" and the like: what distinguishes one paper
-// observer's panel. Another registered observer's keys are not the paper's
-// (its label names it; its keys are in the manifest): nothing.
+// An observer of the resolved study: its index in kernels/observers.h's list
+// (-1: a kind this build does not know) and its key values as recorded
+// (a key not recorded keeps its default).
+inline int observer_keys_of(const nlohmann::json& o, ObserverKeyValues& v) {
+  const int index = observer_index(o.value("kind", "afo"));
+  if (index < 0) return index;
+  with_observer(index, [&]<class O>() {
+    v = default_keys<O>();
+    for (std::size_t k = 0; k < O::keys.size(); ++k) {
+      const ObserverKey& key = O::keys[k];
+      const auto it = o.find(key.name);
+      if (it == o.end()) continue;
+      if (it->is_string()) {
+        const int c = choice_index(key, it->get<std::string>());
+        if (c >= 0) v[k] = key.kind == KeyKind::number_or_name ? -1.0 - c : double(c);
+      } else if (it->is_number()) {
+        v[k] = it->get<double>();
+      }
+    }
+  });
+  return index;
+}
+
+// "k_c = 6, k_f = sgn(w^)" and the like: what tells apart two
+// configurations of one observer (its `subtitle`); nothing for one without.
 inline std::string gains_text(const nlohmann::json& o) {
-  std::ostringstream t;
-  const std::string kind = o.value("kind", "afo");
-  if (kind != "afo" && kind != "nafo") return "";
-  const std::string gain = o.value("gain", "paper");
-  if (gain == "kubota") t << "k = " << o.value("pole_factor", 1.5) << ", ";
-  if (gain == "hinkkanen_luomi")
-    t << "\\lambda'_0 = " << o.value("lambda0", 1.0) << ", \\omega_\\lambda = " << o.value("omega_lambda", 0.5) << ", ";
-  if (gain == "sangwongwanich") t << "\\kappa = " << o.value("kappa", 6.0) << ", ";
-  if (gain == "inverse_gamma")
-    for (const auto& [key, name] : {std::pair{"lambda_s", "\\lambda_s"}, std::pair{"lambda_s_im", "\\lambda_{s,j}"},
-                                    std::pair{"lambda_r", "\\lambda_R"}, std::pair{"lambda_r_im", "\\lambda_{R,j}"}})
-      if (o.value(key, 0.0) != 0.0) t << name << " = " << o.value(key, 0.0) << ", ";
-  t << "\\gamma = " << o.value("gamma", 0.8);
-  if (o.value("gamma1", 0.0) != 0.0) t << ", \\gamma_1 = " << o.value("gamma1", 0.0);
-  // The k_c term's multiplier k_f, or the sign a shift angle follows (the
-  // study allows it "const", "sign_ref" and "sign_hat" only).
-  static const std::map<std::string, std::string> kf = {
-      {"const", ""}, {"omega_hat", " \\hat{\\omega}"}, {"sign_ref", " sgn \\omega_{ref}"},
-      {"sign_hat", " sgn \\hat{\\omega}"}, {"eq49", " k_f(49)"}, {"eq50", " k_f(50)"}};
-  const auto it = kf.find(o.value("k_f", "const"));
-  const std::string kf_text = it != kf.end() ? it->second : "";
-  const double kc = o.value("k_c", 0.0), shift = o.value("shift_angle", 0.0);
-  if (shift != 0.0) t << ", \\phi = " << shift << "\\deg" << kf_text;
-  else if (kc != 0.0) t << ", k_c = " << kc << kf_text;
-  // The key's values are identifiers: raw, "s_omega" would set "omega" as a subscript.
-  const std::string filter = o.value("filter", "none");
-  if (filter == "s_omega") t << ", filter s_\\omega";
-  else if (filter == "speed") t << ", filter \\hat{\\omega}";
-  else if (filter != "none") t << ", filter " << escaped_markup(filter);
-  // Its bandwidth, which tells apart Remark 4's two values and readings.
-  const auto bw = o.find(o.contains("filter_bandwidth_value") ? "filter_bandwidth_value" : "filter_bandwidth");
-  if (filter != "none" && bw != o.end() && bw->is_number()) {
-    std::ostringstream v;
-    v << std::setprecision(3) << bw->get<double>();
-    t << " at 1/T_i = " << v.str();
-  }
-  return t.str();
+  ObserverKeyValues v{};
+  const int index = observer_keys_of(o, v);
+  std::string t;
+  if (index >= 0)
+    with_observer(index, [&]<class O>() {
+      if constexpr (requires { O::subtitle(v.data()); }) t = O::subtitle(v.data());
+    });
+  return t;
 }
 
 // One inverter or sensor quantity as the resolved study sets it: its nominal
@@ -196,23 +190,18 @@ inline std::string error_set_text(const nlohmann::json& s) {
   return t.str();
 }
 
-// A paper observer's name from its kind and keys, whatever its label: the
-// robust AFO is the AFO with the speed law's k_c term, each gain design of
-// studies/baselines.toml has its own ("rec." marks the reconstructions, H-L
-// is Hinkkanen-Luomi, kernels/README.md). Another kind: its label.
+// An observer's name from its kind and keys, whatever its label (its
+// `title`, kernels/full_order.h for the paper's); an observer without one is
+// named by its label.
 inline std::string observer_name(const nlohmann::json& o) {
-  const std::string kind = o.value("kind", "afo");
-  if (kind == "nafo") return "NAFO";
-  if (kind != "afo") return escaped_markup(o.value("label", kind));
-  static const std::map<std::string, std::string> designs = {
-      {"zero", "AFO, no correction"},
-      {"kubota", "AFO, Kubota"},
-      {"inverse_gamma", "AFO, inverse-\\Gamma"},
-      {"hinkkanen_luomi", "AFO, H-L rec."},
-      {"sangwongwanich", "AFO, Sangwongwanich rec."}};
-  if (const auto it = designs.find(o.value("gain", "paper")); it != designs.end()) return it->second;
-  if (o.value("shift_angle", 0.0) != 0.0) return "AFO, shift angle";
-  return o.value("k_c", 0.0) != 0.0 ? "robust AFO" : "classical AFO";
+  ObserverKeyValues v{};
+  const int index = observer_keys_of(o, v);
+  std::string t = escaped_markup(o.value("label", o.value("kind", "afo")));
+  if (index >= 0)
+    with_observer(index, [&]<class O>() {
+      if constexpr (requires { O::title(v.data()); }) t = O::title(v.data());
+    });
+  return t;
 }
 
 }  // namespace manifest_detail
