@@ -33,29 +33,25 @@ struct PlantSetting {
   }
 };
 
-inline DriveConfig variant_config(Variant v, const PlantSetting& ps = {}) {
-  DriveConfig cfg;  // AFO, dynamometer, RK4 observer, no noise, Ts = 150 us
-  if (v == Variant::nafo) {
-    cfg.observer.kind = ObserverKind::nafo;
-    cfg.observer.nafo_sign = -1;
-  }
-  cfg.observer.kf = KfMode::constant;
+inline ObserverKind variant_kind(Variant v) { return v == Variant::nafo ? ObserverKind::nafo : ObserverKind::afo; }
+
+// Dynamometer mode, no noise, Ts = 150 us, the observer's current
+// interpolated; the observer is the spec's (population_instance).
+inline DriveConfig variant_config(Variant, const PlantSetting& ps = {}) {
+  DriveConfig cfg;
   cfg.plant = ps.method;
   cfg.plant_substeps = ps.substeps;
   cfg.hold_terms = ps.hold_terms;
   return cfg;
 }
 
-// The configuration that runs registered observer O (the paper's: its kind).
+// A spec that runs registered observer O, its keys at their defaults (the
+// paper's observers keep the spec's, which are theirs).
 template <class O>
-DriveConfig observer_config(DriveConfig cfg) {
-  if constexpr (requires { O::builtin; }) {
-    cfg.observer.kind = O::kind;
-    cfg.observer.model = -1;
-  } else {
-    cfg.observer.model = observer_index(O::name);
-  }
-  return cfg;
+InstanceSpec with_observer_of(InstanceSpec s) {
+  s.observer = observer_index(O::name);
+  if (O::keys.data() != kFullOrderKeys.data()) s.observer_keys = default_keys<O>();
+  return s;
 }
 
 // Instance number n of the population: operating points spread over
@@ -63,7 +59,8 @@ DriveConfig observer_config(DriveConfig cfg) {
 // the plant and the drive's model, a torque step and a speed ramp early on.
 inline InstanceSpec population_instance(Variant v, long n, double Ts) {
   InstanceSpec s = paper_instance();
-  if (v != Variant::afo) s.p.gains.k_c = 6.0;
+  s.observer = observer_index(v == Variant::nafo ? FullOrderNafo::name : FullOrderAfo::name);
+  if (v != Variant::afo) s.observer_keys[fo_key::k_c] = 6.0;
   const int a = int(n % 16), b = int((n * 7 + 3) % 16);
   const double omega = 0.2 + 0.5 * a / 15.0, torque = 0.2 + 0.5 * b / 15.0;
   s.plant_machine.Rs *= 1.0 + 0.05 * double(n % 5 - 2);
@@ -80,6 +77,13 @@ Block<L> population_block(Variant v, long first, double Ts) {
   std::vector<InstanceSpec> specs;
   for (int k = 0; k < width_v<L>; ++k) specs.push_back(population_instance(v, first + k, Ts));
   return make_block<L>(specs);
+}
+
+// A block of the paper's observers (AFO and NAFO share its type) run as the variant's.
+template <class L, class Sink = NoTrace>
+long run_variant(Variant v, Block<L>& b, const DriveConfig& cfg, long first, long steps, Sink&& sink = Sink{}) {
+  if (v == Variant::nafo) return run_block_of<FullOrderNafo>(b, cfg, first, steps, sink);
+  return run_block_of<FullOrderAfo>(b, cfg, first, steps, sink);
 }
 
 }  // namespace imr::bench

@@ -9,7 +9,7 @@ StepCounts count_step(Variant v, const PlantSetting& ps, long steps) {
   const DriveConfig cfg = variant_config(v, ps);
   Block<Counted> b = make_block<Counted>({population_instance(v, 0, cfg.Ts)});
   const OpCounts before = op_counts();
-  run_block(b, cfg, 0, steps);
+  run_variant(v, b, cfg, 0, steps);
   OpCounts c = op_counts();
   c -= before;
   const double n = double(steps);
@@ -24,8 +24,8 @@ double plant_error(Variant v, const PlantSetting& ps, long steps) {
   Block<L> a = population_block<L>(v, 0, cfg.Ts), r = a;
   double worst = 0;
   for (long k = 0; k < steps; ++k) {
-    run_block(a, cfg, k, 1);
-    run_block(r, ref_cfg, k, 1);
+    run_variant(v, a, cfg, k, 1);
+    run_variant(v, r, ref_cfg, k, 1);
     const L d[] = {a.x.plant.i.a - r.x.plant.i.a, a.x.plant.i.b - r.x.plant.i.b,
                    a.x.plant.psi.a - r.x.plant.psi.a, a.x.plant.psi.b - r.x.plant.psi.b,
                    a.x.obs.omega - r.x.obs.omega};

@@ -21,11 +21,10 @@ StepCounts count_step(Variant v, const PlantSetting& ps, long steps = 64);
 template <class O>
 StepCounts count_observer_step(long steps = 64) {
   const DriveConfig cfg = variant_config(Variant::afo);
-  InstanceSpec s = population_instance(Variant::afo, 0, cfg.Ts);
-  s.observer_keys = default_keys<O>();
+  const InstanceSpec s = with_observer_of<O>(population_instance(Variant::afo, 0, cfg.Ts));
   auto b = make_block<Counted, O>({s});
   const OpCounts before = op_counts();
-  run_block_of<O>(b, observer_config<O>(cfg), 0, steps);
+  run_block_of<O>(b, cfg, 0, steps);
   OpCounts c = op_counts();
   c -= before;
   const double n = double(steps);

@@ -6,7 +6,7 @@ namespace imr::bench {
   extern "C" [[gnu::noinline, gnu::flatten]] long imr_loop_##TAG##_##KIND(Block<LANE>& b, const DriveConfig& cfg, \
                                                                           long first, long steps) {    \
     NoTrace sink;                                                                                      \
-    return run_block_t<LANE, ObserverKind::KIND, ControlMode::dynamometer, false>(b, cfg, first, steps, sink); \
+    return run_block_t<LANE, FullOrder<ObserverKind::KIND>, NoTrace>(b, cfg, first, steps, sink);         \
   }
 #define IMR_BENCH_DEFINE_LOOPS(TAG, LANE) IMR_BENCH_DEFINE_LOOP(TAG, LANE, afo) IMR_BENCH_DEFINE_LOOP(TAG, LANE, nafo)
 
@@ -22,15 +22,15 @@ IMR_BENCH_DEFINE_LOOPS(f32x32, F32x32)
 // llvm-mca). Timed as kernel_folded/... to show what folding the config buys.
 namespace {
 constexpr DriveConfig kDefaultConfig{};
-constexpr DriveConfig robust_config() { return kDefaultConfig; }  // k_c is a parameter, not config
+constexpr FullOrderOptions kDefaultOptions{};  // k_c is a parameter, not an option
 }  // namespace
 
 #define IMR_BENCH_DEFINE_FOLDED(TAG, LANE)                                                                      \
   extern "C" [[gnu::noinline, gnu::flatten]] long imr_folded_##TAG##_afo(Block<LANE>& b, const DriveConfig&,   \
                                                                           long first, long steps) {             \
     NoTrace sink;                                                                                                \
-    static constexpr DriveConfig cfg = robust_config();                                                          \
-    return run_block_t<LANE, ObserverKind::afo, ControlMode::dynamometer, false>(b, cfg, first, steps, sink);  \
+    static constexpr DriveConfig cfg = kDefaultConfig;                                                           \
+    return run_block_t<LANE, FullOrderAfo, NoTrace>(b, cfg, kDefaultOptions, first, steps, sink);                 \
   }
 
 IMR_BENCH_DEFINE_FOLDED(f64x1, F64x1)

@@ -50,7 +50,7 @@ template <class L>
 [[noreturn]] void child(bool folded, Variant v, const PlantSetting& ps, long steps, int fd) {
   const DriveConfig cfg = variant_config(v, ps);
   Block<L> b = population_block<L>(v, 0, cfg.Ts);
-  const LoopFn<L> fn = folded ? Loops<L>::folded() : Loops<L>::get(cfg.observer.kind);
+  const LoopFn<L> fn = folded ? Loops<L>::folded() : Loops<L>::get(variant_kind(v));
   fn(b, cfg, 0, 64);  // past the first samples, caches and pages warm
   const std::uintptr_t addr = reinterpret_cast<std::uintptr_t>(fn);
   if (write(fd, &addr, sizeof addr) != sizeof addr) _exit(3);

@@ -60,7 +60,7 @@ void set_rate_counters(benchmark::State& st, double items, const StepCounts& c) 
 template <class L>
 void bm_kernel(benchmark::State& st, Variant v, PlantSetting ps, int threads, StepCounts counts, bool folded) {
   const DriveConfig cfg = variant_config(v, ps);
-  const LoopFn<L> loop = folded ? Loops<L>::folded() : Loops<L>::get(cfg.observer.kind);
+  const LoopFn<L> loop = folded ? Loops<L>::folded() : Loops<L>::get(variant_kind(v));
   const int nb = kBlocksPerThread * threads;
   std::vector<Block<L>> blocks;
   for (int b = 0; b < nb; ++b) blocks.push_back(population_block<L>(v, long(b) * width_v<L>, cfg.Ts));
@@ -85,14 +85,13 @@ void bm_kernel(benchmark::State& st, Variant v, PlantSetting ps, int threads, St
 // moment it is registered.
 template <class L, class O>
 void bm_observer(benchmark::State& st, int threads, StepCounts counts) {
-  const DriveConfig cfg = observer_config<O>(variant_config(Variant::afo));
+  const DriveConfig cfg = variant_config(Variant::afo);
   const int nb = kBlocksPerThread * threads;
   std::vector<BlockFor<L, O>> blocks;
   for (int b = 0; b < nb; ++b) {
     std::vector<InstanceSpec> specs;
     for (int k = 0; k < width_v<L>; ++k) {
-      specs.push_back(population_instance(Variant::afo, long(b) * width_v<L> + k, cfg.Ts));
-      specs.back().observer_keys = default_keys<O>();
+      specs.push_back(with_observer_of<O>(population_instance(Variant::afo, long(b) * width_v<L> + k, cfg.Ts)));
     }
     blocks.push_back(make_block<L, O>(specs));
   }

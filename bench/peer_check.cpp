@@ -67,18 +67,18 @@ void append(std::vector<double>& row, const S& s) {
 double rel(double a, double b) { return std::fabs(a - b) / std::max(1.0, std::fabs(b)); }
 
 // The instances through the kernel, double x16, kSteps samples.
-std::vector<Block<L>> run_kernel(const std::vector<InstanceSpec>& specs, const DriveConfig& cfg) {
+std::vector<Block<L>> run_kernel(Variant v, const std::vector<InstanceSpec>& specs, const DriveConfig& cfg) {
   std::vector<Block<L>> blocks;
   for (std::size_t b = 0; b < specs.size() / 16; ++b) {
     blocks.push_back(make_block<L>(std::vector<InstanceSpec>(specs.begin() + long(16 * b), specs.begin() + long(16 * b + 16))));
-    run_block(blocks.back(), cfg, 0, kSteps);
+    run_variant(v, blocks.back(), cfg, 0, kSteps);
   }
   return blocks;
 }
 
 // PREFIX<name>.txt for bench/numpy_peer.py --check: the kernel's result of
 // every instance beside its parameters and initial state.
-bool write_dump(const std::string& path, const char* variant, const char* gain, const DriveConfig& cfg,
+bool write_dump(const std::string& path, const char* variant, const char* gain, bool pi_law, const DriveConfig& cfg,
                 const std::vector<InstanceSpec>& specs, const std::vector<Block<L>>& blocks, bool interpolated) {
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return false;
@@ -96,7 +96,7 @@ bool write_dump(const std::string& path, const char* variant, const char* gain, 
   names.insert(names.end(), mn.begin(), mn.end());
   names.push_back("active");
   std::fprintf(f, "# variant=%s gain=%s pi_law=%d steps=%ld Ts=%.17g current=%s\n", variant, gain,
-               int(cfg.observer.pi_law), kSteps, cfg.Ts, interpolated ? "interpolated" : "held");
+               int(pi_law), kSteps, cfg.Ts, interpolated ? "interpolated" : "held");
   for (std::size_t c = 0; c < names.size(); ++c) std::fprintf(f, "%s%s", c ? " " : "", names[c].c_str());
   std::fprintf(f, "\n");
   for (std::size_t n = 0; n < specs.size(); ++n) {
@@ -140,9 +140,12 @@ InstanceSpec design_instance(const Design& d, int n, double Ts) {
   start_at_operating_point(s, omega, torque, 0.01, 0.01);
   s.speed = {{0, omega}, {6, omega}, {9, omega + 0.05}};
   s.torque = {{0, torque}};
-  s.p.gains.gamma_p = d.gamma_p;
-  s.p.gains.lambda_s = {-0.5, 1.0};  // studies/baselines.toml's inverse-Gamma example
-  s.p.gains.lambda_r = {-1.0, 0.0};
+  s.observer_keys[fo_key::gain] = double(d.design);
+  s.observer_keys[fo_key::gamma_p] = d.gamma_p;
+  s.observer_keys[fo_key::lambda_s] = -0.5;  // studies/baselines.toml's inverse-Gamma example
+  s.observer_keys[fo_key::lambda_s_im] = 1.0;
+  s.observer_keys[fo_key::lambda_r] = -1.0;
+  s.observer_keys[fo_key::lambda_r_im] = 0.0;
   prepare(s, Ts);
   return s;
 }
@@ -164,7 +167,7 @@ int main(int argc, char** argv) {
     for (int n = 0; n < kInstances; ++n) specs.push_back(population_instance(v, n, cfg.Ts));
 
     // The kernel, double x16.
-    const std::vector<Block<L>> blocks = run_kernel(specs, cfg);
+    const std::vector<Block<L>> blocks = run_kernel(v, specs, cfg);
     // The scalar peer.
     double worst_state = 0, worst_metric = 0;
     int inactive = 0;
@@ -196,19 +199,18 @@ int main(int argc, char** argv) {
     std::printf("peer_check scalar_cpp %s instances=%d steps=%ld max_rel_state=%.2e max_rel_metric=%.2e inactive=%d %s\n",
                 name.c_str(), kInstances, kSteps, worst_state, worst_metric, inactive, ok ? "OK" : "FAIL");
 
-    if (dump && !write_dump(std::string(dump) + name + ".txt", variant_name(v), "paper", cfg, specs, blocks,
+    if (dump && !write_dump(std::string(dump) + name + ".txt", variant_name(v), "paper", false, cfg, specs, blocks,
                             interpolated))
       return 2;
   }
   if (dump)
     for (const Design& d : kDesigns) {
-      DriveConfig cfg = variant_config(Variant::afo);
-      cfg.observer.gain = d.design;
-      cfg.observer.pi_law = d.gamma_p != 0;
+      const DriveConfig cfg = variant_config(Variant::afo);
       std::vector<InstanceSpec> specs;
       for (int n = 0; n < kInstances; ++n) specs.push_back(design_instance(d, n, cfg.Ts));
-      const std::vector<Block<L>> blocks = run_kernel(specs, cfg);
-      if (!write_dump(std::string(dump) + "design_" + d.name + ".txt", "afo", d.gain, cfg, specs, blocks, true))
+      const std::vector<Block<L>> blocks = run_kernel(Variant::afo, specs, cfg);
+      if (!write_dump(std::string(dump) + "design_" + d.name + ".txt", "afo", d.gain, d.gamma_p != 0, cfg, specs,
+                      blocks, true))
         return 2;
     }
   return failures ? 1 : 0;

@@ -11,12 +11,13 @@ inline peer::Coeffs to_peer(const Coeffs<double>& c) { return {c.a1, c.a2, c.a3,
 inline peer::Pi to_peer(const PiGains<double>& g) { return {g.kp, g.ki, g.limit}; }
 
 inline peer::Params to_peer(const InstanceSpec& s, Variant v) {
-  const DriveParams<double>& p = s.p;
+  const auto& p = s.p;
+  const ObserverGains<double> g = FullOrderAfo::params(s.model_machine, s.observer_keys.data(), s.Ts);
   peer::Params q{};
   q.plant = to_peer(p.plant);
   q.model = to_peer(p.model);
-  q.gamma = p.gains.gamma, q.gamma1 = p.gains.gamma1, q.c_alpha = p.gains.c_alpha, q.c_psi = p.gains.c_psi;
-  q.c_psi1 = p.gains.c_psi1, q.k_c = p.gains.k_c, q.k_f = p.gains.k_f_const;
+  q.gamma = g.gamma, q.gamma1 = g.gamma1, q.c_alpha = g.c_alpha, q.c_psi = g.c_psi;
+  q.c_psi1 = g.c_psi1, q.k_c = g.k_c, q.k_f = g.k_f_const;
   q.speed = to_peer(p.control.speed), q.x12 = to_peer(p.control.x12);
   q.flux = to_peer(p.control.flux), q.x22 = to_peer(p.control.x22);
   q.x21_ref = p.control.x21_ref, q.u_max = p.control.u_max, q.delay = p.control.delay > 0.5;

@@ -100,7 +100,8 @@ struct NoTrace {
 // branches, which keeps the number of instantiations (and compile time) low.
 template <class L, class O, class Sink = NoTrace>
   requires SpeedObserver<O>
-[[gnu::always_inline]] inline void drive_step(BlockFor<L, O>& blk, const DriveConfig& cfg, long k, Sink& sink) {
+[[gnu::always_inline]] inline void drive_step(BlockFor<L, O>& blk, const DriveConfig& cfg,
+                                              const typename O::Options& opt, long k, Sink& sink) {
   using OState = typename O::template State<L>;
   const bool speed_mode = cfg.mode == ControlMode::speed;
   const auto& p = blk.p;
@@ -123,7 +124,7 @@ template <class L, class O, class Sink = NoTrace>
   const Coeffs<L>& pc = p.plant;
   const Coeffs<L>& mc = p.model;
   ObserverInputs<L> in{i_meas, {zero, zero}, x.ctrl.u_prev, speed_prof, h, {zero, zero}};
-  const Estimate<L> est = O::template sample<L>(cfg, blk.opt, mc, p.gains, x.obs, in);
+  const Estimate<L> est = O::template sample<L>(cfg, opt, mc, p.gains, x.obs, in);
   const L omega_hat = est.omega;  // the speed this sample's observer and controller use
 
   // Metrics at the sample instant (before the step), inside the window.
@@ -170,7 +171,7 @@ template <class L, class O, class Sink = NoTrace>
         ObserverInputs<L> is = in;
         is.i_meas = measure_current<L, false>(p.sensors, y.plant.i, blk.noise_key, std::uint64_t(k));
         if (cfg.noise) is.i_meas = is.i_meas + noise_held;
-        return Joint{plant_rhs(pc, y.plant, u_plant, torque_prof, mech), O::template rhs<L>(cfg, blk.opt, mc, p.gains, y.obs, is, est)};
+        return Joint{plant_rhs(pc, y.plant, u_plant, torque_prof, mech), O::template rhs<L>(cfg, opt, mc, p.gains, y.obs, is, est)};
       });
     pn = jn.plant;
     on = jn.obs;
@@ -195,13 +196,13 @@ template <class L, class O, class Sink = NoTrace>
       in.i_slope = (one / h) * (i_next - i_meas);
     }
     if constexpr (SelfAdvancing<O, L>) {
-      on = O::template advance<L>(cfg, blk.opt, mc, p.gains, x.obs, in, est);
+      on = O::template advance<L>(cfg, opt, mc, p.gains, x.obs, in, est);
     } else if (cfg.observer_current == ObserverCurrent::interpolated) {
       on = rk4_step<L>(x.obs, h, [&](const L& tau, const OState& y) {
-        return O::template rhs<L>(cfg, blk.opt, mc, p.gains, y, in.at(tau), est);
+        return O::template rhs<L>(cfg, opt, mc, p.gains, y, in.at(tau), est);
       });
     } else {
-      on = rk4_step<L>(x.obs, h, [&](const L&, const OState& y) { return O::template rhs<L>(cfg, blk.opt, mc, p.gains, y, in, est); });
+      on = rk4_step<L>(x.obs, h, [&](const L&, const OState& y) { return O::template rhs<L>(cfg, opt, mc, p.gains, y, in, est); });
     }
   }
 
@@ -256,17 +257,30 @@ template <class L, class O, class Sink = NoTrace>
   }
 }
 
+// The step with the block's own options (`opt` above lets a caller fold
+// them into the code as constants).
+template <class L, class O, class Sink = NoTrace>
+  requires SpeedObserver<O>
+[[gnu::always_inline]] inline void drive_step(BlockFor<L, O>& blk, const DriveConfig& cfg, long k, Sink& sink) {
+  drive_step<L, O, Sink>(blk, cfg, blk.opt, k, sink);
+}
+
 // The time loop of one block: all `steps` samples, then the metrics are
 // final. A block whose lanes have all diverged stops early.
 template <class L, class O, class Sink>
   requires SpeedObserver<O>
-[[gnu::flatten]] inline long run_block_t(BlockFor<L, O>& blk, const DriveConfig& cfg, long first, long steps,
-                                         Sink& sink) {
+[[gnu::flatten]] inline long run_block_t(BlockFor<L, O>& blk, const DriveConfig& cfg,
+                                         const typename O::Options& opt, long first, long steps, Sink& sink) {
   for (long k = first; k < first + steps; ++k) {
-    drive_step<L, O, Sink>(blk, cfg, k, sink);
+    drive_step<L, O, Sink>(blk, cfg, opt, k, sink);
     if ((k & 31) == 31 && none_of(blk.active)) return k + 1;
   }
   return first + steps;
+}
+template <class L, class O, class Sink>
+  requires SpeedObserver<O>
+inline long run_block_t(BlockFor<L, O>& blk, const DriveConfig& cfg, long first, long steps, Sink& sink) {
+  return run_block_t<L, O, Sink>(blk, cfg, blk.opt, first, steps, sink);
 }
 // A block of observer O (its type fixes the instantiation).
 template <class O, class L, class Sink = NoTrace>

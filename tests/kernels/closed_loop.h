@@ -26,6 +26,8 @@ std::vector<LaneMetrics> closed_loop(const std::vector<ClosedLoopCase>& cases, c
     s.model_machine.Rr *= 1 + c.rr_error;
     s.p.control = paper_control(s.model_machine);
     start_at_operating_point(s, c.omega, c.torque, c.speed_error, c.flux_error);
+    s.observer = observer_index(O::name);
+    s.observer_keys = default_keys<O>();
     for (std::size_t k = 0; k < keys.size(); ++k) s.observer_keys[k] = keys[k];
     prepare(s, cfg.Ts);
     specs.push_back(s);

@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "kernels/instance.h"
+#include "kernels/observers.h"
 
 namespace imr::testing {
 
@@ -20,11 +21,12 @@ struct Equilibrium {
 
 // Unknowns, in the frame of the estimated flux psi_hat = (sqrt(x21*), 0):
 // i(2), psi(2), i_hat(2), u(2), omega_s, and omega_hat for the AFO.
-inline Equilibrium sensorless_equilibrium(const InstanceSpec& s, const ObserverConfig& oc, double omega,
-                                          double torque_ref) {
+// The spec's observer is the AFO or the NAFO, its keys as the kernel reads them.
+inline Equilibrium sensorless_equilibrium(const InstanceSpec& s, double omega, double torque_ref) {
   const Coeffs<double> pc = coefficients(s.plant_machine), mc = coefficients(s.model_machine);
-  const ObserverGains<double>& g = s.p.gains;
-  const bool afo = oc.kind == ObserverKind::afo;
+  const ObserverGains<double> g = FullOrderAfo::params(s.model_machine, s.observer_keys.data(), s.Ts);
+  const FullOrderOptions oc = FullOrderAfo::options(s.observer_keys.data());
+  const bool afo = s.observer == observer_index(FullOrderAfo::name);
   const int n = afo ? 10 : 9;
   const Vec2<double> psi_hat{std::sqrt(s.p.control.x21_ref), 0};
   auto kf = [&](double w_hat, const Vec2<double>& i_hat, const Vec2<double>& u, double ex) {
