@@ -214,10 +214,12 @@ struct FullOrder {
     const FilterPlace f = FilterPlace(int(v[filter]));
     if (f == FilterPlace::s_omega) t << ", filter s_\\omega";
     if (f == FilterPlace::speed) t << ", filter \\hat{\\omega}";
-    if (f != FilterPlace::none) {
-      std::ostringstream bw;
-      bw << std::setprecision(3) << (v[filter_bandwidth] > 0 ? v[filter_bandwidth] : v[filter_bandwidth_value]);
-      t << " at 1/T_i = " << bw.str();
+    // Its bandwidth (where known), which tells apart Remark 4's two values and readings.
+    if (const double bw = v[filter_bandwidth] > 0 ? v[filter_bandwidth] : v[filter_bandwidth_value];
+        f != FilterPlace::none && std::isfinite(bw)) {
+      std::ostringstream b;
+      b << std::setprecision(3) << bw;
+      t << " at 1/T_i = " << b.str();
     }
     return t.str();
   }

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <iomanip>
@@ -38,7 +39,8 @@ namespace manifest_detail {
 
 // An observer of the resolved study: its index in kernels/observers.h's list
 // (-1: a kind this build does not know) and its key values as recorded
-// (a key not recorded keeps its default).
+// (a key not recorded keeps its default; a hidden one, which the study
+// records only where it is in force, is NaN).
 inline int observer_keys_of(const nlohmann::json& o, ObserverKeyValues& v) {
   const int index = observer_index(o.value("kind", "afo"));
   if (index < 0) return index;
@@ -47,6 +49,7 @@ inline int observer_keys_of(const nlohmann::json& o, ObserverKeyValues& v) {
     for (std::size_t k = 0; k < O::keys.size(); ++k) {
       const ObserverKey& key = O::keys[k];
       const auto it = o.find(key.name);
+      if (key.kind == KeyKind::hidden) v[k] = std::numeric_limits<double>::quiet_NaN();
       if (it == o.end()) continue;
       if (it->is_string()) {
         const int c = choice_index(key, it->get<std::string>());

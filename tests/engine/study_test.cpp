@@ -11,6 +11,12 @@ namespace {
 
 using namespace imr::engine;
 
+// What the kernel makes of a full-order observer's keys.
+imr::ObserverGains<double> gains(const ObserverChoice& o) {
+  return imr::FullOrderAfo::params(imr::table1_pu(), o.keys.data(), 1.0);
+}
+imr::FullOrderOptions options(const ObserverChoice& o) { return imr::FullOrderAfo::options(o.keys.data()); }
+
 Study from_text(const std::string& text, const std::vector<std::string>& sets = {}) {
   return load_study("test.toml", sets, text);
 }
@@ -21,8 +27,8 @@ TEST(StudyDefaults, AreThePapers) {
   EXPECT_EQ(st.machine.Lm, 1.95);
   EXPECT_NEAR(st.machine.J, 62.83, 0.01);
   ASSERT_EQ(st.observers.size(), 1u);
-  EXPECT_EQ(st.observers[0].gains.gamma, 0.8);
-  EXPECT_EQ(st.observers[0].gains.c_psi, 0.2);
+  EXPECT_EQ(gains(st.observers[0]).gamma, 0.8);
+  EXPECT_EQ(gains(st.observers[0]).c_psi, 0.2);
   EXPECT_EQ(st.init_speed_error, 0.02);
   EXPECT_EQ(st.init_flux_error, 0.02);
   EXPECT_EQ(st.mode, imr::ControlMode::dynamometer);
@@ -33,8 +39,8 @@ TEST(StudyDefaults, AreThePapers) {
 
 TEST(StudyPresets, LiteralReadingExpandsToThePrintedSigns) {
   const Study st = from_text("[observer]\nkind = \"nafo\"\nreading = \"literal\"\n");
-  EXPECT_EQ(st.observers[0].config.nafo_sign, 1);
-  EXPECT_EQ(st.observers[0].config.kf_rule_sign, -1);
+  EXPECT_EQ(options(st.observers[0]).nafo_sign, 1);
+  EXPECT_EQ(options(st.observers[0]).kf_rule_sign, -1);
   EXPECT_EQ(st.resolved["observer"]["nafo_sign"], 1);
 }
 
@@ -42,8 +48,8 @@ TEST(StudyObservers, EntriesOverrideTheBaseObserver) {
   const Study st = from_text(
       "[observer]\nc_alpha = 2.0\n[[observers]]\nlabel = \"a\"\n[[observers]]\nlabel = \"b\"\nc_alpha = 3.0\n");
   ASSERT_EQ(st.observers.size(), 2u);
-  EXPECT_EQ(st.observers[0].gains.c_alpha, 2.0);
-  EXPECT_EQ(st.observers[1].gains.c_alpha, 3.0);
+  EXPECT_EQ(gains(st.observers[0]).c_alpha, 2.0);
+  EXPECT_EQ(gains(st.observers[1]).c_alpha, 3.0);
 }
 
 // shift_angle is (28) with k_c = tan(phi) and the adaptation gains times
@@ -57,21 +63,21 @@ TEST(StudyObservers, ShiftAngleSetsTheRotatedSpeedLaw) {
   ASSERT_EQ(st.observers.size(), 4u);
   const double c30 = std::cos(std::numbers::pi / 6);
   const auto& a = st.observers[0];
-  EXPECT_EQ(a.shift_angle, 30);
-  EXPECT_DOUBLE_EQ(a.gains.k_c, std::tan(std::numbers::pi / 6));
-  EXPECT_DOUBLE_EQ(a.gains.gamma, 0.8 * c30);
-  EXPECT_DOUBLE_EQ(a.gains.gamma1, 0.5 * c30);
-  EXPECT_EQ(a.config.kf, imr::KfMode::sign_hat);
-  EXPECT_DOUBLE_EQ(st.observers[1].gains.gamma, 2.0 * c30);
-  EXPECT_DOUBLE_EQ(st.observers[1].gains.gamma1, 0.5 * c30);
+  EXPECT_EQ(a.keys[imr::fo_key::shift_angle], 30);
+  EXPECT_DOUBLE_EQ(gains(a).k_c, std::tan(std::numbers::pi / 6));
+  EXPECT_DOUBLE_EQ(gains(a).gamma, 0.8 * c30);
+  EXPECT_DOUBLE_EQ(gains(a).gamma1, 0.5 * c30);
+  EXPECT_EQ(options(a).kf, imr::KfMode::sign_hat);
+  EXPECT_DOUBLE_EQ(gains(st.observers[1]).gamma, 2.0 * c30);
+  EXPECT_DOUBLE_EQ(gains(st.observers[1]).gamma1, 0.5 * c30);
   const auto& c = st.observers[2];
-  EXPECT_EQ(c.gains.k_c, 0.0);
-  EXPECT_DOUBLE_EQ(c.gains.gamma, 0.8);
-  EXPECT_DOUBLE_EQ(c.gains.gamma1, 0.5);
+  EXPECT_EQ(gains(c).k_c, 0.0);
+  EXPECT_DOUBLE_EQ(gains(c).gamma, 0.8);
+  EXPECT_DOUBLE_EQ(gains(c).gamma1, 0.5);
   const auto& d = st.observers[3];
-  EXPECT_EQ(d.config.kf, imr::KfMode::constant);
-  EXPECT_DOUBLE_EQ(d.gains.k_c, -1.0);
-  EXPECT_DOUBLE_EQ(d.gains.gamma, 0.8 * std::sqrt(0.5));
+  EXPECT_EQ(options(d).kf, imr::KfMode::constant);
+  EXPECT_DOUBLE_EQ(gains(d).k_c, -1.0);
+  EXPECT_DOUBLE_EQ(gains(d).gamma, 0.8 * std::sqrt(0.5));
   EXPECT_EQ(st.resolved["observer"]["k_f"], "sign_hat");  // the rule in force is recorded
   EXPECT_EQ(st.resolved["observer"]["gamma"], 0.8);       // the key as given
 }
@@ -90,11 +96,11 @@ TEST(StudyObservers, FilterBandwidthPresetsFollowRemarkFour) {
   const double a3 = imr::coefficients(st.machine).a3;
   EXPECT_GT(a3, 5.0);
   EXPECT_LT(a3, 5.6);
-  EXPECT_DOUBLE_EQ(st.observers[0].gains.filter_bw, 1.0 / (a3 * 0.81));
-  EXPECT_DOUBLE_EQ(st.observers[1].gains.filter_bw, 0.01 * a3);
-  EXPECT_DOUBLE_EQ(st.observers[2].gains.filter_bw, 1.0 / (1.0 / (a3 * 0.81)));
-  EXPECT_DOUBLE_EQ(st.observers[3].gains.filter_bw, 1.0 / (0.01 * a3));
-  EXPECT_EQ(st.observers[4].gains.filter_bw, 0.3);
+  EXPECT_DOUBLE_EQ(gains(st.observers[0]).filter_bw, 1.0 / (a3 * 0.81));
+  EXPECT_DOUBLE_EQ(gains(st.observers[1]).filter_bw, 0.01 * a3);
+  EXPECT_DOUBLE_EQ(gains(st.observers[2]).filter_bw, 1.0 / (1.0 / (a3 * 0.81)));
+  EXPECT_DOUBLE_EQ(gains(st.observers[3]).filter_bw, 1.0 / (0.01 * a3));
+  EXPECT_EQ(gains(st.observers[4]).filter_bw, 0.3);
   EXPECT_EQ(st.resolved["observers"][1]["filter_bandwidth"], "laboratory");
   EXPECT_DOUBLE_EQ(st.resolved["observers"][1]["filter_bandwidth_value"].get<double>(), 0.01 * a3);
   EXPECT_EQ(st.resolved["observers"][4]["filter_bandwidth"], 0.3);
@@ -103,11 +109,11 @@ TEST(StudyObservers, FilterBandwidthPresetsFollowRemarkFour) {
   const Study p = from_text(
       "[[observers]]\nfilter = \"s_omega\"\n[[observers]]\nkind = \"nafo\"\nfilter = \"speed\"\n"
       "[[observers]]\nfilter = \"s_omega\"\nfilter_bandwidth = \"table2\"\nfilter_reading = \"time_constant\"\n");
-  EXPECT_DOUBLE_EQ(p.observers[0].gains.filter_bw, 0.01 * imr::coefficients(p.machine).a3);
+  EXPECT_DOUBLE_EQ(gains(p.observers[0]).filter_bw, 0.01 * imr::coefficients(p.machine).a3);
   EXPECT_EQ(p.resolved["observers"][0]["filter_bandwidth"], "laboratory");
-  EXPECT_DOUBLE_EQ(p.observers[1].gains.filter_bw, 0.01);
+  EXPECT_DOUBLE_EQ(gains(p.observers[1]).filter_bw, 0.01);
   EXPECT_EQ(p.resolved["observers"][1]["filter_bandwidth"], "table2");
-  EXPECT_DOUBLE_EQ(p.observers[2].gains.filter_bw, 100.0);
+  EXPECT_DOUBLE_EQ(gains(p.observers[2]).filter_bw, 100.0);
 }
 
 // current_input: the default is interpolated; entries inherit a choice; an
@@ -128,7 +134,7 @@ TEST(StudyObservers, CurrentInputIsInheritedAndDefaultsToInterpolated) {
 
 TEST(StudyOverrides, AreTomlValuesAndRecorded) {
   const Study st = from_text("", {"observer.kind=\"nafo\"", "grid.torque=[-0.75]", "mc.samples=3"});
-  EXPECT_EQ(st.observers[0].config.kind, imr::ObserverKind::nafo);
+  EXPECT_EQ(st.observers[0].observer, imr::observer_index("nafo"));
   EXPECT_EQ(st.grid_torque, std::vector<double>{-0.75});
   EXPECT_EQ(st.samples, 3);
   EXPECT_EQ(st.overrides.size(), 3u);
@@ -183,9 +189,9 @@ TEST(StudyMachine, SiInertiaConvertsWithBasePowerAndPolePairs) {
 TEST(StudyOverrides, AddressOneObserverEntryByIndexOrLabel) {
   const std::string text = "[[observers]]\nlabel = \"a\"\nk_c = 1.0\n[[observers]]\nlabel = \"b\"\nk_c = 2.0\n";
   const Study st = from_text(text, {"observers[1].k_c=5.0", "observers[a].c_alpha=3.0"});
-  EXPECT_EQ(st.observers[0].gains.k_c, 1.0);
-  EXPECT_EQ(st.observers[0].gains.c_alpha, 3.0);
-  EXPECT_EQ(st.observers[1].gains.k_c, 5.0);
+  EXPECT_EQ(gains(st.observers[0]).k_c, 1.0);
+  EXPECT_EQ(gains(st.observers[0]).c_alpha, 3.0);
+  EXPECT_EQ(gains(st.observers[1]).k_c, 5.0);
   EXPECT_EQ(st.resolved["observers"][1]["k_c"], 5.0);
 
   auto refused = [&](const std::string& set, const std::string& key, const std::string& reason) {

@@ -9,6 +9,7 @@
 #include "kernels/instance.h"
 #include "kernels/trace.h"
 #include "tests/kernels/equilibrium.h"
+#include "tests/kernels/paper_keys.h"
 
 namespace imr {
 namespace {
@@ -27,7 +28,7 @@ TEST(SensoredDrive, StartUpToRatedSpeedWithSmallOvershootAndFluxHeld) {
   const long steps = long(2.0 * kSecond / cfg.Ts);
   double peak = 0, flux_dev = 0;
   for (long k = 0; k < steps; k += 10) {
-    run_block(b, cfg, k, 10);
+    run_block_of<FullOrderAfo>(b, cfg, k, 10);
     peak = std::max(peak, b.x.plant.omega);
     flux_dev = std::max(flux_dev, std::fabs(norm2(b.x.plant.psi) - 1.0));
   }
@@ -55,22 +56,22 @@ class SensorlessMotoring : public ::testing::TestWithParam<Variant> {};
 TEST_P(SensorlessMotoring, SpeedErrorMatchesItsEquilibrium) {
   const Variant v = GetParam();
   DriveConfig cfg;
-  cfg.observer.kind = v.kind;
-  cfg.observer.kf = v.kf;
-  cfg.observer.nafo_sign = v.nafo_sign;
   InstanceSpec s = paper_instance();
-  s.p.gains.k_c = v.k_c;
-  s.p.gains.gamma1 = v.gamma1;
-  if (v.kind == ObserverKind::nafo) s.p.gains.gamma = 1.0;  // (48): gamma = 1 p.u.
+  testing::set_kind(s, v.kind);
+  testing::set_kf(s, v.kf);
+  testing::key(s, "nafo_sign") = v.nafo_sign;
+  testing::key(s, "k_c") = v.k_c;
+  testing::key(s, "gamma1") = v.gamma1;
+  if (v.kind == ObserverKind::nafo) testing::key(s, "gamma") = 1.0;  // (48): gamma = 1 p.u.
   const double w = 0.5, T = 0.5;
   start_at_operating_point(s, w, T, 0.02, 0.02);
   prepare(s, cfg.Ts);
   const long steps = long(3.0 * kSecond / cfg.Ts);
   set_window(cfg, steps, 0.2);
   Block<double> b = make_block<double>({s});
-  run_block(b, cfg, 0, steps);
+  testing::run_paper(s, b, cfg, 0, steps);
   const LaneMetrics m = lane_metrics(b, 0, cfg, steps, OutcomeThresholds{});
-  const testing::Equilibrium eq = testing::sensorless_equilibrium(s, cfg.observer, w, T);
+  const testing::Equilibrium eq = testing::sensorless_equilibrium(s, w, T);
   ASSERT_TRUE(eq.converged);
   ASSERT_TRUE(b.active) << v.name;
   const double bias = eq.omega_hat - w;
@@ -99,38 +100,37 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& info) { return std::string(info.param.name); });
 
 // The NAFO (gamma = 1, k_c = 6, exact parameters) at (0.5, 0.5) for 2 s
-// under the observer options `cfg` carries.
-Outcome nafo_motoring_outcome(DriveConfig cfg) {
-  cfg.observer.kind = ObserverKind::nafo;
+// with the sign keys given.
+Outcome nafo_motoring_outcome(int nafo_sign, KfMode kf = KfMode::constant, int kf_rule_sign = 1) {
+  DriveConfig cfg;
   InstanceSpec s = paper_instance();
-  s.p.gains.gamma = 1.0;
-  s.p.gains.k_c = 6;
+  testing::set_kind(s, ObserverKind::nafo);
+  testing::key(s, "gamma") = 1.0;
+  testing::key(s, "k_c") = 6;
+  testing::key(s, "nafo_sign") = nafo_sign;
+  testing::set_kf(s, kf);
+  testing::key(s, "kf_rule_sign") = kf_rule_sign;
   start_at_operating_point(s, 0.5, 0.5, 0.02, 0.02);
   prepare(s, cfg.Ts);
   Block<double> b = make_block<double>({s});
   const long steps = long(2.0 * kSecond / cfg.Ts);
   set_window(cfg, steps, 0.2);
-  run_block(b, cfg, 0, steps);
+  run_block_of<FullOrderNafo>(b, cfg, 0, steps);
   return lane_metrics(b, 0, cfg, steps, OutcomeThresholds{}).outcome;
 }
 
 // The printed sign of (44)/(48) is positive feedback: with exact parameters
 // the literal NAFO leaves the true speed in motoring.
 TEST(SensorlessMotoring, LiteralNafoSignDiverges) {
-  DriveConfig cfg;
-  cfg.observer.nafo_sign = +1;
-  EXPECT_EQ(nafo_motoring_outcome(cfg), Outcome::diverged);
+  EXPECT_EQ(nafo_motoring_outcome(+1), Outcome::diverged);
 }
 
 // The printed rule (49) (k_f = +1 when i^ x u < 0) turns the robust term
 // against the speed in motoring: the working reading is k_f = sgn(i^ x u).
 TEST(SensorlessMotoring, LiteralEq49SignLosesTheNafo) {
-  DriveConfig cfg;
-  cfg.observer.kf = KfMode::eq49;
-  cfg.observer.kf_rule_sign = -1;
-  EXPECT_TRUE(is_unstable(nafo_motoring_outcome(cfg)));
-  cfg.observer.kf_rule_sign = +1;  // the working reading holds the same point
-  EXPECT_EQ(nafo_motoring_outcome(cfg), Outcome::converged);
+  EXPECT_TRUE(is_unstable(nafo_motoring_outcome(-1, KfMode::eq49, -1)));
+  // the working reading holds the same point
+  EXPECT_EQ(nafo_motoring_outcome(-1, KfMode::eq49, +1), Outcome::converged);
 }
 
 }  // namespace
@@ -150,7 +150,7 @@ TEST(Trace, RecordsTheChosenLaneDecimated) {
   }
   Block<Simd<double, 8>> b = make_block<Simd<double, 8>>(specs);
   TraceRecorder rec(1, 10, 1000);
-  run_block(b, cfg, 0, 1000, rec);
+  run_block_of<FullOrderAfo>(b, cfg, 0, 1000, rec);
   ASSERT_EQ(rec.rows.size(), 100u);
   EXPECT_DOUBLE_EQ(rec.rows[3].t, 30 * cfg.Ts);
   EXPECT_DOUBLE_EQ(rec.rows[0].omega, 0.6);  // lane 1, not lane 0

@@ -10,11 +10,18 @@
 #include <vector>
 
 #include "kernels/linear.h"
+#include "tests/kernels/paper_keys.h"
 
 namespace imr {
 namespace {
 
 using cd = std::complex<double>;
+using testing::gains_of;
+using testing::key;
+using testing::options_of;
+using testing::set_gain;
+using testing::set_kf;
+using testing::set_method;
 
 // Continuous-time spectrum of the estimator's observer block with the speed
 // adaptation switched off (gamma = 0: w^ stays at the true speed), as s =
@@ -22,7 +29,7 @@ using cd = std::complex<double>;
 std::vector<cd> frozen_speed_observer_spectrum(const InstanceSpec& spec, const DriveConfig& cfg,
                                                const OperatingPoint& op, double& omega_s) {
   InstanceSpec s = spec;
-  s.p.gains.gamma = 0;
+  key(s, "gamma") = 0;
   const CellMap c = make_cell_map(s, cfg, op, Analysis::estimator);
   const MapJacobian jac = map_jacobian(c, c.z0, c.omega_s0);
   const MatX M = analysed_matrix(c, jac.J.leftCols(c.lay.n), c.z0, nullptr);
@@ -62,9 +69,9 @@ TEST(GainDesign, KubotaObserverPolesAreKTimesTheMachinePoles) {
   for (double k : {1.5, 3.0}) {
     for (const OperatingPoint op : {OperatingPoint{0.05, -0.74}, OperatingPoint{0.5, 0.5}, OperatingPoint{-0.3, 0.2}}) {
       InstanceSpec spec = paper_instance();
-      spec.p.gains.pole_factor = k;
+      key(spec, "pole_factor") = k;
+      set_gain(spec, GainDesign::kubota);
       DriveConfig cfg;
-      cfg.observer.gain = GainDesign::kubota;
       double ws = 0;
       const std::vector<cd> got = frozen_speed_observer_spectrum(spec, cfg, op, ws);
       std::vector<cd> expected;
@@ -86,7 +93,7 @@ TEST(GainDesign, ZeroGainHasTheMachinePolesAndPaperGainDoesNot) {
   double ws = 0;
   DriveConfig cfg;
   const std::vector<cd> paper = frozen_speed_observer_spectrum(spec, cfg, op, ws);
-  cfg.observer.gain = GainDesign::zero;
+  set_gain(spec, GainDesign::zero);
   const std::vector<cd> zero = frozen_speed_observer_spectrum(spec, cfg, op, ws);
   for (const cd p : machine_poles(coefficients(spec.model_machine), op.speed)) {
     expected.push_back(p - cd(0, ws));
@@ -105,18 +112,18 @@ TEST(GainDesign, ZeroGainHasTheMachinePolesAndPaperGainDoesNot) {
 // A design with k = 1 is no correction at all, bit for bit in the step.
 TEST(GainDesign, KubotaWithUnitFactorIsTheOpenLoopModel) {
   InstanceSpec s = paper_instance();
-  s.p.gains.pole_factor = 1;
+  key(s, "pole_factor") = 1;
   start_at_operating_point(s, 0.3, -0.5, 0.02, 0.02);
   DriveConfig cfg;
   prepare(s, cfg.Ts);
   const long steps = 400;
   set_window(cfg, steps, 0.25);
-  cfg.observer.gain = GainDesign::kubota;
+  set_gain(s, GainDesign::kubota);
   Block<double> a = make_block<double>({s});
-  run_block(a, cfg, 0, steps);
-  cfg.observer.gain = GainDesign::zero;
+  run_block_of<FullOrderAfo>(a, cfg, 0, steps);
+  set_gain(s, GainDesign::zero);
   Block<double> b = make_block<double>({s});
-  run_block(b, cfg, 0, steps);
+  run_block_of<FullOrderAfo>(b, cfg, 0, steps);
   EXPECT_NEAR(a.x.obs.omega, b.x.obs.omega, 1e-12);
   EXPECT_NEAR(a.x.obs.psi.a, b.x.obs.psi.a, 1e-12);
   EXPECT_NE(a.x.obs.omega, a.x.plant.omega);  // the run did something
@@ -130,10 +137,12 @@ TEST(GainDesign, KubotaWithUnitFactorIsTheOpenLoopModel) {
 TEST(GainDesign, InverseGammaRotorGainIsStableInRegeneration) {
   const auto max_real = [](GainDesign d, double speed) {
     InstanceSpec spec = paper_instance();
-    spec.p.gains.lambda_s = {-0.5, 1};
-    spec.p.gains.lambda_r = {-1, 0};
+    key(spec, "lambda_s") = -0.5;
+    key(spec, "lambda_s_im") = 1;
+    key(spec, "lambda_r") = -1;
+    key(spec, "lambda_r_im") = 0;
+    set_gain(spec, d);
     DriveConfig cfg;
-    cfg.observer.gain = d;
     const LinearResult r = linearize(spec, cfg, {speed, -0.74});
     EXPECT_TRUE(r.equilibrium) << int(d) << " at " << speed;
     return r.max_real;
@@ -150,10 +159,10 @@ TEST(GainDesign, InverseGammaRotorGainIsStableInRegeneration) {
 // operating point; k_c > 0 adds the speed law's k_c sgn(w^) s_omega term.
 double estimator_max_real(GainDesign d, double speed, double torque, double k_c = 0) {
   InstanceSpec spec = paper_instance();
-  spec.p.gains.k_c = k_c;
+  key(spec, "k_c") = k_c;
+  set_gain(spec, d);
+  set_kf(spec, KfMode::sign_hat);
   DriveConfig cfg;
-  cfg.observer.gain = d;
-  cfg.observer.kf = KfMode::sign_hat;
   const LinearResult r = linearize(spec, cfg, {speed, torque});
   EXPECT_TRUE(r.equilibrium) << int(d) << " at " << speed << ", " << torque;
   return r.max_real;
@@ -176,13 +185,13 @@ SimEnd simulate(GainDesign d, double speed, double torque, double speed_error, d
   InstanceSpec s = paper_instance();
   s.p.sensored = sensored ? 1 : 0;
   start_at_operating_point(s, speed, torque, 0, speed_error);
+  set_gain(s, d);
   DriveConfig cfg;
-  cfg.observer.gain = d;
   prepare(s, cfg.Ts);
   const long steps = long(seconds * 314.159 / cfg.Ts);
   set_window(cfg, steps, 0.25);
   Block<double> b = make_block<double>({s});
-  run_block(b, cfg, 0, steps);
+  run_block_of<FullOrderAfo>(b, cfg, 0, steps);
   return {std::fabs(b.x.obs.omega - b.x.plant.omega), lane_get(b.active, 0) != 0,
           lane_metrics(b, 0, cfg, steps, OutcomeThresholds{}).outcome};
 }
@@ -240,19 +249,20 @@ TEST(GainDesign, LiteratureGainsHoldLowSpeedRegenerationInSimulation) {
 TEST(GainDesign, SangwongwanichKeepsTheAdaptationDcGainPositive) {
   InstanceSpec spec = paper_instance();
   prepare(spec, DriveConfig{}.Ts);
+  const ObserverGains<double> gains = gains_of(spec);
   int points = 0;
   for (double T = -0.85; T <= 0.851; T += 0.05) {
     for (double w = -1.0; w <= 1.001; w += 0.01) {
       const EstimatorPoint p = exact_estimator_point(spec.plant_machine, w, T, 1.0, 1.0);
       if (std::fabs(p.omega_s) < 1e-3) continue;
-      const double g = adaptation_tf(spec.p.model, spec.p.gains, true, p, {0, 0}, GainDesign::sangwongwanich).real();
+      const double g = adaptation_tf(spec.p.model, gains, true, p, {0, 0}, GainDesign::sangwongwanich).real();
       EXPECT_GT(g, 0.0) << "w = " << w << ", T = " << T << ", omega_s = " << p.omega_s;
       ++points;
     }
   }
   EXPECT_GT(points, 6000);
   const EstimatorPoint regen = exact_estimator_point(spec.plant_machine, 0.1, -0.74, 1.0, 1.0);
-  EXPECT_LT(adaptation_tf(spec.p.model, spec.p.gains, true, regen, {0, 0}, GainDesign::paper).real(), 0.0);
+  EXPECT_LT(adaptation_tf(spec.p.model, gains, true, regen, {0, 0}, GainDesign::paper).real(), 0.0);
 }
 
 // ... and so the regenerating mode stays stable including near zero stator
@@ -282,7 +292,7 @@ TEST(GainDesign, GainSlopeIsTheDerivativeOfTheGain) {
   InstanceSpec spec = paper_instance();
   prepare(spec, DriveConfig{}.Ts);
   const Coeffs<double>& a = spec.p.model;
-  const ObserverGains<double>& g = spec.p.gains;
+  const ObserverGains<double> g = gains_of(spec);
   for (GainDesign d : {GainDesign::paper, GainDesign::kubota, GainDesign::hinkkanen_luomi, GainDesign::sangwongwanich}) {
     for (double w : {-1.2, -0.3, 0.05, 0.3, 0.9}) {
       const double h = 1e-6;
@@ -308,14 +318,16 @@ TEST(GainDesign, DualJacobianEqualsFiniteDifferences) {
   for (GainDesign d : {GainDesign::kubota, GainDesign::inverse_gamma, GainDesign::zero, GainDesign::hinkkanen_luomi,
                        GainDesign::sangwongwanich}) {
     InstanceSpec spec = paper_instance();
-    spec.p.gains.lambda_s = {0.2, 0.3};
-    spec.p.gains.lambda_r = {-0.5, 0.1};
+    key(spec, "lambda_s") = 0.2;
+    key(spec, "lambda_s_im") = 0.3;
+    key(spec, "lambda_r") = -0.5;
+    key(spec, "lambda_r_im") = 0.1;
+    set_gain(spec, d);
     DriveConfig cfg;
-    cfg.observer.gain = d;
     // 0.8 p.u.: above omega_lambda, where hinkkanen_luomi's gain falls as 1/|w^|.
     for (const auto& [m, speed] : {std::pair{ObserverMethod::rk4, 0.2}, std::pair{ObserverMethod::exact_hold, 0.2},
                                    std::pair{ObserverMethod::rk4, -0.8}}) {
-      cfg.observer.method = m;
+      set_method(spec, m);
       const CellMap c = make_cell_map(spec, cfg, {speed, -0.5}, Analysis::estimator);
       const MapJacobian jd = map_jacobian(c, c.z0, c.omega_s0);
       const int n = c.lay.n;
@@ -343,18 +355,23 @@ TEST(GainDesign, DualJacobianEqualsFiniteDifferences) {
 TEST(GainDesign, ContinuousEstimatorMatrixMatchesTheKernel) {
   const auto worst_distance = [](GainDesign d, double speed, double rs_error, double ts_divisor) {
     InstanceSpec spec = paper_instance();
-    spec.p.gains.lambda_s = {-0.5, 1};
-    spec.p.gains.lambda_r = {-1, 0};
+    key(spec, "lambda_s") = -0.5;
+    key(spec, "lambda_s_im") = 1;
+    key(spec, "lambda_r") = -1;
+    key(spec, "lambda_r_im") = 0;
+    set_gain(spec, d);
     spec.model_machine.Rs *= rs_error;
     DriveConfig cfg;
-    cfg.observer.gain = d;
     cfg.Ts /= ts_divisor;
     const OperatingPoint op{speed, -0.5};
     const LinearResult r = linearize(spec, cfg, op);
     EXPECT_TRUE(r.equilibrium);
     const CellMap c = make_cell_map(spec, cfg, op, Analysis::estimator);
-    const EstimatorPoint ep = estimator_point(c, r);
-    const Eigen::MatrixXd A = estimator_matrix(c.spec.p.model, c.spec.p.gains, cfg.observer, ep);
+    const FullOrderOptions oc = options_of(c.spec);
+    const ObserverGains<double> gains = gains_of(c.spec);
+    const EstimatorPoint ep = FullOrderLinear<ObserverKind::afo>::estimator_point(
+        oc, gains, r.x, r.omega, r.omega_hat, r.omega_s, r.sign_arg, c.op.speed);
+    const Eigen::MatrixXd A = estimator_matrix(c.spec.p.model, gains, true, oc, ep);
     Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
     double worst = 0;
     for (int k = 0; k < r.n_eig; ++k) {
@@ -378,27 +395,28 @@ TEST(GainDesign, ContinuousEstimatorMatrixMatchesTheKernel) {
 namespace imr {
 namespace {
 
-// Kubota's PI speed law (ObserverGains::gamma_p, ObserverConfig::pi_law):
+// Kubota's PI speed law (ObserverGains::gamma_p, FullOrderOptions::pi_law):
 // the speed the drive is given at a sample is the integrator plus
 // -gamma_p a3 times (21)'s bracket, and the integrator is (21) as before.
 TEST(PiSpeedLaw, EstimateIsTheIntegratorPlusTheProportionalPart) {
   InstanceSpec s = paper_instance();
-  s.p.gains.gamma_p = 0.5;
+  key(s, "gamma_p") = 0.5;  // pi_law = gamma_p != 0
   prepare(s, DriveConfig{}.Ts);
   DriveConfig cfg;
-  cfg.observer.pi_law = true;
+  FullOrderOptions opt = options_of(s);
+  const ObserverGains<double> gains = gains_of(s);
   ObserverState<double> o{};
   o.i = {0.6, 0.3};
   o.psi = {0.9, 0.2};
   o.omega = 0.4;
   o.k_f = 1;
   ObserverInputs<double> in{{0.5, 0.35}, {0, 0}, {0, 0}, 0.4, cfg.Ts, {0, 0}};
-  const Estimate<double> e = FullOrderAfo::sample<double>(cfg, s.p.model, s.p.gains, o, in);
+  const Estimate<double> e = FullOrderAfo::sample<double>(cfg, opt, s.p.model, gains, o, in);
   const double bracket = cross_error(Vec2<double>{0.1, -0.05}, o.psi);
   EXPECT_NEAR(e.omega, 0.4 - 0.5 * s.p.model.a3 * bracket, 1e-15);
   EXPECT_EQ(o.omega, 0.4);  // the integrator is the state
-  cfg.observer.pi_law = false;
-  EXPECT_EQ(FullOrderAfo::sample<double>(cfg, s.p.model, s.p.gains, o, in).omega, 0.4);
+  opt.pi_law = false;  // the integral law with the same gains
+  EXPECT_EQ(FullOrderAfo::sample<double>(cfg, opt, s.p.model, gains, o, in).omega, 0.4);
 }
 
 // With the proportional part, Kubota's design still holds motoring and keeps
@@ -407,10 +425,9 @@ TEST(PiSpeedLaw, EstimateIsTheIntegratorPlusTheProportionalPart) {
 TEST(PiSpeedLaw, KubotaWithPiHoldsMotoringAndKeepsTheRegeneratingBand) {
   auto estimator = [](double gamma_p, double w, double T) {
     InstanceSpec s = paper_instance();
-    s.p.gains.gamma_p = gamma_p;
+    key(s, "gamma_p") = gamma_p;  // pi_law = gamma_p != 0
+    set_gain(s, GainDesign::kubota);
     DriveConfig cfg;
-    cfg.observer.gain = GainDesign::kubota;
-    cfg.observer.pi_law = gamma_p != 0;
     prepare(s, cfg.Ts);
     return linearize(s, cfg, OperatingPoint{w, T});
   };
@@ -424,16 +441,15 @@ TEST(PiSpeedLaw, KubotaWithPiHoldsMotoringAndKeepsTheRegeneratingBand) {
   // In simulation (sensorless, dynamometer), motoring converges.
   for (const auto& [w, T] : std::vector<std::pair<double, double>>{{0.3, 0.5}, {0.9, 0.5}}) {
     InstanceSpec s = paper_instance();
-    s.p.gains.gamma_p = 0.5;
+    key(s, "gamma_p") = 0.5;  // pi_law
+    set_gain(s, GainDesign::kubota);
     start_at_operating_point(s, w, T, 0.02, 0.02);
     DriveConfig cfg;
-    cfg.observer.gain = GainDesign::kubota;
-    cfg.observer.pi_law = true;
     prepare(s, cfg.Ts);
     const long steps = long(300.0 / cfg.Ts);
     set_window(cfg, steps, 0.25);
     Block<double> b = make_block<double>({s});
-    run_block(b, cfg, 0, steps);
+    run_block_of<FullOrderAfo>(b, cfg, 0, steps);
     const LaneMetrics m = lane_metrics(b, 0, cfg, steps, OutcomeThresholds{});
     EXPECT_EQ(m.outcome, Outcome::converged) << w;
     EXPECT_LT(m.final_error, 1e-3) << w;

@@ -27,6 +27,8 @@ struct ClassicalAfoAgain {
     L gamma, c_alpha, c_psi;
   };
   static constexpr const char* name = "classical_afo_again";
+  using Options = NoOptions;
+  static Options options(const double*) { return {}; }
   static constexpr std::array<ObserverKey, 3> keys{{
       {"gamma", 0.8, 0, 100, "adaptation gain of (21)"},
       {"c_alpha", 1.0, 0, 100, "current-error gain of (19)"},
@@ -43,12 +45,12 @@ struct ClassicalAfoAgain {
     return g;
   }
   template <class L>
-  static Estimate<L> sample(const DriveConfig&, const Coeffs<L>&, const Params<L>&, State<L>& x,
+  static Estimate<L> sample(const DriveConfig&, const Options&, const Coeffs<L>&, const Params<L>&, State<L>& x,
                             const ObserverInputs<L>& in) {
     return {x.i, x.psi, x.omega, s_omega(x.i - in.i_meas, x.psi), splat<L>(0.0)};
   }
   template <class L>
-  static State<L> rhs(const DriveConfig&, const Coeffs<L>& mc, const Params<L>& p, const State<L>& y,
+  static State<L> rhs(const DriveConfig&, const Options&, const Coeffs<L>& mc, const Params<L>& p, const State<L>& y,
                       const ObserverInputs<L>& in, const Estimate<L>& e) {
     const ObserverGains<L> g = paper(p);
     State<L> d;
@@ -58,7 +60,7 @@ struct ClassicalAfoAgain {
     d.omega = afo_speed_law(mc, g, cross_error(y.i - in.i_meas, y.psi), y.omega, kc_term);
     return d;
   }
-  static int layout(const DriveConfig&, StateElem* out) {
+  static int layout(const DriveConfig&, const Options&, StateElem* out) {
     using S = State<double>;
     out[0] = {IMR_ELEM(S, i.a), ElemKind::pair};
     out[1] = {IMR_ELEM(S, psi.a), ElemKind::pair, true};
@@ -69,18 +71,21 @@ struct ClassicalAfoAgain {
 static_assert(SpeedObserver<ClassicalAfoAgain>);
 static_assert(SpeedObserver<FullOrderAfo> && SpeedObserver<FullOrderNafo>);
 
-std::vector<InstanceSpec> population(double Ts) {
+// The population for the built-in AFO (`again` false: its keys) or for
+// ClassicalAfoAgain (its three keys with the same values).
+std::vector<InstanceSpec> population(double Ts, bool again) {
   std::vector<InstanceSpec> v;
   for (int k = 0; k < 16; ++k) {
     InstanceSpec s = paper_instance();
     const double w = -0.6 + 0.08 * k, T = k % 2 ? 0.5 : -0.7;
     s.model_machine.Rs *= 1.0 + 0.05 * (k % 5 - 2);
     s.p.sensors.noise = 0.002 * (k % 2);
-    s.p.gains.c_alpha = 1.0 + 0.1 * (k % 3);
+    const double c_alpha = 1.0 + 0.1 * (k % 3);
     start_at_operating_point(s, w, T, k == 5 ? 1.5 : 0.02, 0.02);  // lane 5 is frozen at once
-    s.observer_keys[0] = s.p.gains.gamma;
-    s.observer_keys[1] = s.p.gains.c_alpha;
-    s.observer_keys[2] = s.p.gains.c_psi;
+    if (again)
+      s.observer_keys = {s.observer_keys[fo_key::gamma], c_alpha, s.observer_keys[fo_key::c_psi]};
+    else
+      s.observer_keys[fo_key::c_alpha] = c_alpha;
     s.noise_key = stream_key(3, std::uint64_t(k), 1);
     prepare(s, Ts);
     v.push_back(s);
@@ -93,14 +98,15 @@ void expect_same_as_builtin(long steps) {
   DriveConfig cfg;
   cfg.noise = true;
   set_window(cfg, steps, 0.5);
-  const std::vector<InstanceSpec> specs = population(cfg.Ts);
+  const std::vector<InstanceSpec> specs = population(cfg.Ts, false), again = population(cfg.Ts, true);
   constexpr int W = width_v<L>;
   int diverged = 0;
   for (std::size_t first = 0; first < specs.size(); first += W) {
     const std::vector<InstanceSpec> part(specs.begin() + long(first), specs.begin() + long(first + W));
+    const std::vector<InstanceSpec> part_again(again.begin() + long(first), again.begin() + long(first + W));
     Block<L> a = make_block<L>(part);
-    BlockFor<L, ClassicalAfoAgain> b = make_block<L, ClassicalAfoAgain>(part);
-    EXPECT_EQ(run_block(a, cfg, 0, steps), run_block_of<ClassicalAfoAgain>(b, cfg, 0, steps));
+    BlockFor<L, ClassicalAfoAgain> b = make_block<L, ClassicalAfoAgain>(part_again);
+    EXPECT_EQ(run_block_of<FullOrderAfo>(a, cfg, 0, steps), run_block_of<ClassicalAfoAgain>(b, cfg, 0, steps));
     for (int k = 0; k < W; ++k) {
       const auto pa = get_lane(a.x.plant, k), pb = get_lane(b.x.plant, k);
       const auto oa = get_lane(a.x.obs, k), ob = get_lane(b.x.obs, k);
@@ -148,10 +154,8 @@ TEST(ObserverRegistry, NamesAreUniqueAndFindable) {
     for (std::size_t m = 0; m < k; ++m) EXPECT_NE(names[k], names[m]);
   }
   EXPECT_EQ(observer_index("no_such_observer"), -1);
-  ObserverConfig oc;
-  oc.kind = ObserverKind::nafo;
   std::string seen;
-  with_observer(oc, [&]<class O>() { seen = O::name; });
+  with_observer(observer_index("nafo"), [&]<class O>() { seen = O::name; });
   EXPECT_EQ(seen, "nafo");
 }
 

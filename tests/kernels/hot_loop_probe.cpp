@@ -8,7 +8,7 @@ namespace {
 template <class L, imr::ObserverKind K>
 [[gnu::flatten]] long probe(imr::Block<L>& b, const imr::DriveConfig& cfg, long n) {
   imr::NoTrace sink;
-  return imr::run_block_t<L, K, imr::NoTrace>(b, cfg, 0, n, sink);
+  return imr::run_block_t<L, imr::FullOrder<K>, imr::NoTrace>(b, cfg, 0, n, sink);
 }
 template <class L, class O>
 [[gnu::flatten]] long probe_of(imr::BlockFor<L, O>& b, const imr::DriveConfig& cfg, long n) {

@@ -10,11 +10,28 @@
 #include <cstdio>
 #include <string>
 
+#include "engine/linear_scans.h"
 #include "kernels/linear.h"
 #include "tests/kernels/equilibrium.h"
+#include "tests/kernels/paper_keys.h"
 
 namespace imr {
 namespace {
+
+using engine::apply_model_error;
+using engine::Headline;
+using engine::headline_min_omega_s;
+using engine::ModelError;
+using engine::tolerance_box;
+using testing::gains_of;
+using testing::is_nafo;
+using testing::key;
+using testing::options_of;
+using testing::set_filter;
+using testing::set_inputs;
+using testing::set_kf;
+using testing::set_kind;
+using testing::set_method;
 
 constexpr double kRatedRegen = -0.75;
 
@@ -30,16 +47,30 @@ Variant classical_afo() {
 }
 Variant robust_afo(KfMode kf) {
   Variant s{kf == KfMode::constant ? "robust_afo_const" : "robust_afo_sign_ref", DriveConfig{}, paper_instance()};
-  s.cfg.observer.kf = kf;
-  s.spec.p.gains.k_c = 6;
+  set_kf(s.spec, kf);
+  key(s.spec, "k_c") = 6;
   return s;
 }
 Variant nafo() {
   Variant s{"nafo", DriveConfig{}, paper_instance()};
-  s.cfg.observer.kind = ObserverKind::nafo;
-  s.spec.p.gains.gamma = 1;
-  s.spec.p.gains.k_c = 6;
+  set_kind(s.spec, ObserverKind::nafo);
+  key(s.spec, "gamma") = 1;
+  key(s.spec, "k_c") = 6;
   return s;
+}
+
+// One step of the kernel for the spec's observer (the AFO or the NAFO: one block type).
+void step_paper(const InstanceSpec& s, Block<double>& b, const DriveConfig& cfg) {
+  if (is_nafo(s))
+    lin_detail::step_once<FullOrderNafo>(b, cfg);
+  else
+    lin_detail::step_once<FullOrderAfo>(b, cfg);
+}
+
+// The continuous estimator model's equilibrium at a cell's linearized fixed point.
+EstimatorPoint estimator_point_of(const CellMap& c, const LinearResult& r) {
+  return FullOrderLinear<ObserverKind::afo>::estimator_point(options_of(c.spec), gains_of(c.spec), r.x, r.omega,
+                                                             r.omega_hat, r.omega_s, r.sign_arg, c.op.speed);
 }
 
 // Central differences of the double kernel's map against the Dual lane.
@@ -79,12 +110,12 @@ TEST(LinearJacobian, DualEqualsCentralFiniteDifferences) {
   };
   Variant filt = robust_afo(KfMode::sign_ref);
   filt.cfg.mode = ControlMode::speed;
-  filt.cfg.observer.filter = FilterPlace::s_omega;
+  set_filter(filt.spec, FilterPlace::s_omega);
   Variant delayed = nafo();
   delayed.spec.p.control.delay = 1;
-  delayed.cfg.observer.kf = KfMode::eq49;
+  set_kf(delayed.spec, KfMode::eq49);
   Variant euler = classical_afo();
-  euler.cfg.observer.method = ObserverMethod::exact_hold;
+  set_method(euler.spec, ObserverMethod::exact_hold);
   euler.cfg.plant = PlantMethod::exact_hold;
   const Case cases[] = {
       {"afo_estimator", classical_afo(), Analysis::estimator, {0.1, kRatedRegen}},
@@ -109,7 +140,7 @@ TEST(LinearJacobian, PlantBlockHasTheMachinesAnalyticEigenvalues) {
     for (PlantMethod pm : {PlantMethod::rk4, PlantMethod::exact_hold}) {
       Variant s = classical_afo();
       s.cfg.plant = pm;
-      s.cfg.observer.controller_uses_estimated_current = true;
+      s.cfg.controller_uses_estimated_current = true;
       const CellMap c = make_cell_map(s.spec, s.cfg, {w, 0.0}, Analysis::closed_loop);
       const MapJacobian jm = map_jacobian(c, c.z0, c.omega_s0);
       const Eigen::Matrix4d P = jm.J.topLeftCorner(4, 4);  // plant i, psi
@@ -211,9 +242,10 @@ TEST(LinearClassicalAfo, AdaptationDcGainSignExplainsTheRealPoleInstability) {
   // the electrical poles; at high frequency it rolls off.
   const LinearResult r = linearize(s.spec, s.cfg, {0.5, 0.5});
   const CellMap c = make_cell_map(s.spec, s.cfg, {0.5, 0.5}, Analysis::estimator);
-  const EstimatorPoint ep = estimator_point(c, r);
-  const double g0 = std::abs(adaptation_tf(c.spec.p.model, c.spec.p.gains, true, ep, {0, 0}));
-  const double ghi = std::abs(adaptation_tf(c.spec.p.model, c.spec.p.gains, true, ep, {0, 100}));
+  const EstimatorPoint ep = estimator_point_of(c, r);
+  const ObserverGains<double> gains = gains_of(c.spec);
+  const double g0 = std::abs(adaptation_tf(c.spec.p.model, gains, true, ep, {0, 0}));
+  const double ghi = std::abs(adaptation_tf(c.spec.p.model, gains, true, ep, {0, 100}));
   EXPECT_LT(ghi, 0.1 * g0);
 }
 
@@ -256,7 +288,7 @@ double simulated_rate(const CellMap& c, const LinearResult& r, double kick, long
   double d0 = 0;
   for (long k = 0; k < k1; ++k) {
     if (k == k0) d0 = deviation(k);
-    lin_detail::step_once(b, c.cfg);
+    step_paper(c.spec, b, c.cfg);
   }
   const double d1 = deviation(k1);
   return std::log(d1 / d0) / (double(k1 - k0) * c.cfg.Ts);
@@ -331,7 +363,7 @@ TEST(LinearEquilibrium, BiasedEquilibriaMatchOracleAndSimulation) {
     Variant s;
   };
   Variant leak = classical_afo();
-  leak.spec.p.gains.gamma1 = 0.05;
+  key(leak.spec, "gamma1") = 0.05;
   Variant rs = robust_afo(KfMode::constant);
   rs.spec.model_machine.Rs *= 1.3;
   rs.spec.model_machine.Rr *= 0.8;
@@ -345,7 +377,7 @@ TEST(LinearEquilibrium, BiasedEquilibriaMatchOracleAndSimulation) {
     InstanceSpec sp = cs.s.spec;
     start_at_operating_point(sp, w, T, 0, 0);
     prepare(sp, cs.s.cfg.Ts);
-    const testing::Equilibrium eq = testing::sensorless_equilibrium(sp, cs.s.cfg.observer, w, T);
+    const testing::Equilibrium eq = testing::sensorless_equilibrium(sp, w, T);
     ASSERT_TRUE(eq.converged);
     const double bias = eq.omega_hat - w;
     EXPECT_GT(std::fabs(r.speed_bias), 1e-4) << cs.name;
@@ -354,8 +386,8 @@ TEST(LinearEquilibrium, BiasedEquilibriaMatchOracleAndSimulation) {
     const CellMap c = make_cell_map(cs.s.spec, cs.s.cfg, {w, T}, Analysis::closed_loop);
     Block<double> b = make_block<double>({c.spec});
     b.x = r.x;
-    for (int k = 0; k < 2000; ++k) lin_detail::step_once(b, c.cfg);
-    const double wh = cs.s.cfg.observer.kind == ObserverKind::afo ? b.x.obs.omega : b.x.obs.omega;
+    for (int k = 0; k < 2000; ++k) step_paper(c.spec, b, c.cfg);
+    const double wh = !is_nafo(cs.s.spec) ? b.x.obs.omega : b.x.obs.omega;
     EXPECT_NEAR(wh - w, r.speed_bias, 1e-9) << cs.name;
     std::printf("%-24s bias %+.6f (continuous oracle %+.6f)\n", cs.name, r.speed_bias, bias);
   }
@@ -368,7 +400,7 @@ TEST(LinearClasses, DiscontinuityAndLimits) {
   Variant s = robust_afo(KfMode::eq50);
   const LinearResult r50 = linearize(s.spec, s.cfg, {0.5, 0.5});
   EXPECT_NE(r50.cls, LinearClass::discontinuity);
-  s.spec.p.gains.hysteresis = 2 * std::fabs(r50.sign_arg);
+  key(s.spec, "hysteresis") = 2 * std::fabs(r50.sign_arg);
   EXPECT_EQ(linearize(s.spec, s.cfg, {0.5, 0.5}).cls, LinearClass::discontinuity);
   Variant sr = robust_afo(KfMode::sign_ref);
   EXPECT_EQ(linearize(sr.spec, sr.cfg, {0.0, 0.5}).cls, LinearClass::discontinuity);
@@ -418,7 +450,7 @@ TEST(LinearClasses, ToleranceIsTheEigenvaluesAccuracy) {
 TEST(LinearPaperFigures, FigureSevenCrossingIsNearOnePointFive) {
   auto max_real_at = [](bool is_nafo, double kc) {
     Variant v = is_nafo ? nafo() : robust_afo(KfMode::constant);
-    v.spec.p.gains.k_c = kc;
+    key(v.spec, "k_c") = kc;
     return linearize(v.spec, v.cfg, {0.03, -0.8}).max_real;
   };
   EXPECT_GT(max_real_at(false, 0.5), 0.002);
@@ -453,18 +485,19 @@ TEST(LinearPaper, CorrectedMatrix53EqualsFirstPrinciples) {
       for (double kc : {0.0, 0.5, 6.0})
         for (double g1 : {0.0, 1.0}) {
           InstanceSpec s = paper_instance();
-          s.p.gains.c_alpha = 5, s.p.gains.c_psi = 0.5, s.p.gains.gamma = 0.5;
-          s.p.gains.k_c = kc, s.p.gains.gamma1 = g1;
+          key(s, "c_alpha") = 5, key(s, "c_psi") = 0.5, key(s, "gamma") = 0.5;
+          key(s, "k_c") = kc, key(s, "gamma1") = g1;
+          const ObserverGains<double> gains = gains_of(s);
           const Coeffs<double> a = coefficients(s.model_machine);
           const EstimatorPoint ep = exact_estimator_point(s.plant_machine, w, T, 1.0, 1.0);
-          const Eigen::MatrixXd A = estimator_matrix(a, s.p.gains, ObserverConfig{}, ep);
+          const Eigen::MatrixXd A = estimator_matrix(a, gains, true, options_of(s), ep);
           const Paper52 p52 = paper_equilibrium_52(s.plant_machine, T, 1.0, w, true);
           EXPECT_NEAR(p52.omega_psi, ep.omega_s, 1e-15);
           EXPECT_NEAR(p52.i_sq, ep.i.b, 1e-15);
-          const auto P = paper_matrix_53(a, s.p.gains, w, 1.0, 0.0, p52.omega_psi, kc, kFix53All);
+          const auto P = paper_matrix_53(a, gains, w, 1.0, 0.0, p52.omega_psi, kc, kFix53All);
           EXPECT_LT((P - A).cwiseAbs().maxCoeff(), 1e-14);
           // The printed matrix differs exactly at the documented entries.
-          const auto Pp = paper_matrix_53(a, s.p.gains, w, 1.0, 0.0, p52.omega_psi, kc);
+          const auto Pp = paper_matrix_53(a, gains, w, 1.0, 0.0, p52.omega_psi, kc);
           for (int i = 0; i < 5; ++i)
             for (int j = 0; j < 5; ++j) {
               const bool documented = (i == j && i < 2) || (i == 2 && j == 1) || (i == 3 && j == 0) ||
@@ -490,7 +523,7 @@ TEST(LinearPaper, CorrectedMatrix53EqualsFirstPrinciples) {
 // spectrum; see LINEAR.md).
 TEST(LinearPaper, KernelJacobianIsExpOfTheCorrectedMatrix) {
   Variant robust = robust_afo(KfMode::constant);
-  robust.cfg.observer.inputs = SpeedLawInputs::per_stage;
+  set_inputs(robust.spec, SpeedLawInputs::per_stage);
   for (const Variant& s : {classical_afo(), robust})
     for (double w : {-0.5, 0.1, 0.5, 1.0})
       for (double T : {-0.75, 0.5}) {
@@ -502,13 +535,14 @@ TEST(LinearPaper, KernelJacobianIsExpOfTheCorrectedMatrix) {
         const MatX Jz = jac.J.leftCols(c.lay.n);
         const Eigen::MatrixXd Joo = analysed_matrix(c, Jz, z, nullptr);
         const LinearResult r = linearize(s.spec, s.cfg, {w, T});
-        const EstimatorPoint ep = estimator_point(c, r);
+        const EstimatorPoint ep = estimator_point_of(c, r);
         const Coeffs<double> a = c.spec.p.model;
-        const Eigen::MatrixXd A = estimator_matrix(a, c.spec.p.gains, s.cfg.observer, ep);
+        const ObserverGains<double> gains = gains_of(c.spec);
+        const Eigen::MatrixXd A = estimator_matrix(a, gains, !is_nafo(s.spec), options_of(c.spec), ep);
         const double Ts = c.cfg.Ts;
         const Eigen::MatrixXd E = (A * Ts).exp();
         const double err = (Joo - E).cwiseAbs().maxCoeff();
-        const bool classical = s.spec.p.gains.k_c == 0;
+        const bool classical = gains_of(s.spec).k_c == 0;
         EXPECT_LT(err, classical ? 5e-3 : 2.5e-2) << s.name << " w " << w << " T " << T;
         // Dominant continuous eigenvalue against the kernel's max_real.
         const Eigen::VectorXcd ev = A.eigenvalues();
@@ -517,9 +551,9 @@ TEST(LinearPaper, KernelJacobianIsExpOfTheCorrectedMatrix) {
         EXPECT_NEAR(mr, r.max_real, 2e-3 + (classical ? 0.1 : 0.15) * std::fabs(r.max_real)) << s.name << " w " << w
                                                                                               << " T " << T;
         // The printed (53) in the same frame.
-        const double kc = c.spec.p.gains.k_c * ep.k_f;
+        const double kc = gains.k_c * ep.k_f;
         const Paper52 p52 = paper_equilibrium_52(c.spec.plant_machine, T, 1.0, w, false);
-        const auto Pp = paper_matrix_53(a, c.spec.p.gains, ep.omega_hat, ep.psi_hat.a, ep.psi_hat.b, p52.omega_psi, kc);
+        const auto Pp = paper_matrix_53(a, gains, ep.omega_hat, ep.psi_hat.a, ep.psi_hat.b, p52.omega_psi, kc);
         const Eigen::MatrixXd Ep = (Eigen::MatrixXd(Pp) * Ts).exp();
         EXPECT_GT((Joo - Ep).cwiseAbs().maxCoeff(), 30 * err) << s.name;
         const Eigen::VectorXcd evp = Eigen::MatrixXd(Pp).eigenvalues();
@@ -568,7 +602,7 @@ TEST(LinearEquilibrium, ContinuationStaysOnTheOperatingPointsBranch) {
       const CellMap c = make_cell_map(sp, s.cfg, {w, -0.74}, Analysis::estimator);
       Block<double> b = make_block<double>({c.spec});
       b.x = r.x;
-      for (int k = 0; k < 200; ++k) lin_detail::step_once(b, c.cfg);
+      for (int k = 0; k < 200; ++k) step_paper(c.spec, b, c.cfg);
       EXPECT_NEAR(b.x.obs.omega - w, r.speed_bias, 1e-9) << w;
     }
   }

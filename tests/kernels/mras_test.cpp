@@ -32,11 +32,11 @@ TEST(Mras, SteadyStateIsAnEquilibriumOfItsRightHandSide) {
         const SteadyState<double> ss = steady_state(m, w, t, 1.0);
         O::State<double> x = O::start(mc, p, {ss.i, ss.psi, w, 0, 0});
         const ObserverInputs<double> in{ss.i, ss.u, ss.u, w, p.kp, {0, 0}};
-        const Estimate<double> e = O::sample<double>(DriveConfig{}, mc, p, x, in);
+        const Estimate<double> e = O::sample<double>(DriveConfig{}, O::Options{}, mc, p, x, in);
         const std::string at = std::to_string(w) + ", " + std::to_string(t) + ", omega_c " + std::to_string(wc);
         EXPECT_NEAR(e.omega, w, 1e-14) << at;
         EXPECT_LT(std::sqrt(norm2(e.psi - ss.psi)), 1e-14) << at;
-        const O::State<double> d = O::rhs<double>(DriveConfig{}, mc, p, x, in, e);
+        const O::State<double> d = O::rhs<double>(DriveConfig{}, O::Options{}, mc, p, x, in, e);
         // Every flux turns at omega_s; the speed integrator stands still.
         EXPECT_LT(std::sqrt(norm2(d.w - ss.omega_s * j(x.w))), 1e-13) << at;
         EXPECT_LT(std::sqrt(norm2(d.psi - ss.omega_s * j(x.psi))), 1e-13) << at;

@@ -11,20 +11,23 @@
 #include <cmath>
 
 #include "kernels/linear.h"
+#include "tests/kernels/paper_keys.h"
 
 namespace imr {
 namespace {
 
+using testing::key;
+
 LinearResult closed_loop_point(bool nafo, double gamma1, double speed, double torque) {
   DriveConfig cfg;
-  cfg.observer.kf = KfMode::sign_hat;
   InstanceSpec s = paper_instance();
-  s.p.gains.k_c = 6;
+  testing::set_kf(s, KfMode::sign_hat);
+  key(s, "k_c") = 6;
   if (nafo) {
-    cfg.observer.kind = ObserverKind::nafo;
-    s.p.gains.gamma = 1;
+    testing::set_kind(s, ObserverKind::nafo);
+    key(s, "gamma") = 1;
   } else {
-    s.p.gains.gamma1 = gamma1;
+    key(s, "gamma1") = gamma1;
   }
   prepare(s, cfg.Ts);
   LinearOptions o;
@@ -70,22 +73,23 @@ enum class NafoFilter { table2_speed, simulation_speed, laboratory_s_omega, none
 LinearResult speed_mode_point(bool nafo, double speed, double torque, NafoFilter f = NafoFilter::table2_speed) {
   DriveConfig cfg;
   cfg.mode = ControlMode::speed;
-  cfg.observer.kf = KfMode::sign_hat;
   InstanceSpec s = paper_instance();
-  s.p.gains.k_c = 6;
+  testing::set_kf(s, KfMode::sign_hat);
+  key(s, "k_c") = 6;
   const double a3 = coefficients(table1_pu()).a3;
+  double& bw = key(s, "filter_bandwidth");
   if (nafo) {
-    cfg.observer.kind = ObserverKind::nafo;
-    s.p.gains.gamma = 1;
+    testing::set_kind(s, ObserverKind::nafo);
+    key(s, "gamma") = 1;
     switch (f) {
-      case NafoFilter::table2_speed: cfg.observer.filter = FilterPlace::speed, s.p.gains.filter_bw = 0.01; break;
-      case NafoFilter::simulation_speed: cfg.observer.filter = FilterPlace::speed, s.p.gains.filter_bw = 1 / a3; break;
-      case NafoFilter::laboratory_s_omega: cfg.observer.filter = FilterPlace::s_omega, s.p.gains.filter_bw = 0.01 * a3; break;
-      case NafoFilter::none: cfg.observer.filter = FilterPlace::none; break;
+      case NafoFilter::table2_speed: testing::set_filter(s, FilterPlace::speed), bw = 0.01; break;
+      case NafoFilter::simulation_speed: testing::set_filter(s, FilterPlace::speed), bw = 1 / a3; break;
+      case NafoFilter::laboratory_s_omega: testing::set_filter(s, FilterPlace::s_omega), bw = 0.01 * a3; break;
+      case NafoFilter::none: testing::set_filter(s, FilterPlace::none); break;
     }
   } else {
-    cfg.observer.filter = FilterPlace::s_omega;
-    s.p.gains.filter_bw = 0.01 * a3;
+    testing::set_filter(s, FilterPlace::s_omega);
+    bw = 0.01 * a3;
   }
   prepare(s, cfg.Ts);
   LinearOptions o;

@@ -9,6 +9,7 @@
 
 #include "kernels/linear.h"
 #include "tests/kernels/closed_loop.h"
+#include "tests/kernels/paper_keys.h"
 
 namespace imr {
 namespace {
@@ -27,9 +28,9 @@ ModeResult closed_loop_mode(GainDesign gain, ControlMode mode, ObserverCurrent c
   DriveConfig cfg;
   cfg.mode = mode;
   cfg.Ts = Ts;
-  cfg.observer.gain = gain;
   cfg.observer_current = current;
   InstanceSpec s = paper_instance();
+  testing::set_gain(s, gain);
   prepare(s, Ts);
   LinearOptions o;
   o.analysis = Analysis::closed_loop;
@@ -115,14 +116,17 @@ TEST(ObserverStep, ZeroGainAndKubotaHoldMotoringInSimulation) {
   const std::vector<ClosedLoopCase> cases = {{0.3, 0.5}, {0.9, 0.5}, {0.5, 0.3}};
   for (GainDesign g : {GainDesign::zero, GainDesign::kubota}) {
     DriveConfig cfg;
-    cfg.observer.gain = g;
-    const auto def = testing::closed_loop<FullOrderAfo>(cases, {}, 600.0, cfg);
+    // The AFO's keys at their defaults but the gain design.
+    const ObserverKeyValues d = default_keys<FullOrderAfo>();
+    std::vector<double> keys(d.begin(), d.begin() + fo_key::count);
+    keys[fo_key::gain] = double(g);
+    const auto def = testing::closed_loop<FullOrderAfo>(cases, keys, 600.0, cfg);
     for (std::size_t k = 0; k < cases.size(); ++k) {
       EXPECT_EQ(def[k].outcome, Outcome::converged) << "gain " << int(g) << " at " << cases[k].omega;
       EXPECT_LT(def[k].final_error, 1e-3) << "gain " << int(g) << " at " << cases[k].omega;
     }
     cfg.observer_current = ObserverCurrent::held;
-    const auto held = testing::closed_loop<FullOrderAfo>(cases, {}, 600.0, cfg);
+    const auto held = testing::closed_loop<FullOrderAfo>(cases, keys, 600.0, cfg);
     for (std::size_t k = 0; k < cases.size(); ++k)
       EXPECT_EQ(held[k].outcome, Outcome::diverged) << "gain " << int(g) << " at " << cases[k].omega << ", held";
   }

@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "kernels/instance.h"
+#include "tests/kernels/paper_keys.h"
 
 namespace imr {
 namespace {
@@ -30,12 +31,12 @@ struct RegeneratingCase {
   explicit RegeneratingCase(double k_c) {
     InstanceSpec s = paper_instance();
     s.p.sensored = 1;  // the controller sees the true state: the observer is an estimator
-    s.p.gains.k_c = k_c;
+    testing::key(s, "k_c") = k_c;
     start_at_operating_point(s, 0.05, -0.75, 0, 0);
     prepare(s, cfg.Ts);
     settled = make_block<double>({s});
     k0 = long(1.0 * 314.159 / cfg.Ts);
-    run_block(settled, cfg, 0, k0);
+    run_block_of<FullOrderAfo>(settled, cfg, 0, k0);
   }
   void set(Block<double>& b, const Vec5& z) const {
     const double phi = angle(b.x.plant.psi);
@@ -51,7 +52,7 @@ struct RegeneratingCase {
   Vec5 map(const Vec5& z) const {
     Block<double> b = settled;
     set(b, z);
-    run_block(b, cfg, k0, 1);
+    run_block_of<FullOrderAfo>(b, cfg, k0, 1);
     return get(b);
   }
   Eigen::Matrix<double, 5, 5> jacobian(const Vec5& z) const {
@@ -98,7 +99,7 @@ Rates growth_rates(double k_c) {
   double log_a = 0, log_b = 0;
   const long ta = n / 2;
   for (long k = 0; k < n; ++k) {
-    run_block(b, rc.cfg, rc.k0 + k, 1);
+    run_block_of<FullOrderAfo>(b, rc.cfg, rc.k0 + k, 1);
     const double e = (rc.get(b) - z).norm();
     if (k == ta) log_a = std::log(e);
     if (k == n - 1) log_b = std::log(e);

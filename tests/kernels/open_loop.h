@@ -31,6 +31,7 @@ struct OpenLoop {
   static constexpr int W = width_v<L>;
   using PS = typename O::template Params<double>;
   DriveConfig cfg;
+  typename O::Options opt{};
   double h = cfg.Ts;
   Coeffs<L> pc{}, mc{};
   typename O::template Params<L> p{};
@@ -74,13 +75,13 @@ struct OpenLoop {
     const L zero = splat<L>(0.0), hl = splat<L>(h);
     ObserverInputs<L> in{plant.i + i_offset, {zero, zero}, voltage(k - 1), zero, hl, {zero, zero}};
     sampled = plant;
-    est = O::template sample<L>(cfg, mc, p, x, in);
+    est = O::template sample<L>(cfg, opt, mc, p, x, in);
     in.u = voltage(k);
     if constexpr (SelfAdvancing<O, L>)
-      x = O::template advance<L>(cfg, mc, p, x, in, est);
+      x = O::template advance<L>(cfg, opt, mc, p, x, in, est);
     else
       x = rk4_step<L>(x, hl, [&](const L&, const typename O::template State<L>& y) {
-        return O::template rhs<L>(cfg, mc, p, y, in, est);
+        return O::template rhs<L>(cfg, opt, mc, p, y, in, est);
       });
     const L hs = splat<L>(h / 4);
     for (int s = 0; s < 4; ++s)

@@ -48,7 +48,7 @@ ReducedOrderRsObserver::State<double> on_steady_state(const SteadyState<double>&
   // What the previous sample held: the mean of the steady-state voltage over it.
   x.u_prev = testing::rotated(sinc * ss.u, -0.5 * phi);
   const ObserverInputs<double> in{ss.i, {0, 0}, {0, 0}, ss.omega, Ts, {0, 0}};
-  e = O::sample<double>(DriveConfig{}, mc, p, x, in);
+  e = O::sample<double>(DriveConfig{}, O::Options{}, mc, p, x, in);
   return x;
 }
 
@@ -69,7 +69,7 @@ TEST(ReducedOrder, SteadyStateIsAnEquilibriumOfItsRightHandSide) {
       // the rotating steady state, w[k+1] = w[k] e^{j omega_s Ts}.
       const double phi = ss.omega_s * Ts, sinc = phi == 0 ? 1 : std::sin(0.5 * phi) / (0.5 * phi);
       const ObserverInputs<double> in{ss.i, testing::rotated(sinc * ss.u, 0.5 * phi), {0, 0}, ss.omega, Ts, {0, 0}};
-      const O::State<double> d = O::rhs<double>(DriveConfig{}, mc, p, x, in, e);
+      const O::State<double> d = O::rhs<double>(DriveConfig{}, O::Options{}, mc, p, x, in, e);
       const Vec2<double> along = (1 / Ts) * (testing::rotated(x.w, phi) - x.w);
       const std::string at = "Ts " + std::to_string(Ts) + " at " + std::to_string(pt.omega) + ", " + std::to_string(pt.torque);
       EXPECT_LT(std::sqrt(norm2(d.w - along)), tol * std::sqrt(norm2(x.w))) << at;
@@ -99,7 +99,7 @@ TEST(ReducedOrder, LinearizedEstimatorHasTheDesignedPoles) {
       O::State<double> x = x0;
       x.w = x0.w + Vec2<double>{z[0], z[1]};
       x.omega = pt.omega + z[2];
-      const O::State<double> d = O::rhs<double>(DriveConfig{}, mc, p, x, in, Estimate<double>{});
+      const O::State<double> d = O::rhs<double>(DriveConfig{}, O::Options{}, mc, p, x, in, Estimate<double>{});
       const Vec2<double> dsync = d.w - ss.omega_s * j(x.w);  // psi^ - psi in the synchronous frame
       return Eigen::Vector3d(dsync.a, dsync.b, d.omega);
     };
@@ -204,8 +204,8 @@ TEST(ReducedOrder, SampledEstimatorDecaysAtTheDesignedRate) {
   for (const Point& pt : std::vector<Point>{{0.05, -0.74}, {0.1, -0.74}, {0.15, -0.74}, {0.3, -0.74},
                                             {-0.07, 0.74}, {1.0, -0.5}}) {
     DriveConfig cfg;
-    cfg.observer.model = observer_index(ReducedOrderObserver::name);
     InstanceSpec s = paper_instance();
+    s.observer = observer_index(ReducedOrderObserver::name);
     s.observer_keys = default_keys<ReducedOrderObserver>();
     const LinearResult r = linearize(s, cfg, {pt.omega, pt.torque});
     const double sigma = 0.5 * table1_pu().Rr / table1_pu().Lr + 0.2 * std::abs(pt.omega);
