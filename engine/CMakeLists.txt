@@ -10,37 +10,53 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${IMROBUST_DEFAUL
 file(READ ${IMROBUST_DEFAULT_STUDY} IMROBUST_DEFAULT_STUDY_TEXT)
 configure_file(default_study.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp @ONLY)
 
-add_library(imrobust_engine STATIC
-  study.cpp
-  study_schema.cpp
-  samples.cpp
-  run.cpp
-  run_f64x16.cpp
-  run_f64x8.cpp
-  run_f64x1.cpp
-  run_f32x32.cpp
-  run_f32x16.cpp
-  run_f32x1.cpp
-  progress.cpp
-  map.cpp
-  output.cpp
-  records.cpp
-  record_lines.cpp
-  durable.cpp
-  out_dir.cpp
-  pipeline.cpp
-  cmd/commands.cpp
-  cmd/images.cpp
-  cmd/simulate.cpp
-  cmd/linearize.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp
-)
-target_include_directories(imrobust_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(imrobust_engine PUBLIC imrobust_kernels TBB::tbb nlohmann_json::nlohmann_json)
-target_link_libraries(imrobust_engine PRIVATE ZLIB::ZLIB)
-target_compile_definitions(imrobust_engine PRIVATE
-  IMROBUST_VERSION="${PROJECT_VERSION}"
-  IMROBUST_FLAGS_STRING="${IMROBUST_FLAGS_STRING}")
+# The kernel's lane types, one translation unit each (a full instantiation of
+# the time loop, slow to compile, so they build in parallel). A build may
+# leave some out: a study asking for one it lacks is refused (engine/lanes.h).
+set(IMROBUST_ALL_LANE_TYPES f64x16 f64x8 f64x1 f32x32 f32x16 f32x1)
+set(IMROBUST_LANE_TYPES ${IMROBUST_ALL_LANE_TYPES} CACHE STRING "the kernel's lane types the engine is built with")
+
+# imrobust_engine_library(NAME LANES OBSERVERS_HEADER): the engine library
+# with the kernels of LANES and, if OBSERVERS_HEADER is not empty, the
+# observers it registers beside kernels/observers.h's (tests/toy_observer).
+function(imrobust_engine_library name lanes observers_header)
+  set(dir ${PROJECT_SOURCE_DIR}/engine)
+  set(lane_tus)
+  foreach(lane ${lanes})
+    list(APPEND lane_tus ${dir}/run_${lane}.cpp)
+  endforeach()
+  add_library(${name} STATIC
+    ${dir}/study.cpp ${dir}/study_schema.cpp ${dir}/samples.cpp ${dir}/run.cpp ${lane_tus}
+    ${dir}/progress.cpp ${dir}/map.cpp ${dir}/output.cpp ${dir}/records.cpp ${dir}/record_lines.cpp
+    ${dir}/durable.cpp ${dir}/out_dir.cpp ${dir}/pipeline.cpp
+    ${dir}/cmd/commands.cpp ${dir}/cmd/images.cpp ${dir}/cmd/simulate.cpp ${dir}/cmd/linearize.cpp
+    ${CMAKE_BINARY_DIR}/engine/default_study.cpp)
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC imrobust_kernels TBB::tbb nlohmann_json::nlohmann_json)
+  target_link_libraries(${name} PRIVATE ZLIB::ZLIB)
+  target_compile_definitions(${name} PRIVATE
+    IMROBUST_VERSION="${PROJECT_VERSION}"
+    IMROBUST_FLAGS_STRING="${IMROBUST_FLAGS_STRING}")
+  if(NOT "${lanes}" STREQUAL "${IMROBUST_ALL_LANE_TYPES}")
+    target_compile_definitions(${name} PRIVATE IMROBUST_LANES_SELECTED)
+    foreach(lane ${lanes})
+      string(TOUPPER ${lane} upper)
+      target_compile_definitions(${name} PRIVATE IMROBUST_LANES_${upper})
+    endforeach()
+  endif()
+  # Every translation unit of the executable sees the same list of observers.
+  if(observers_header)
+    target_compile_definitions(${name} PUBLIC IMROBUST_EXTRA_OBSERVERS_HEADER="${observers_header}")
+  endif()
+  if(TARGET imrobust_plots)
+    target_sources(${name} PRIVATE ${dir}/figures/render.cpp ${dir}/figures/linearize_render.cpp)
+    target_link_libraries(${name} PRIVATE imrobust_plots)
+  else()
+    target_sources(${name} PRIVATE ${dir}/figures/render_none.cpp ${dir}/figures/linearize_render_none.cpp)
+  endif()
+endfunction()
+
+imrobust_engine_library(imrobust_engine "${IMROBUST_LANE_TYPES}" "")
 
 # The kernel instantiations: the sanitized build below leaves them as they are.
 set(IMROBUST_KERNEL_TUS
@@ -53,13 +69,6 @@ set(IMROBUST_KERNEL_TUS
 if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
   set_source_files_properties(${IMROBUST_KERNEL_TUS} cmd/linearize.cpp
     PROPERTIES COMPILE_OPTIONS -fno-sanitize=all)
-endif()
-
-if(TARGET imrobust_plots)
-  target_sources(imrobust_engine PRIVATE figures/render.cpp figures/linearize_render.cpp)
-  target_link_libraries(imrobust_engine PRIVATE imrobust_plots)
-else()
-  target_sources(imrobust_engine PRIVATE figures/render_none.cpp figures/linearize_render_none.cpp)
 endif()
 
 add_executable(imrobust cmd/main.cpp)

@@ -4,23 +4,42 @@
 #include <chrono>
 #include <memory>
 #include <numeric>
+#include <stdexcept>
 
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 
+#include "engine/lanes.h"
 #include "engine/progress.h"
 
 namespace imr::engine {
 
+// A build may leave lane types out (engine/CMakeLists.txt, IMROBUST_LANE_TYPES);
+// the study reader refuses lanes this build does not have (lane_type_built).
 void execute_plan(const WorkPlan& plan, Precision precision, int lanes) {
   if (precision == Precision::f64) {
+#ifdef IMROBUST_LANES_F64X16
     if (lanes == 16) return execute_plan<Simd<double, 16>>(plan);
+#endif
+#ifdef IMROBUST_LANES_F64X8
     if (lanes == 8) return execute_plan<Simd<double, 8>>(plan);
-    return execute_plan<double>(plan);
+#endif
+#ifdef IMROBUST_LANES_F64X1
+    if (lanes == 1) return execute_plan<double>(plan);
+#endif
+  } else {
+#ifdef IMROBUST_LANES_F32X32
+    if (lanes == 32) return execute_plan<Simd<float, 32>>(plan);
+#endif
+#ifdef IMROBUST_LANES_F32X16
+    if (lanes == 16) return execute_plan<Simd<float, 16>>(plan);
+#endif
+#ifdef IMROBUST_LANES_F32X1
+    if (lanes == 1) return execute_plan<float>(plan);
+#endif
   }
-  if (lanes == 32) return execute_plan<Simd<float, 32>>(plan);
-  if (lanes == 16) return execute_plan<Simd<float, 16>>(plan);
-  return execute_plan<float>(plan);
+  throw std::invalid_argument("this build has no " + lane_type_name(precision, lanes) + " kernel (it has " +
+                              lane_types_built() + ")");
 }
 
 std::string lane_type_name(Precision precision, int lanes) {

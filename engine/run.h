@@ -48,6 +48,7 @@ void execute_plan(const WorkPlan& plan);
 void execute_plan(const WorkPlan& plan, Precision precision, int lanes);
 std::string lane_type_name(Precision precision, int lanes);
 
+
 // A finished cell: its sensored run and every sensorless instance.
 struct CellResults {
   std::size_t cell = 0;  // index into make_cells(st)

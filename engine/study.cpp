@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "engine/draws.h"
+#include "engine/lanes.h"
 #include "engine/map.h"
 #include "engine/study_schema.h"
 #include "kernels/linear_names.h"
@@ -1211,11 +1212,9 @@ struct StudyReader {
     read_keys(s, schema::study_section("run"), st);
     st.base_config.Ts = st.Ts_s * st.omega_base;
     const std::string precision = st.precision == Precision::f64 ? "double" : "float";
-    const bool lanes_ok = st.precision == Precision::f64 ? (st.lanes == 1 || st.lanes == 8 || st.lanes == 16)
-                                                         : (st.lanes == 1 || st.lanes == 16 || st.lanes == 32);
-    if (!lanes_ok)
+    if (!lane_type_built(st.precision == Precision::f64, st.lanes))
       s.issue("lanes", std::string("lane width ") + std::to_string(st.lanes) + " is not built for " + precision +
-                           " (double: 1, 8, 16; float: 1, 16, 32)");
+                           " (" + lane_types_built() + ")");
     const double steps = st.duration_s / st.Ts_s;
     if (steps > 1e8) s.issue("duration", "absurd horizon: " + format_number(steps) + " samples (> 1e8)");
     st.steps = long(std::llround(std::min(steps, 1e8)));

@@ -2,7 +2,10 @@
 // traces, linearization) and the benchmarks take every observer from this
 // list. To add one: write its header (kernels/observer_concept.h says what
 // it must define; kernels/README.md "Adding an observer" has an example),
-// include it here and add its type to the list.
+// include it here and add its type to the list. A build can also register
+// more without editing this file: IMROBUST_EXTRA_OBSERVERS_HEADER names a
+// header that defines them and IMROBUST_EXTRA_OBSERVERS (their types, each
+// after a comma), as tests/toy_observer does.
 #pragma once
 
 #include <array>
@@ -13,6 +16,11 @@
 #include "kernels/full_order.h"
 #include "kernels/mras.h"
 #include "kernels/reduced_order.h"
+#ifdef IMROBUST_EXTRA_OBSERVERS_HEADER
+#include IMROBUST_EXTRA_OBSERVERS_HEADER
+#else
+#define IMROBUST_EXTRA_OBSERVERS
+#endif
 
 namespace imr {
 
@@ -27,7 +35,7 @@ using Observers = ObserverList<  //
     ReducedOrderObserver,        // "reduced_order": Hinkkanen, Harnefors, Luomi (2010)
     ReducedOrderRsObserver,      // "reduced_order_rs": the same with stator-resistance adaptation
     MrasObserver                 // "mras": Schauder's rotor-flux MRAS (1992)
-    >;
+    IMROBUST_EXTRA_OBSERVERS>;
 
 namespace detail {
 template <class F, class O0, class... O>

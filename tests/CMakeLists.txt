@@ -8,6 +8,12 @@ foreach(part kernels plots engine)
   endif()
 endforeach()
 
+# A toy observer from the test tree through run, linearize and bench
+# (tests/toy_observer); not in a sanitized build.
+if(TARGET imrobust AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
+  add_subdirectory(toy_observer)
+endif()
+
 # The benchmarks' scalar C++ and numpy peers against the kernel (bench/README.md).
 if(TARGET peer_check)
   add_test(NAME bench.peers_match_kernel
