@@ -79,10 +79,12 @@ inline void apply_model_error(InstanceSpec& s, const ModelError& e) {
   s.p.control.speed.limit = x12_limit_of_torque(torque_limit, s.model_machine);
 }
 // The corners of a box of ratios (each parameter at 1 - d, 1 + d; d = 0 is
-// left out), plus the nominal point: 2^k + 1 model errors.
+// left out), plus the nominal point: 2^k + 1 model errors (the nominal
+// point alone when every d is 0).
 inline std::vector<ModelError> tolerance_box(double dRs, double dRr, double dLm, double dLsigma) {
   std::vector<ModelError> out{ModelError{}};
   const double d[4] = {dRs, dRr, dLm, dLsigma};
+  if (d[0] == 0 && d[1] == 0 && d[2] == 0 && d[3] == 0) return out;
   for (int mask = 0; mask < 16; ++mask) {
     bool skip = false;
     double f[4];

@@ -56,12 +56,14 @@ struct DriveState {
 template <class L, template <class> class OS = ObserverState, template <class> class OP = ObserverGains,
           class OO = FullOrderOptions>
 struct Block {
-  OO opt;  // the observer's choices (uniform over the block)
   DriveParams<L, OP> p;
   DriveState<L, OS> x;
   MetricAccum<L> m;
   u64_t<L> noise_key;  // (seed, sample, cell) stream
   mask_t<L> active;    // false once a lane diverged: it is frozen from then on
+  // The observer's choices (uniform over the block); last, so the lanes'
+  // data keep their places in memory whatever the observer's options.
+  OO opt;
 };
 
 template <class L, class O>

@@ -57,45 +57,76 @@ inline constexpr double kNoLimit = std::numeric_limits<double>::infinity();
 // Table II's gains and MODEL.md's defaults; the gain designs' own defaults
 // are this project's choices where the sources give none (kernels/README.md).
 inline constexpr std::array<ObserverKey, fo_key::count> kFullOrderKeys{{
-    {"gamma", 0.8, 0, kNoLimit, "adaptation gain of (21)/(23)/(28), or gamma of (48)", KeyKind::number, nullptr, true},
-    {"gamma1", 0, 0, kNoLimit, "the leakage term of (23) (the AFO), or of (48) (the NAFO)"},
-    {"gamma_p", 0, 0, kNoLimit, "a proportional part on (21)'s bracket: Kubota's PI speed law (AFO; 0: none)"},
-    {"c_alpha", 1.0, 0, kNoLimit, "current-error gain of (19) (gain = \"paper\")"},
-    {"c_psi", 0.2, -kNoLimit, kNoLimit, "speed-scheduled flux gain of (20) (gain = \"paper\")"},
-    {"c_psi1", 0, -kNoLimit, kNoLimit, "constant flux gain of (20) (gain = \"paper\")"},
-    {"k_c", 0, 0, kNoLimit, "weight of the s_omega term (28)/(48); 0: the classical law"},
-    {"gain", 0, 0, 5, "the observer gain's design (kernels/README.md, \"Gain designs\")", KeyKind::choice,
-     "paper|zero|kubota|inverse_gamma|hinkkanen_luomi|sangwongwanich"},
-    {"pole_factor", 1.5, 1, kNoLimit, "gain = \"kubota\": observer poles = pole_factor x the machine's"},
-    {"lambda_s", 0, -kNoLimit, kNoLimit, "gain = \"inverse_gamma\": real part of lambda_s"},
-    {"lambda_s_im", 0, -kNoLimit, kNoLimit, "gain = \"inverse_gamma\": imaginary part of lambda_s, times sgn(w^)"},
-    {"lambda_r", 0, -kNoLimit, kNoLimit, "gain = \"inverse_gamma\": real part of lambda_R"},
-    {"lambda_r_im", 0, -kNoLimit, kNoLimit, "gain = \"inverse_gamma\": imaginary part of lambda_R, times sgn(w^)"},
-    {"lambda0", 1.0, 0, kNoLimit, "gain = \"hinkkanen_luomi\": lambda' below |w^| = omega_lambda"},
-    {"omega_lambda", 0.5, 0, kNoLimit, "gain = \"hinkkanen_luomi\": the speed above which lambda' falls as 1/|w^|",
+    {"gamma", 0.8, 0, kNoLimit, "adaptation gain of (21)/(23)/(28) (Table II), or gamma of the NAFO's (48)",
      KeyKind::number, nullptr, true},
-    {"kappa", 6.0, 0, kNoLimit, "gain = \"sangwongwanich\": lambda_s = -Rs + kappa (alpha + j w^)"},
-    {"k_f", 0, 0, 5, "multiplier of k_c s_omega: k_f_const, w^ (30), sgn(w_ref), sgn(w^), rule (49) or (50)",
+    {"gamma1", 0, 0, kNoLimit, "leakage term of (23) (AFO), or of (48) (NAFO)"},
+    {"gamma_p", 0, 0, kNoLimit,
+     "AFO only: a proportional part of the speed law on (21)'s bracket, Kubota et al.'s PI law: the speed the model and "
+     "controller use is the integrator minus `gamma_p` a3 (i~ x psi^ + k_c k_f s_omega) (`kernels/README.md`, \"Gain "
+     "designs\"); refused beside `gamma1`"},
+    {"c_alpha", 1.0, 0, kNoLimit, "stabilizing function (19); only with `gain = \"paper\"`"},
+    {"c_psi", 0.2, -kNoLimit, kNoLimit, "stabilizing function (20), times w^ (Table II's c_beta); only with `gain = \"paper\"`"},
+    {"c_psi1", 0, -kNoLimit, kNoLimit, "constant part of (20); only with `gain = \"paper\"`"},
+    {"k_c", 0, 0, kNoLimit, "robust feedback gain of (28)/(48); 0 is the classical AFO"},
+    {"gain", 0, 0, 5,
+     "how the observer gain is made from the model's speed (`kernels/README.md`, \"Gain designs\"): `\"paper\"` "
+     "((19)-(20) with `c_alpha`, `c_psi`, `c_psi1`), `\"zero\"` (no correction: the open-loop model), `\"kubota\"` "
+     "(poles at `pole_factor` x the machine's), `\"inverse_gamma\"` (Hinkkanen-Luomi's structure, `lambda_*` keys), "
+     "`\"hinkkanen_luomi\"` (a reconstruction of their speed-scheduled gain: `lambda0`, `omega_lambda`), "
+     "`\"sangwongwanich\"` (a reconstruction of Suwankawin-Sangwongwanich's Routh-Hurwitz design: `kappa`)",
+     KeyKind::choice, "paper|zero|kubota|inverse_gamma|hinkkanen_luomi|sangwongwanich"},
+    {"pole_factor", 1.5, 1, kNoLimit, "Kubota's k (1 is no correction); only with `gain = \"kubota\"`"},
+    {"lambda_s", 0, -kNoLimit, kNoLimit,
+     "inverse-Gamma stator-flux gain lambda_s = `lambda_s` + j `lambda_s_im` sgn(w^); only with `gain = \"inverse_gamma\"`"},
+    {"lambda_s_im", 0, -kNoLimit, kNoLimit, "its imaginary part, times sgn(w^)"},
+    {"lambda_r", 0, -kNoLimit, kNoLimit, "rotor-flux gain lambda_R, the same way; only with `gain = \"inverse_gamma\"`"},
+    {"lambda_r_im", 0, -kNoLimit, kNoLimit, "its imaginary part, times sgn(w^)"},
+    {"lambda0", 1.0, 0, kNoLimit,
+     "`gain = \"hinkkanen_luomi\"` only: lambda_s = lambda'(1 + j sgn w^), lambda_R = lambda'(-1 + j sgn w^), "
+     "lambda' = `lambda0` for |w^| <= `omega_lambda`, `lambda0 omega_lambda/|w^|` above"},
+    {"omega_lambda", 0.5, 0, kNoLimit, "`gain = \"hinkkanen_luomi\"` only: the speed above which lambda' falls as 1/|w^| (p.u.)",
+     KeyKind::number, nullptr, true},
+    {"kappa", 6.0, 0, kNoLimit,
+     "`gain = \"sangwongwanich\"` only: lambda_s = -Rs + `kappa` (Rr/Lr + j w^), lambda_R = 0 (below about 5 the "
+     "sensorless loop is unstable at low speed)"},
+    {"k_f", 0, 0, 5,
+     "multiplier of k_c: `\"const\"` (`k_f_const`), `\"omega_hat\"` (30), `\"sign_ref\"`, `\"sign_hat\"`, `\"eq49\"`, `\"eq50\"`",
      KeyKind::choice, "const|omega_hat|sign_ref|sign_hat|eq49|eq50"},
-    {"k_f_const", 1.0, -kNoLimit, kNoLimit, "k_f when k_f = \"const\""},
-    {"shift_angle", 0, -90, 90, "the rotated-error speed law of refs. [1], [2], degrees (AFO; 0: none)",
+    {"k_f_const", 1.0, -kNoLimit, kNoLimit, "k_f when `k_f = \"const\"`"},
+    {"shift_angle", 0, -90, 90,
+     "AFO only: the rotated-error (\"shift angle\") speed law of the paper's refs. [1], [2], in degrees: (21)'s current "
+     "error turned by phi, which is (28) with k_c = tan(phi) and `gamma`, `gamma1` times cos(phi) (`kernels/README.md`); "
+     "the angle's sign follows `k_f`: `\"sign_hat\"` (phi sgn(w^), set unless `k_f` is given beside it), `\"sign_ref\"` "
+     "or `\"const\"`. Refused with `k_c` or `k_f_const` != 1, and in sweeps of `k_c`, `gamma`, `gamma1`; a constant "
+     "angle (a speed-scheduled one is not offered)",
      KeyKind::number, nullptr, true, true},
-    {"filter", 0, 0, 2, "Remark 4's low-pass filter: none, on s_omega, or on the NAFO's whole speed",
-     KeyKind::choice, "none|s_omega|speed"},
+    {"filter", 0, 0, 2, "Remark 4's low-pass: `\"none\"`, `\"s_omega\"`, `\"speed\"` (NAFO only)", KeyKind::choice,
+     "none|s_omega|speed"},
     {"filter_bandwidth", 0, 0, kNoLimit,
-     "the filter's 1/T_i, rad per p.u. time, or by name: \"simulation\", \"laboratory\", \"table2\" (default by the filter's place)",
-     KeyKind::number_or_name, "simulation|laboratory|table2", true},
-    {"filter_reading", 0, 0, 1, "what a named 1/T_i is: the bandwidth, or the time constant", KeyKind::choice,
-     "bandwidth|time_constant"},
+     "1/T_i in rad per p.u. time, or Remark 4's and Table II's values by name from the nominal model: `\"simulation\"` "
+     "(1/T_i = 1/(a3 psi_ref^2), 0.184 for Table I), `\"laboratory\"` (1/T_i = 0.01 a3, 0.0543), `\"table2\"` (1/T_i = "
+     "0.01, Table II's upper value). Not given: `\"laboratory\"` for `filter = \"s_omega\"`, `\"table2\"` for "
+     "`\"speed\"` (the evidence: `remark4.toml`). The manifest records the number as `filter_bandwidth_value`",
+     KeyKind::number_or_name, "simulation|laboratory|table2", true, false, "by the filter's place"},
+    {"filter_reading", 0, 0, 1,
+     "what a named `filter_bandwidth`'s 1/T_i is: the filter's bandwidth (`\"bandwidth\"`) or its time constant in p.u. "
+     "(`\"time_constant\"`: bandwidth T_i, 5.43, 18.4 and 100)",
+     KeyKind::choice, "bandwidth|time_constant"},
     {"hysteresis", 0, 0, kNoLimit, "band around zero of the sign rules"},
-    {"method", 0, 0, 2, "the observer's discretization over one sample", KeyKind::choice, "rk4|euler|exact_hold"},
-    {"inputs", 0, 0, 1, "the speed law's inputs held over the sample (as a DSP) or re-evaluated per RK stage",
+    {"method", 0, 0, 2,
+     "observer discretization: `\"rk4\"`, `\"euler\"`, `\"exact_hold\"` (implies `current_input = \"held\"`)",
+     KeyKind::choice, "rk4|euler|exact_hold"},
+    {"inputs", 0, 0, 1, "speed-law inputs held per sample (`\"held\"`, as a DSP) or re-evaluated per RK stage (`\"per_stage\"`)",
      KeyKind::choice, "held|per_stage"},
-    {"sgn_zero", 1.0, -1, 1, "the value of sgn(0) in every sign rule"},
-    {"reading", 0, 0, 1, "the paper's signs: the working reading or the literal one (sets the two signs below)",
+    {"sgn_zero", 1.0, -1, 1, "value of sgn(0) in every sign rule"},
+    {"reading", 0, 0, 1,
+     "preset for the paper's signs: `\"working\"` (nafo_sign -1, kf_rule_sign +1) or `\"literal\"` (+1, -1), see "
+     "`kernels/README.md`",
      KeyKind::choice, "working|literal"},
-    {"nafo_sign", -1, -1, 1, "the sign in front of (44)/(48) (literal: +1)", KeyKind::sign},
-    {"kf_rule_sign", 1, -1, 1, "the sign of the sign rules (49)/(50) (literal: -1)", KeyKind::sign},
+    {"nafo_sign", -1, -1, 1, "the sign in front of (44)/(48), expanded from `reading`; set to override the preset",
+     KeyKind::sign, nullptr, false, false, "from `reading`"},
+    {"kf_rule_sign", 1, -1, 1, "the sign of the rules (49)/(50), expanded from `reading`; set to override the preset",
+     KeyKind::sign, nullptr, false, false, "from `reading`"},
     {"filter_bandwidth_value", 0.2, 0, kNoLimit, "the filter's bandwidth in force (a named one resolved)",
      KeyKind::hidden},
 }};

@@ -115,6 +115,7 @@ struct ObserverKey {
   KeyKind kind = KeyKind::number;
   const char* choices = nullptr;
   bool lo_open = false, hi_open = false;
+  const char* default_text = nullptr;  // the key reference's default when the rules choose it
 };
 inline constexpr int kMaxObserverKeys = 32;
 using ObserverKeyValues = std::array<double, kMaxObserverKeys>;

@@ -588,6 +588,19 @@ TEST(LinearGrid, EstimatorGrid201x81HasEveryEquilibriumAndTheBand) {
 // at isolated speeds 0.34..0.35, exact model). The continuation from an
 // exact warm start finds the operating point's own equilibrium: small
 // bias, stable, and a fixed point of the kernel.
+// The headline's tolerance set: 2^k corners of the nonzero fractions plus the
+// nominal point, and the nominal point once when every fraction is 0.
+TEST(ToleranceBox, CornersOfTheNonzeroFractionsPlusTheNominalPoint) {
+  EXPECT_EQ(tolerance_box(0, 0, 0, 0).size(), 1u);
+  EXPECT_EQ(tolerance_box(0.1, 0, 0, 0).size(), 3u);
+  const std::vector<ModelError> box = tolerance_box(0.10, 0.10, 0.05, 0.0);
+  ASSERT_EQ(box.size(), 9u);
+  EXPECT_EQ(box[0].Rs, 1.0);
+  EXPECT_EQ(box[1].Rs, 0.9);
+  EXPECT_EQ(box[8].Lm, 1.05);
+  EXPECT_EQ(box[8].Lsigma, 1.0);
+}
+
 TEST(LinearEquilibrium, ContinuationStaysOnTheOperatingPointsBranch) {
   const Variant s = nafo();
   for (const double w : {0.3475, 0.505}) {
