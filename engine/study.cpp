@@ -515,6 +515,8 @@ void read_current_input(Section& s, ObserverChoice& o, const ObserverChoice& bas
   if (accepted == 0) {
     if (s.node("current_input"))
       s.issue("current_input", "this observer discretizes itself (its own step at the sample instant); the key does not apply");
+    // Whatever [observer] chose: "continuous" would integrate it with the plant.
+    o.current_input = DriveConfig{}.observer_current;
     return;
   }
   ObserverCurrent def = base.current_input;

@@ -51,11 +51,19 @@ inline int observer_keys_of(const nlohmann::json& o, ObserverKeyValues& v) {
       const auto it = o.find(key.name);
       if (key.kind == KeyKind::hidden) v[k] = std::numeric_limits<double>::quiet_NaN();
       if (it == o.end()) continue;
-      if (it->is_string()) {
+      // Only what the study could have written: a choice by a name it has,
+      // a sign as -1 or +1, a number in its range (a hand-made manifest's
+      // other values keep the default).
+      const bool named = key.kind == KeyKind::choice || key.kind == KeyKind::number_or_name;
+      if (it->is_string() && named) {
         const int c = choice_index(key, it->get<std::string>());
         if (c >= 0) v[k] = key.kind == KeyKind::number_or_name ? -1.0 - c : double(c);
-      } else if (it->is_number()) {
-        v[k] = it->get<double>();
+      } else if (it->is_number() && key.kind != KeyKind::choice) {
+        const double x = it->get<double>();
+        const bool ok = key.kind == KeyKind::sign ? (x == -1 || x == 1)
+                                                  : std::isfinite(x) && x >= key.lo && x <= key.hi &&
+                                                        (key.kind != KeyKind::number_or_name || x > 0);
+        if (ok) v[k] = x;
       }
     }
   });

@@ -117,7 +117,7 @@ TEST(StudyObservers, FilterBandwidthPresetsFollowRemarkFour) {
 }
 
 // current_input: the default is interpolated; entries inherit a choice; an
-// observer that discretizes itself is not given one.
+// observer that discretizes itself is not given one (and runs as by default).
 TEST(StudyObservers, CurrentInputIsInheritedAndDefaultsToInterpolated) {
   EXPECT_EQ(from_text("").observers[0].current_input, imr::ObserverCurrent::interpolated);
   const Study st = from_text(
@@ -126,6 +126,8 @@ TEST(StudyObservers, CurrentInputIsInheritedAndDefaultsToInterpolated) {
   EXPECT_EQ(st.observers[0].current_input, imr::ObserverCurrent::continuous);
   EXPECT_EQ(st.observers[1].current_input, imr::ObserverCurrent::error_held);
   EXPECT_FALSE(st.resolved["observers"][2].contains("current_input"));
+  // not the inherited "continuous", which would integrate it with the plant
+  EXPECT_EQ(imr::engine::block_config(st, st.observers[2]).observer_current, imr::ObserverCurrent::interpolated);
   EXPECT_EQ(imr::engine::block_config(st, st.observers[1]).observer_current, imr::ObserverCurrent::error_held);
   const Study eh = from_text("[observer]\nmethod = \"exact_hold\"\n");
   EXPECT_EQ(eh.observers[0].current_input, imr::ObserverCurrent::held);

@@ -182,6 +182,10 @@ TEST(Titles, PanelTitlesFollowKindAndKeys) {
   EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "hinkkanen_luomi"}, {"k_c", 0.2}}), "AFO, H-L rec.");
   EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", "sangwongwanich"}}), "AFO, Sangwongwanich rec.");
   EXPECT_EQ(observer_name({{"label", "my_ro"}, {"kind", "reduced_order"}}), "my\\_ro");
+  // A hand-made manifest's out-of-range values keep the defaults (no index out of a name table).
+  EXPECT_EQ(observer_name({{"label", "x"}, {"kind", "afo"}, {"gain", 7}, {"k_f", 99}}), "classical AFO");
+  EXPECT_EQ(imr::engine::manifest_detail::gains_text({{"kind", "afo"}, {"k_f", "eq77"}, {"k_c", 2}, {"filter", 5}}),
+            "\\gamma = 0.8, k_c = 2");
   // A hand-made manifest without observers: the label list.
   EXPECT_EQ(imr::engine::run_panel_title(imr::engine::ManifestFacts{}, "afo_robust"), "robust AFO");
 }
