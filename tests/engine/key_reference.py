@@ -10,8 +10,8 @@ study schema (engine/study_schema.cpp) and held between the markers
 
 The README may split the reference into several such blocks (hand-written
 prose between them), at section boundaries: the sections of all blocks, in
-order, must be exactly `imrobust keys`' output. The observer keys are
-still a hand-written table outside the blocks.
+order, must be exactly `imrobust keys`' output (the observers' tables
+included: `imrobust keys` prints them from each observer's own keys).
 
 Checks (exit 1 on any problem):
 - the blocks are `imrobust keys`' output (a unified diff otherwise);
