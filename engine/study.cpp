@@ -533,14 +533,6 @@ void read_current_input(Section& s, ObserverChoice& o, const ObserverChoice& bas
 // One of the observer's own keys (kernels/observer_concept.h, ObserverKey),
 // read against the value it inherits.
 void read_observer_key(Section& s, const ObserverKey& key, double& v) {
-  const auto names = [&] {
-    std::string_view all = key.choices ? key.choices : "";
-    std::vector<std::string> list;
-    for (std::size_t bar; (bar = all.find('|')) != std::string_view::npos; all.remove_prefix(bar + 1))
-      list.emplace_back(all.substr(0, bar));
-    if (!all.empty()) list.emplace_back(all);
-    return list;
-  };
   const auto find = [](const std::vector<std::string>& list, const std::string& x) {
     return double(std::find(list.begin(), list.end(), x) - list.begin());
   };
@@ -554,7 +546,7 @@ void read_observer_key(Section& s, const ObserverKey& key, double& v) {
       v = s.number(key.name, v, Range{key.lo, key.hi, key.lo_open, key.hi_open});
       return;
     case KeyKind::choice: {
-      const std::vector<std::string> list = names();
+      const std::vector<std::string> list = choice_names(key);
       v = find(list, s.choice(key.name, std::string(choice_name(key, v)), pointers(list)));
       return;
     }
@@ -566,7 +558,7 @@ void read_observer_key(Section& s, const ObserverKey& key, double& v) {
       // A name is -1 - its index; 0 (never given) leaves the choice to the observer's rules.
       const toml::node* n = s.node(key.name);
       if (n && n->is_string()) {
-        const std::vector<std::string> list = names();
+        const std::vector<std::string> list = choice_names(key);
         v = -1 - find(list, s.choice(key.name, list.front(), pointers(list)));
       } else if (n || v > 0) {
         v = s.number(key.name, v > 0 ? v : key.value, Range{key.lo, key.hi, key.lo_open, key.hi_open});

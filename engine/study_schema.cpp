@@ -20,6 +20,15 @@ std::string format_number(double x) {
   return s.str();
 }
 
+std::vector<std::string> choice_names(const ObserverKey& key) {
+  std::vector<std::string> out;
+  std::string_view all = key.choices ? key.choices : "";
+  for (std::size_t bar; (bar = all.find('|')) != std::string_view::npos; all.remove_prefix(bar + 1))
+    out.emplace_back(all.substr(0, bar));
+  if (!all.empty()) out.emplace_back(all);
+  return out;
+}
+
 std::string Range::describe() const {
   if (lo > -kInf && hi < kInf)
     return std::string("must be in ") + (lo_open ? "(" : "[") + format_number(lo) + ", " + format_number(hi) +
@@ -640,11 +649,8 @@ std::string observer_default_cell(const ObserverKey& k) {
 }
 std::string observer_range_cell(const ObserverKey& k) {
   const auto names = [&](const char* sep) {
-    std::string s, all = k.choices ? k.choices : "";
-    for (std::size_t a = 0, b; a <= all.size(); a = b + 1) {
-      b = std::min(all.find('|', a), all.size());
-      s += (s.empty() ? "" : sep) + ("`\"" + all.substr(a, b - a) + "\"`");
-    }
+    std::string s;
+    for (const std::string& c : choice_names(k)) s += (s.empty() ? "" : sep) + ("`\"" + c + "\"`");
     return s;
   };
   const std::string range = Range{k.lo, k.hi, k.lo_open, k.hi_open}.text();

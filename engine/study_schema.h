@@ -24,6 +24,9 @@ namespace imr::engine {
 // A number as the study's messages and the reference write it (12 digits).
 std::string format_number(double x);
 
+// The names of an observer key's choices ("a|b|c", kernels/observer_concept.h), in order.
+std::vector<std::string> choice_names(const ObserverKey& key);
+
 // The values a number key accepts.
 struct Range {
   static constexpr double kInf = std::numeric_limits<double>::infinity();
