@@ -330,12 +330,16 @@ void add_run_section(std::vector<SectionSchema<S>>& all) {
   r.keys.push_back(number<S, &S::Ts_s>("Ts", Range{1e-7, 1e-2, false, false}, "s", "control and observer sample time"));
   r.keys.push_back(number<S, &S::window>("window", Range{0, 1, true, false}, "",
                                          "final fraction of the horizon the metrics see (at least 2 samples)"));
-  r.keys.push_back(choice<S, &S::base_config, &DriveConfig::plant>("plant_method", {"rk4", "exact_hold"},
-                                                                   "`\"rk4\"` sub-steps, or `\"exact_hold\"`"));
+  r.keys.push_back(choice<S, &S::base_config, &DriveConfig::plant>(
+      "plant_method", {"rk4", "exact_hold", "by_mode"},
+      "the plant's step over a sample: `\"rk4\"` sub-steps, `\"exact_hold\"` (the electrical part exact with the "
+      "speed held, the speed by the trapezoidal rule), or `\"by_mode\"`: the cheapest inside the error budget of "
+      "1e-6 p.u. (bench/README.md), the exact hold in dynamometer mode and RK4 in speed mode, where the exact "
+      "hold's held speed is first order"));
   r.keys.push_back(integer<S, &S::base_config, &DriveConfig::plant_substeps>("plant_substeps", 1, 64, "",
                                                                              "RK4 sub-steps of the plant per sample"));
   r.keys.push_back(integer<S, &S::base_config, &DriveConfig::hold_terms>("hold_terms", 2, 40, "",
-                                                                         "series terms of the exact-hold solution"));
+                                                                         "series terms of the plant's exact-hold solution"));
   r.keys.push_back(choice<S, &S::precision>("precision", {"double", "float"}, "`\"double\"` or `\"float\"` lanes"));
   // One 512-bit vector per variable: at two per variable (16 doubles, 32
   // floats) GCC 12 spills the step's ~75 live values (bench/README.md).

@@ -178,7 +178,7 @@ template <class L, class O, class Sink = NoTrace>
     pn = jn.plant;
     on = jn.obs;
   } else {
-    if (cfg.plant == PlantMethod::rk4) {
+    if (plant_step(cfg) == PlantMethod::rk4) {
       const L hs = h / splat<L>(double(cfg.plant_substeps));
       for (int sub = 0; sub < cfg.plant_substeps; ++sub)
         pn = rk4_step<L>(pn, hs, [&](const L&, const PlantState<L>& y) { return plant_rhs(pc, y, u_plant, torque_prof, mech); });

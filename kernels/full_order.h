@@ -49,7 +49,7 @@ namespace fo_key {
 enum : int {
   gamma, gamma1, gamma_p, c_alpha, c_psi, c_psi1, k_c, gain, pole_factor, lambda_s, lambda_s_im, lambda_r,
   lambda_r_im, lambda0, omega_lambda, kappa, k_f, k_f_const, shift_angle, filter, filter_bandwidth, filter_reading,
-  hysteresis, method, inputs, sgn_zero, reading, nafo_sign, kf_rule_sign, filter_bandwidth_value, count
+  hysteresis, method, hold_terms, inputs, sgn_zero, reading, nafo_sign, kf_rule_sign, filter_bandwidth_value, count
 };
 }  // namespace fo_key
 
@@ -116,6 +116,9 @@ inline constexpr std::array<ObserverKey, fo_key::count> kFullOrderKeys{{
     {"method", 0, 0, 2,
      "observer discretization: `\"rk4\"`, `\"euler\"`, `\"exact_hold\"` (implies `current_input = \"held\"`)",
      KeyKind::choice, "rk4|euler|exact_hold"},
+    {"hold_terms", 12, 2, 40,
+     "series terms of the observer's exact-hold solution (`method = \"exact_hold\"`; the plant's are `[run] "
+     "hold_terms`)"},
     {"inputs", 0, 0, 1, "speed-law inputs held per sample (`\"held\"`, as a DSP) or re-evaluated per RK stage (`\"per_stage\"`)",
      KeyKind::choice, "held|per_stage"},
     {"sgn_zero", 1.0, -1, 1, "value of sgn(0) in every sign rule"},
@@ -156,6 +159,7 @@ struct FullOrder {
     o.kf = KfMode(int(v[k_f]));
     o.filter = FilterPlace(int(v[filter]));
     o.method = ObserverMethod(int(v[method]));
+    o.hold_terms = int(v[hold_terms]);
     o.inputs = SpeedLawInputs(int(v[inputs]));
     o.gain = GainDesign(int(v[gain]));
     o.nafo_sign = int(v[nafo_sign]);
@@ -364,11 +368,11 @@ struct FullOrder {
           const Complex2x2<L> mm = observer_matrix(mc, g, omega_hat);
           const Vec2<L> b1 = mc.a4 * in.u + g.c_alpha * in.i_meas;
           const Vec2<L> b2 = g.c_psi1 * in.i_meas + (g.c_psi * omega_hat) * j(in.i_meas);
-          linear_hold_step(mm, b1, b2, on.i, on.psi, in.h, cfg.hold_terms);
+          linear_hold_step(mm, b1, b2, on.i, on.psi, in.h, oc.hold_terms);
         } else {
           const ComplexGain<L> kg = designed_gain(oc.gain, mc, g, omega_hat);
           linear_hold_step(observer_matrix(mc, kg, omega_hat), mc.a4 * in.u + cmul(kg.k_i, in.i_meas),
-                           cmul(kg.k_psi, in.i_meas), on.i, on.psi, in.h, cfg.hold_terms);
+                           cmul(kg.k_psi, in.i_meas), on.i, on.psi, in.h, oc.hold_terms);
         }
         if constexpr (kKind == ObserverKind::afo) {
           const L s_used0 = oc.filter == FilterPlace::s_omega ? e0.s_filt : e0.s_omega;
@@ -509,6 +513,12 @@ void FullOrder<kKind>::check_keys(ObserverKeyTable& t) {
   }
   // exact_hold solves the sample with i[k] held: it implies "held" unless told otherwise.
   const ObserverMethod method = ObserverMethod(int(t.get("method")));
+  if (t.given("hold_terms")) {
+    if (method != ObserverMethod::exact_hold)
+      t.refuse("hold_terms", "applies to method = \"exact_hold\" only (method is \"" + name_of(fo_key::method, double(method)) + "\")");
+    else if (t.get("hold_terms") != std::floor(t.get("hold_terms")))
+      t.refuse("hold_terms", "a whole number of series terms (got " + text(t.get("hold_terms"), true) + ")");
+  }
   if (method == ObserverMethod::exact_hold && t.current_input() != ObserverCurrent::held) {
     if (t.given("current_input"))
       t.refuse("current_input", "method = \"exact_hold\" solves the sample with i[k] held; it takes current_input = \"held\" (got \"" +

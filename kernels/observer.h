@@ -28,6 +28,7 @@ struct FullOrderOptions {
   KfMode kf = KfMode::constant;
   FilterPlace filter = FilterPlace::none;
   ObserverMethod method = ObserverMethod::rk4;
+  int hold_terms = 12;  // series terms of exact_hold
   SpeedLawInputs inputs = SpeedLawInputs::held;
   GainDesign gain = GainDesign::paper;
   // (44)/(48): omega_hat = nafo_sign * gamma * (...)/|psi_hat|^2. Printed: +1.

@@ -19,7 +19,7 @@
 namespace imr {
 
 // Choices uniform over a block (template or per-block, never per lane).
-enum class PlantMethod { rk4, exact_hold };
+enum class PlantMethod { rk4, exact_hold, by_mode };
 // What the observer's integration over one sample sees of the measured
 // current (kernels/README.md, "The observer step"). The plant's current moves
 // over the sample; an observer integrated against i[k] held while its own i^
@@ -37,15 +37,28 @@ struct DriveConfig {
   // measured current.
   bool controller_uses_estimated_current = false;
   ControlMode mode = ControlMode::dynamometer;
-  PlantMethod plant = PlantMethod::rk4;
-  int plant_substeps = 4;
-  int hold_terms = 12;        // series terms of the exact-hold solution
+  PlantMethod plant = PlantMethod::by_mode;  // plant_step() below
+  int plant_substeps = 2;     // rk4, and the continuous reference's joint RK4
+  int hold_terms = 5;         // series terms of the plant's exact-hold solution
   double Ts = 0.0471238898038469;  // 150 us in p.u. time (omega_b = 2*pi*50)
   bool noise = false;         // draw sensor noise (the stream costs even at zero sigma)
   long window_start = 0;      // first sample of the metrics window
   long window_mid = 0;        // first sample of its second half
   double diverge_error = 1.0; // estimation-error norm at which a lane is frozen
 };
+
+// The plant's step a config runs. by_mode (the default) is the cheapest one
+// inside the error budget, 1e-6 p.u. against RK4 with 256 sub-steps through
+// the studies' transients (tests/kernels/plant_step_test.cpp; bench/README.md
+// counts the candidates' flops): in dynamometer mode the exact hold with
+// `hold_terms` = 5 (the speed is imposed, constant over the sample), in speed
+// mode RK4 with `plant_substeps` = 2 (the exact hold freezes a moving speed
+// over the sample: first order, 3e-2 p.u. off through a start-up).
+template <class C>
+[[gnu::always_inline]] constexpr PlantMethod plant_step(const C& cfg) {
+  if (cfg.plant != PlantMethod::by_mode) return cfg.plant;
+  return cfg.mode == ControlMode::speed ? PlantMethod::rk4 : PlantMethod::exact_hold;
+}
 
 // What the observer sees of the drive during one sample [k Ts, (k+1) Ts):
 // the measured current i[k] and the voltage the drive commands (held over

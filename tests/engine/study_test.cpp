@@ -134,6 +134,20 @@ TEST(StudyObservers, CurrentInputIsInheritedAndDefaultsToInterpolated) {
   EXPECT_EQ(eh.resolved["observer"]["current_input"], "held");
 }
 
+// The plant's step and the observer's exact hold are set apart: run.hold_terms
+// is the plant's, observer.hold_terms the observer's.
+TEST(StudyPlant, DefaultIsByModeAndTheHoldTermsAreSetApart) {
+  const Study d = from_text("");
+  EXPECT_EQ(d.base_config.plant, imr::PlantMethod::by_mode);
+  EXPECT_EQ(d.resolved["run"]["plant_method"], "by_mode");
+  EXPECT_EQ(imr::plant_step(imr::engine::block_config(d, d.observers[0])), imr::PlantMethod::exact_hold);
+  const Study s = from_text("[control]\nmode = \"speed\"\n[run]\nduration = 4.0\n");
+  EXPECT_EQ(imr::plant_step(imr::engine::block_config(s, s.observers[0])), imr::PlantMethod::rk4);
+  const Study eh = from_text("[run]\nhold_terms = 7\n[observer]\nmethod = \"exact_hold\"\nhold_terms = 9\n");
+  EXPECT_EQ(eh.base_config.hold_terms, 7);
+  EXPECT_EQ(imr::FullOrderAfo::options(eh.observers[0].keys.data()).hold_terms, 9);
+}
+
 TEST(StudyOverrides, AreTomlValuesAndRecorded) {
   const Study st = from_text("", {"observer.kind=\"nafo\"", "grid.torque=[-0.75]", "mc.samples=3"});
   EXPECT_EQ(st.observers[0].observer, imr::observer_index("nafo"));

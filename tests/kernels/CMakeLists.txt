@@ -11,6 +11,7 @@ add_executable(kernels_test
   mras_test.cpp
   generic_observer_test.cpp
   observer_step_test.cpp
+  plant_step_test.cpp
   nafo_test.cpp
   outcome_test.cpp
 )

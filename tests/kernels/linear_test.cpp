@@ -140,6 +140,10 @@ TEST(LinearJacobian, PlantBlockHasTheMachinesAnalyticEigenvalues) {
     for (PlantMethod pm : {PlantMethod::rk4, PlantMethod::exact_hold}) {
       Variant s = classical_afo();
       s.cfg.plant = pm;
+      // Converged steps (the defaults are only as close as the plant's error
+      // budget, 1e-6 p.u.): the Jacobian is then exp(A Ts) to rounding.
+      s.cfg.plant_substeps = 4;
+      s.cfg.hold_terms = 12;
       s.cfg.controller_uses_estimated_current = true;
       const CellMap c = make_cell_map(s.spec, s.cfg, {w, 0.0}, Analysis::closed_loop);
       const MapJacobian jm = map_jacobian(c, c.z0, c.omega_s0);
