@@ -129,10 +129,15 @@ nlohmann::json run_section(const Study& st, std::size_t n_cells, const RunStats&
           {"instance_steps_computed", computed},
           {"instance_steps_per_s", stats.wall_seconds > 0 ? double(computed) / stats.wall_seconds : 0.0},
           {"instance_steps_executed", stats.steps_executed},
+          {"lane_steps", stats.lane_steps_run},
+          {"live_lane_fraction",
+           stats.lane_steps_run > 0 ? double(stats.lane_steps_live) / double(stats.lane_steps_run) : 0.0},
           {"note", "instance_steps counts every instance of the study over the whole horizon (one control period "
                    "with its plant sub-steps), instance_steps_computed those of the cells this run computed (a "
                    "resume computes only the missing ones; the rate is of those); blocks whose lanes all diverged "
-                   "stop early, see instance_steps_executed"}};
+                   "stop early, see instance_steps_executed; lane_steps are the kernel's lanes over the samples "
+                   "their blocks ran (diverged lanes, frozen, and the lanes padding a group's last block "
+                   "included), live_lane_fraction the part of them an instance was live in"}};
 }
 
 nlohmann::json run_manifest(const Study& st, std::size_t n_cells, const std::string& command,

@@ -63,6 +63,7 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
   stats.threads = threads;
   std::atomic<long long> steps_executed{0};
   std::atomic<std::size_t> cells_done{0};
+  LaneUse lane_use;
   Progress progress(todo.size(), todo.size() * per_cell, opt.quiet);
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
   const auto t0 = std::chrono::steady_clock::now();
@@ -122,11 +123,14 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
     plan.results = &results;
     plan.stop = opt.stop;
     plan.steps_executed = &steps_executed;
+    plan.lane_use = &lane_use;
     execute_plan(plan, st.precision, st.lanes);
   }
   stats.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish(steps_executed.load());
   stats.steps_executed = steps_executed.load();
+  stats.lane_steps_run = lane_use.run.load();
+  stats.lane_steps_live = lane_use.live.load();
   stats.cells_done = cells_done.load();
   stats.interrupted = stats.cells_done < todo.size();
   return stats;

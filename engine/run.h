@@ -20,6 +20,15 @@ struct InstanceResult {
   bool done = false;
 };
 
+// What the blocks' lanes did: lane-steps run (every lane of every block to
+// the block's last sample, the lanes that pad a group's last block
+// included) and of those the live ones (an instance before it diverged).
+// A frozen or padding lane costs a full lane: live / run is the useful
+// fraction of the kernel's rate.
+struct LaneUse {
+  std::atomic<long long> run{0}, live{0};
+};
+
 // Blocks are uniform in their DriveConfig, so instances are grouped by
 // observer (and the sensored runs form a group of their own).
 struct WorkGroup {
@@ -37,6 +46,7 @@ struct WorkPlan {
   std::vector<InstanceResult>* results = nullptr;
   const std::atomic<bool>* stop = nullptr;       // checked before each block
   std::atomic<long long>* steps_executed = nullptr;
+  LaneUse* lane_use = nullptr;
 };
 
 // Runs every block of the plan on lane type L (one instantiation per
@@ -65,6 +75,7 @@ struct RunOptions {
 struct RunStats {
   double wall_seconds = 0;
   long long steps_executed = 0;
+  long long lane_steps_run = 0, lane_steps_live = 0;  // LaneUse's
   int threads = 0;
   std::size_t cells_done = 0;  // handed to on_cell
   bool interrupted = false;    // stopped before every listed cell was done

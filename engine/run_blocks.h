@@ -2,6 +2,7 @@
 // translation units (run_f64.cpp, run_f32.cpp) that instantiate it.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -58,6 +59,16 @@ bool run_job(const WorkPlan& plan, const WorkGroup& grp, std::size_t first_slot,
       [&](long first) { return first == 0 || !plan.stop || !plan.stop->load(std::memory_order_relaxed); });
   if (end < 0) return false;
   if (plan.steps_executed) *plan.steps_executed += (long long)(end) * (long long)(count);
+  if (plan.lane_use) {
+    long long live = 0;
+    for (std::size_t lane = 0; lane < count; ++lane) {
+      // A lane frozen at sample k ran samples 0..k (k found it diverged).
+      const double at = double(lane_get(block->m.diverged_at, int(lane)));
+      live += std::isfinite(at) ? std::min<long long>(end, std::llround(at / grp.config.Ts) + 1) : end;
+    }
+    plan.lane_use->run += (long long)(end) * (long long)(W);
+    plan.lane_use->live += live;
+  }
   for (std::size_t lane = 0; lane < count; ++lane) {
     const std::size_t slot = grp.slots[first_slot + lane];
     InstanceResult& res = (*plan.results)[slot];
