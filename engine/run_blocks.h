@@ -11,6 +11,7 @@
 
 #include "engine/run.h"
 #include "engine/slices.h"
+#include "kernels/folded.h"
 #include "kernels/observers.h"
 
 namespace imr::engine {
@@ -51,12 +52,16 @@ bool run_job(const WorkPlan& plan, const WorkGroup& grp, std::size_t first_slot,
   // The horizon in slices (engine/slices.h) so a stop request is seen
   // within milliseconds even for long horizons; a stopped block is dropped
   // whole.
-  const long end = run_in_slices<O>(
-      *block, grp.config, plan.steps, specs.front().plant_step_at, means,
-      [&] {
-        for (std::size_t lane = 0; lane < W; ++lane) step_plant_lane(*block, int(lane), specs[lane]);
-      },
-      [&](long first) { return first == 0 || !plan.stop || !plan.stop->load(std::memory_order_relaxed); });
+  // The default drive and observers run folded (kernels/folded.h).
+  long end = 0;
+  with_folded<O>(grp.config, block->opt, [&](const auto& cfg, const auto& opt) {
+    end = run_in_slices<O>(
+        *block, cfg, opt, plan.steps, specs.front().plant_step_at, means,
+        [&] {
+          for (std::size_t lane = 0; lane < W; ++lane) step_plant_lane(*block, int(lane), specs[lane]);
+        },
+        [&](long first) { return first == 0 || !plan.stop || !plan.stop->load(std::memory_order_relaxed); });
+  });
   if (end < 0) return false;
   if (plan.steps_executed) *plan.steps_executed += (long long)(end) * (long long)(count);
   if (plan.lane_use) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <type_traits>
 
 #include "kernels/instance.h"
 
@@ -15,10 +16,11 @@ namespace imr::engine {
 // all-diverged block), so without a plant step the result is that of one
 // call over the horizon. `step_plant()` is called at `step_at`; `go(first)`
 // before the slice starting at `first`, false to stop. Returns the sample after the last one
-// run, or -1 if `go` stopped it.
-template <class O, class Block, class Sink, class StepPlant, class Go>
-long run_in_slices(Block& blk, const DriveConfig& cfg, long steps, long step_at, Sink& sink, StepPlant&& step_plant,
-                   Go&& go) {
+// run, or -1 if `go` stopped it. `cfg` and `opt` (the block's options) may be
+// folded (kernels/folded.h).
+template <class O, class Block, class C, class OC, class Sink, class StepPlant, class Go>
+long run_in_slices(Block& blk, const C& cfg, const OC& opt, long steps, long step_at, Sink& sink,
+                   StepPlant&& step_plant, Go&& go) {
   constexpr long kSlice = 4096;
   long end = 0;
   for (long first = 0; first < steps;) {
@@ -26,7 +28,7 @@ long run_in_slices(Block& blk, const DriveConfig& cfg, long steps, long step_at,
     if (first == step_at) step_plant();
     long n = std::min(kSlice, steps - first);
     if (first < step_at && step_at < first + n) n = step_at - first;
-    end = run_block_of<O>(blk, cfg, first, n, sink);
+    end = run_block_t<std::remove_cvref_t<decltype(blk.p.sensored)>, O, Sink, C, OC>(blk, cfg, opt, first, n, sink);
     if (end < first + n || none_of(blk.active)) break;
     first += n;
   }

@@ -100,10 +100,11 @@ struct NoTrace {
 // observer is a template parameter because it changes the state the step
 // carries, the rest (mode, noise, methods) are predictable run-time
 // branches, which keeps the number of instantiations (and compile time) low.
-template <class L, class O, class Sink = NoTrace>
+// `cfg` and `opt` may be folded (kernels/folded.h): their choices are then
+// constants.
+template <class L, class O, class Sink = NoTrace, class C = DriveConfig, class OC = typename O::Options>
   requires SpeedObserver<O>
-[[gnu::always_inline]] inline void drive_step(BlockFor<L, O>& blk, const DriveConfig& cfg,
-                                              const typename O::Options& opt, long k, Sink& sink) {
+[[gnu::always_inline]] inline void drive_step(BlockFor<L, O>& blk, const C& cfg, const OC& opt, long k, Sink& sink) {
   using OState = typename O::template State<L>;
   const bool speed_mode = cfg.mode == ControlMode::speed;
   const auto& p = blk.p;
@@ -269,12 +270,12 @@ template <class L, class O, class Sink = NoTrace>
 
 // The time loop of one block: all `steps` samples, then the metrics are
 // final. A block whose lanes have all diverged stops early.
-template <class L, class O, class Sink>
+template <class L, class O, class Sink, class C = DriveConfig, class OC = typename O::Options>
   requires SpeedObserver<O>
-[[gnu::flatten]] inline long run_block_t(BlockFor<L, O>& blk, const DriveConfig& cfg,
-                                         const typename O::Options& opt, long first, long steps, Sink& sink) {
+[[gnu::flatten]] inline long run_block_t(BlockFor<L, O>& blk, const C& cfg, const OC& opt, long first, long steps,
+                                         Sink& sink) {
   for (long k = first; k < first + steps; ++k) {
-    drive_step<L, O, Sink>(blk, cfg, opt, k, sink);
+    drive_step<L, O, Sink, C, OC>(blk, cfg, opt, k, sink);
     if ((k & 31) == 31 && none_of(blk.active)) return k + 1;
   }
   return first + steps;

@@ -13,6 +13,8 @@
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <tuple>
+#include <type_traits>
 
 #include "kernels/observer.h"
 #include "kernels/observer_concept.h"
@@ -21,8 +23,8 @@ namespace imr {
 
 namespace detail {
 
-template <class L>
-[[gnu::always_inline]] inline L kf_multiplier(const FullOrderOptions& cfg, const ObserverGains<L>& g,
+template <class L, class OC>
+[[gnu::always_inline]] inline L kf_multiplier(const OC& cfg, const ObserverGains<L>& g,
                                               const L& omega_hat, const L& omega_ref, const L& k_f_rule) {
   switch (cfg.kf) {
     case KfMode::constant: return g.k_f_const;
@@ -36,8 +38,8 @@ template <class L>
 }
 
 // (44)/(48): the algebraic speed of the NAFO.
-template <class L>
-[[gnu::always_inline]] inline L nafo_speed(const FullOrderOptions& cfg, const ObserverGains<L>& g,
+template <class L, class OC>
+[[gnu::always_inline]] inline L nafo_speed(const OC& cfg, const ObserverGains<L>& g,
                                            const L& ex, const L& kc_term, const Vec2<L>& psi_hat) {
   return splat<L>(double(cfg.nafo_sign)) * g.gamma * (ex + kc_term) / norm2(psi_hat);
 }
@@ -137,6 +139,21 @@ inline constexpr std::array<ObserverKey, fo_key::count> kFullOrderKeys{{
 template <ObserverKind kKind>
 struct FullOrderLinear;  // the linearization's hooks (kernels/linear_paper.h)
 
+// Options with their branchy choices as compile-time constants (kernels/folded.h).
+template <KfMode Kf, FilterPlace F, ObserverMethod M = ObserverMethod::rk4, SpeedLawInputs I = SpeedLawInputs::held,
+          GainDesign G = GainDesign::paper, bool Pi = false>
+struct FoldedFullOrderOptions : FullOrderOptions {
+  static constexpr KfMode kf = Kf;
+  static constexpr FilterPlace filter = F;
+  static constexpr ObserverMethod method = M;
+  static constexpr SpeedLawInputs inputs = I;
+  static constexpr GainDesign gain = G;
+  static constexpr bool pi_law = Pi;
+  static bool matches(const FullOrderOptions& o) {
+    return o.kf == Kf && o.filter == F && o.method == M && o.inputs == I && o.gain == G && o.pi_law == Pi;
+  }
+};
+
 template <ObserverKind kKind>
 struct FullOrder {
   template <class L>
@@ -145,6 +162,15 @@ struct FullOrder {
   using Params = ObserverGains<L>;
   using Options = FullOrderOptions;
   using Linear = FullOrderLinear<kKind>;
+  // Folded (kernels/folded.h): the default study's observers, the classical
+  // and the robust AFO (k_c sgn(w^) with Remark 4's s_omega filter) and the
+  // NAFO (k_c sgn(w^), its speed filtered); every other choice runs the
+  // generic step.
+  using FoldedOptions =
+      std::conditional_t<kKind == ObserverKind::afo,
+                         std::tuple<FoldedFullOrderOptions<KfMode::constant, FilterPlace::none>,
+                                    FoldedFullOrderOptions<KfMode::sign_hat, FilterPlace::s_omega>>,
+                         std::tuple<FoldedFullOrderOptions<KfMode::sign_hat, FilterPlace::speed>>>;
   static constexpr const char* name = kKind == ObserverKind::afo ? "afo" : "nafo";
   static constexpr ObserverKind kind = kKind;
   static constexpr const auto& keys = kFullOrderKeys;
@@ -264,8 +290,8 @@ struct FullOrder {
 
   // The speed-law inputs held over the sample: current error, (29), the sign
   // rules and the filters; the NAFO's speed (48).
-  template <class L>
-  [[gnu::always_inline]] static Estimate<L> sample(const DriveConfig& cfg, const Options& oc, const Coeffs<L>& mc,
+  template <class L, class C = DriveConfig, class OC = Options>
+  [[gnu::always_inline]] static Estimate<L> sample(const C& cfg, const OC& oc, const Coeffs<L>& mc,
                                                    const Params<L>& g, State<L>& o, const ObserverInputs<L>& in) {
     (void)cfg;
     const Vec2<L> e0 = o.i - in.i_meas;
@@ -302,8 +328,8 @@ struct FullOrder {
   // Stage right-hand side. The gain design is checked in every stage: two
   // RK4 paths (one per design family) chosen once per sample were slower
   // at x16 than this branch, which the predictor always gets right.
-  template <class L>
-  [[gnu::always_inline]] static State<L> rhs(const DriveConfig& cfg, const Options& oc, const Coeffs<L>& mc,
+  template <class L, class C = DriveConfig, class OC = Options>
+  [[gnu::always_inline]] static State<L> rhs(const C& cfg, const OC& oc, const Coeffs<L>& mc,
                                              const Params<L>& g, const State<L>& y, const ObserverInputs<L>& in,
                                              const Estimate<L>& e0) {
     const L zero = splat<L>(0.0);
@@ -343,8 +369,8 @@ struct FullOrder {
     return d;
   }
 
-  template <class L>
-  [[gnu::always_inline]] static State<L> advance(const DriveConfig& cfg, const Options& oc, const Coeffs<L>& mc,
+  template <class L, class C = DriveConfig, class OC = Options>
+  [[gnu::always_inline]] static State<L> advance(const C& cfg, const OC& oc, const Coeffs<L>& mc,
                                                  const Params<L>& g, const State<L>& o, const ObserverInputs<L>& in,
                                                  const Estimate<L>& e0) {
     const L zero = splat<L>(0.0);
@@ -419,15 +445,15 @@ struct FullOrder {
   // Kubota's PI law: the speed the model and the controller use is the
   // integrator plus the proportional part on the same bracket (k_f from the
   // integrator's speed where it is omega_hat, to keep the law explicit).
-  template <class L>
-  [[gnu::always_inline]] static L pi_speed(const Options& oc, const Coeffs<L>& mc, const Params<L>& g,
+  template <class L, class OC>
+  [[gnu::always_inline]] static L pi_speed(const OC& oc, const Coeffs<L>& mc, const Params<L>& g,
                                            const State<L>& y, const L& ex, const ObserverInputs<L>& in,
                                            const L& s_used) {
     const L kc_term = g.k_c * detail::kf_multiplier(oc, g, y.omega, in.omega_ref, y.k_f) * s_used;
     return y.omega - (g.gamma_p * mc.a3) * (ex + kc_term);
   }
-  template <class L>
-  [[gnu::always_inline]] static L speed_law(const Options& oc, const Coeffs<L>& mc, const Params<L>& g,
+  template <class L, class OC>
+  [[gnu::always_inline]] static L speed_law(const OC& oc, const Coeffs<L>& mc, const Params<L>& g,
                                             const State<L>& y, const Vec2<L>& e, const ObserverInputs<L>& in,
                                             const L& om, const L& s_used) {
     const L kc_term = g.k_c * detail::kf_multiplier(oc, g, om, in.omega_ref, y.k_f) * s_used;

@@ -56,7 +56,7 @@ CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<Sampl
       load_lane<O>(blk, 0, spec);
       TraceRows sink{label + "," + sample + ",", 1.0 / st.omega_base, st.trace_every, &out.trace};
       const long end = run_in_slices<O>(
-          blk, cfg, st.steps, spec.plant_step_at, sink, [&] { step_plant_lane(blk, 0, spec); },
+          blk, cfg, blk.opt, st.steps, spec.plant_step_at, sink, [&] { step_plant_lane(blk, 0, spec); },
           [&](long) { return !stop || !stop->load(std::memory_order_relaxed); });
       if (end < 0) {
         out.stopped = true;

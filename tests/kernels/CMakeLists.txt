@@ -12,6 +12,7 @@ add_executable(kernels_test
   generic_observer_test.cpp
   observer_step_test.cpp
   plant_step_test.cpp
+  folded_test.cpp
   nafo_test.cpp
   outcome_test.cpp
 )
