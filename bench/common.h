@@ -25,13 +25,25 @@ inline const char* variant_name(Variant v) {
 
 // How the plant is advanced over one sample.
 struct PlantSetting {
-  PlantMethod method = PlantMethod::rk4;
-  int substeps = 4;   // rk4
-  int hold_terms = 12;  // exact_hold
+  // The default in dynamometer mode (the benchmarks' mode): exact_hold.
+  PlantMethod method = plant_step(DriveConfig{});
+  int substeps = DriveConfig{}.plant_substeps;  // rk4
+  int hold_terms = DriveConfig{}.hold_terms;  // exact_hold
   std::string name() const {
     return method == PlantMethod::rk4 ? "rk4x" + std::to_string(substeps) : "hold" + std::to_string(hold_terms);
   }
 };
+
+// RK4 with 4 sub-steps, the plant's default before the exact hold: the
+// benchmarks and the peer checks keep it beside the default (before/after).
+inline const PlantSetting kRk4x4{PlantMethod::rk4, 4};
+
+// The plants the bench tools run: the default, and rk4x4 unless it is the default.
+inline std::vector<PlantSetting> bench_plants() {
+  std::vector<PlantSetting> out{PlantSetting{}};
+  if (PlantSetting{}.name() != kRk4x4.name()) out.push_back(kRk4x4);
+  return out;
+}
 
 inline ObserverKind variant_kind(Variant v) { return v == Variant::nafo ? ObserverKind::nafo : ObserverKind::afo; }
 

@@ -1,6 +1,8 @@
 // Prints the counted operations per instance-step for every configuration
 // and the plant error budget table (used by bench/compare and the README).
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 
 #include "bench/counts.h"
 
@@ -8,9 +10,14 @@ using namespace imr::bench;
 
 int main() {
   std::printf("# counted operations per instance-step (counting lane, %s)\n", "64 steps");
+  std::printf("default %s\n", PlantSetting{}.name().c_str());  // the kernel's, DriveConfig{}
   const PlantSetting cheap = cheapest_plant(plant_candidates(Variant::afo, kBudgetSteps), kPlantErrorBudget).setting;
+  std::vector<PlantSetting> plants = bench_plants();
+  for (const PlantSetting& ps : {cheap, PlantSetting{imr::PlantMethod::rk4, 1, 12}})
+    if (std::none_of(plants.begin(), plants.end(), [&](const PlantSetting& q) { return q.name() == ps.name(); }))
+      plants.push_back(ps);
   for (Variant v : kVariants)
-    for (PlantSetting ps : {PlantSetting{}, cheap, PlantSetting{imr::PlantMethod::rk4, 1, 12}}) {
+    for (const PlantSetting& ps : plants) {
       const StepCounts c = count_step(v, ps);
       std::printf("count %s %s flops=%.1f add=%.1f sub=%.1f mul=%.1f div=%.1f sqrt=%.1f cmp=%.1f select=%.1f mask=%.1f neg=%.1f abs=%.1f\n",
                   variant_name(v), ps.name().c_str(), c.flops, c.add, c.sub, c.mul, c.div, c.sqrt, c.cmp, c.select,

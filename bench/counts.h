@@ -17,10 +17,10 @@ struct StepCounts {
 StepCounts count_step(Variant v, const PlantSetting& ps, long steps = 64);
 
 // The same for a registered observer O (its keys at their defaults) on the
-// classical-AFO population, RK4 x 4 plant.
+// classical-AFO population.
 template <class O>
-StepCounts count_observer_step(long steps = 64) {
-  const DriveConfig cfg = variant_config(Variant::afo);
+StepCounts count_observer_step(const PlantSetting& ps, long steps = 64) {
+  const DriveConfig cfg = variant_config(Variant::afo, ps);
   const InstanceSpec s = with_observer_of<O>(population_instance(Variant::afo, 0, cfg.Ts));
   auto b = make_block<Counted, O>({s});
   const OpCounts before = op_counts();

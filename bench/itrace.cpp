@@ -6,7 +6,8 @@
 //   itrace LANE KIND VARIANT PLANT STEPS [--seq]
 //     LANE    f64x1 f64x8 f64x16 f32x16 f32x32
 //     KIND    loop | folded   (imr_loop_<lane>_<afo|nafo> or imr_folded_<lane>_afo)
-//     VARIANT afo robust_afo nafo;  PLANT rk4x4 | hold<terms> | rk4x<n>
+//     VARIANT afo robust_afo nafo;  PLANT hold<terms> | rk4x<n> (folded: the
+//     default's, DriveConfig{}, whatever PLANT says)
 //   prints "fn <symbol>" then "<offset> <count>" per executed address, offset
 //   from the symbol (negative or beyond its end: outside it, e.g. memcpy);
 //   --seq prints the offsets in execution order instead. bench/compare runs

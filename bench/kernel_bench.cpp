@@ -1,9 +1,13 @@
 // Kernel throughput (instance-steps/s), against this machine's measured FMA
 // peak and the hand-written scalar C++ peer, in one run.
 //
-//   kernel/<variant>/<plant>/<lane>/threads:<T>   the drive kernel
-//   scalar_peer/<variant>/rk4x4/threads:<T>        peer (b), bench/scalar_peer.h
-//   peak/<fma_f64|fma_f32|muladd_f64>/threads:<T>  arithmetic peak
+//   kernel/<variant>/<plant>/<lane>/threads:<T>         the drive kernel
+//   kernel_folded/afo/<default plant>/<lane>/threads:1  the same, DriveConfig{} a compile-time constant
+//   scalar_peer/<variant>/<plant>/threads:<T>           peer (b), bench/scalar_peer.h
+//   observer/<name>/<plant>/<lane>/threads:<T>          every registered observer
+//   peak/<fma_f64|fma_f32|muladd_f64>/threads:<T>       arithmetic peak
+// <plant>: the kernel's default (context plant_default) and rk4x4 (the
+// default before it), bench_plants().
 //
 // Counters: items_per_second = instance-steps/s; ns_per_inst_step;
 // GFLOP/s from the counted flops per instance-step (bench/counting.h);
@@ -84,8 +88,8 @@ void bm_kernel(benchmark::State& st, Variant v, PlantSetting ps, int threads, St
 // population, its keys at their defaults: every observer is benchmarked the
 // moment it is registered.
 template <class L, class O>
-void bm_observer(benchmark::State& st, int threads, StepCounts counts) {
-  const DriveConfig cfg = variant_config(Variant::afo);
+void bm_observer(benchmark::State& st, PlantSetting ps, int threads, StepCounts counts) {
+  const DriveConfig cfg = variant_config(Variant::afo, ps);
   const int nb = kBlocksPerThread * threads;
   std::vector<BlockFor<L, O>> blocks;
   for (int b = 0; b < nb; ++b) {
@@ -112,8 +116,9 @@ void bm_observer(benchmark::State& st, int threads, StepCounts counts) {
   set_rate_counters(st, double(st.iterations()) * nb * kStepsPerRep * width_v<L>, counts);
 }
 
-void bm_scalar_peer(benchmark::State& st, Variant v, int threads, StepCounts counts) {
-  const DriveConfig cfg = variant_config(v);
+void bm_scalar_peer(benchmark::State& st, Variant v, PlantSetting ps, int threads, StepCounts counts) {
+  const DriveConfig cfg = variant_config(v, ps);
+  const peer::Plant plant = to_peer(ps);
   const int n = kBlocksPerThread * threads;
   std::vector<peer::Params> params;
   std::vector<peer::State> states;
@@ -127,7 +132,7 @@ void bm_scalar_peer(benchmark::State& st, Variant v, int threads, StepCounts cou
   for (auto _ : st) {
     on_threads(arena, threads, [&](int t) {
       for (int i = t * kBlocksPerThread; i < (t + 1) * kBlocksPerThread; ++i)
-        for (long s = k; s < k + kStepsPerRep; ++s) peer::step(params[i], states[i], s, cfg.Ts, cfg.plant_substeps);
+        for (long s = k; s < k + kStepsPerRep; ++s) peer::step(params[i], states[i], s, cfg.Ts, plant);
     });
     k += kStepsPerRep;
     benchmark::ClobberMemory();
@@ -165,6 +170,7 @@ int main(int argc, char** argv) {
   // for every variant here; bench/count_ops prints the whole table).
   const std::vector<PlantChoice> cand = plant_candidates(Variant::afo, kBudgetSteps);
   const PlantChoice cheap = cheapest_plant(cand, kPlantErrorBudget);
+  benchmark::AddCustomContext("plant_default", PlantSetting{}.name());
   benchmark::AddCustomContext("peak_isa", peak_isa());
   benchmark::AddCustomContext("peak_flops_per_cycle", std::to_string(peak_flops_per_cycle()));
   benchmark::AddCustomContext("plant_budget", std::to_string(kPlantErrorBudget));
@@ -181,8 +187,9 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(("peak/muladd_f64/threads:" + std::to_string(threads)).c_str(), bm_peak,
                                  muladd_chains_f64, kMulAddF64FlopsPerIter, threads)->UseRealTime();
   }
+  const std::vector<PlantSetting> plants = bench_plants();
   for (Variant v : kVariants)
-    for (const PlantSetting& ps : {PlantSetting{}, cheap.setting})
+    for (const PlantSetting& ps : plants)
       for (int threads : {1, 2}) {
         register_lane<F64x1>("f64x1", v, ps, threads);
         register_lane<F64x8>("f64x8", v, ps, threads);
@@ -190,25 +197,30 @@ int main(int argc, char** argv) {
         register_lane<F32x16>("f32x16", v, ps, threads);
         register_lane<F32x32>("f32x32", v, ps, threads);
       }
-  // Default config folded at compile time (classical AFO, RK4 x4), one thread.
+  // The default config (DriveConfig{}, its plant PlantSetting{}) folded at
+  // compile time (classical AFO), one thread.
   register_lane<F64x1>("f64x1", Variant::afo, PlantSetting{}, 1, true);
   register_lane<F64x8>("f64x8", Variant::afo, PlantSetting{}, 1, true);
   register_lane<F64x16>("f64x16", Variant::afo, PlantSetting{}, 1, true);
   register_lane<F32x16>("f32x16", Variant::afo, PlantSetting{}, 1, true);
   register_lane<F32x32>("f32x32", Variant::afo, PlantSetting{}, 1, true);
   for (Variant v : kVariants)
-    for (int threads : {1, 2})
-      benchmark::RegisterBenchmark(
-          (std::string("scalar_peer/") + variant_name(v) + "/rk4x4/threads:" + std::to_string(threads)).c_str(),
-          bm_scalar_peer, v, threads, count_step(v, PlantSetting{}))->UseRealTime();
+    for (const PlantSetting& ps : plants)
+      for (int threads : {1, 2})
+        benchmark::RegisterBenchmark((std::string("scalar_peer/") + variant_name(v) + "/" + ps.name() +
+                                      "/threads:" + std::to_string(threads)).c_str(),
+                                     bm_scalar_peer, v, ps, threads, count_step(v, ps))->UseRealTime();
 
   for_each_observer([&]<class O>() {
-    const StepCounts c = count_observer_step<O>();
-    for (int threads : {1, 2}) {
-      const auto name = [&](const char* lane) { return std::string("observer/") + O::name + "/rk4x4/" + lane +
-                                                       "/threads:" + std::to_string(threads); };
-      benchmark::RegisterBenchmark(name("f64x8").c_str(), bm_observer<F64x8, O>, threads, c)->UseRealTime();
-      benchmark::RegisterBenchmark(name("f32x16").c_str(), bm_observer<F32x16, O>, threads, c)->UseRealTime();
+    for (const PlantSetting& ps : plants) {
+      const StepCounts c = count_observer_step<O>(ps);
+      for (int threads : {1, 2}) {
+        const auto name = [&](const char* lane) {
+          return std::string("observer/") + O::name + "/" + ps.name() + "/" + lane + "/threads:" + std::to_string(threads);
+        };
+        benchmark::RegisterBenchmark(name("f64x8").c_str(), bm_observer<F64x8, O>, ps, threads, c)->UseRealTime();
+        benchmark::RegisterBenchmark(name("f32x16").c_str(), bm_observer<F32x16, O>, ps, threads, c)->UseRealTime();
+      }
     }
   });
 

@@ -3,10 +3,12 @@
 with numpy arrays along the instance axis: every instance advances one control
 period per call (profiles, ideal current sensors, speed-law inputs, the
 multiscalar controller with its four PIs and the voltage circle, the inverter
-model, the plant by 4 RK4 sub-steps, the observer by RK4 with the measured
-current interpolated from i[k] to i[k+1] (or held at i[k], as the dump's
-`current` says), divergence freezing and the streaming metrics), with the kernel's operation order so the results
-agree to rounding. The literature's gain designs and Kubota's PI speed law
+model, the plant by RK4 sub-steps or by the exact hold, as the dump's `plant`
+says (`rk4x<n>`, `hold<n>`), the observer by RK4 with the measured current
+interpolated from i[k] to i[k+1] (or held at i[k], as the dump's `current`
+says), divergence freezing and the streaming metrics), with the kernel's
+operation order so the results agree to rounding. The exact hold (complex
+arrays), the literature's gain designs and Kubota's PI speed law
 (design_gain, `gain=`/`pi_law=` in the dump) are written from their
 formulas instead: the second implementation of kernels/README.md's "Gain
 designs".
@@ -14,9 +16,11 @@ designs".
   numpy_peer.py --check DUMP.txt      run the dumped instances (bench/peer_check
                                       --dump) and compare with the kernel's result
   numpy_peer.py --bench DUMP.txt N..  instance-steps/s at N instances (the dumped
-                                      population tiled), median of --reps runs
+                                      population tiled), median of --reps runs,
+                                      at the dump's plant or --plant's
 """
 import argparse
+import re
 import sys
 import time
 
@@ -32,6 +36,18 @@ def load(path):
         names = f.readline().split()
         data = np.loadtxt(f, ndmin=2)
     return meta, {n: data[:, i].copy() for i, n in enumerate(names)}
+
+
+def parse_plant(name):
+    """'rk4x4' -> ('rk4', 4): RK4 sub-steps; 'hold5' -> ('hold', 5): series terms of the exact hold."""
+    m = re.fullmatch(r"(rk4x|hold)([0-9]+)", name)
+    if not m or int(m.group(2)) < 1:
+        raise ValueError(f"unknown plant {name!r} (rk4x<sub-steps> or hold<terms>)")
+    return ("rk4" if m.group(1) == "rk4x" else "hold"), int(m.group(2))
+
+
+def dump_plant(meta):
+    return meta.get("plant", "rk4x4")  # a dump without plant= is from a peer_check that ran RK4 x 4 only
 
 
 def lmin(a, b):  # lane_min: b < a ? b : a
@@ -50,7 +66,7 @@ class Drive:
              "obs.omega_filt", "obs.k_f", "ctrl.i_speed", "ctrl.i_x12", "ctrl.i_flux",
              "ctrl.i_x22", "ctrl.u_prev.a", "ctrl.u_prev.b"]
 
-    def __init__(self, cols, nafo, Ts, substeps=4, n=None, interpolated=True, gain="paper", pi_law=False):
+    def __init__(self, cols, nafo, Ts, plant, n=None, interpolated=True, gain="paper", pi_law=False):
         rows = len(cols["plant.a1"])
         n = rows if n is None else n
         idx = np.arange(n) % rows
@@ -64,7 +80,8 @@ class Drive:
         self.m["speed_err_max"] = np.full(n, -np.inf)
         self.m["diverged_at"] = np.full(n, np.inf)
         self.active = np.ones(n, dtype=bool)
-        self.nafo, self.Ts, self.substeps, self.interpolated = nafo, Ts, substeps, interpolated
+        self.nafo, self.Ts, self.interpolated = nafo, Ts, interpolated
+        self.plant_method, self.plant_n = parse_plant(plant)
         self.nafo_sign = -1.0
         self.gain, self.pi_law = gain, pi_law
 
@@ -189,7 +206,7 @@ class Drive:
         g = 1.0 / (1.0 + p["inverter.dc_gain_error"])
         upa, upb = g * uaa + dua, g * uab + dub
 
-        # Plant: RK4 sub-steps with the voltage held.
+        # Plant with the voltage held: RK4 sub-steps, or the exact hold.
         c1, c2, c3, c4, c5, c6 = (p[f"plant.a{j}"] for j in range(1, 7))
         lm_lr, inv_J = p["plant.lm_lr"], p["plant.inv_J"]
         mech = 0.0
@@ -203,10 +220,18 @@ class Drive:
             dom = mech * (lm_lr * (ypa * yib - ypb * yia) - torque_prof) * inv_J
             return dia, dib, dpa, dpb, dom
 
-        hs = h / float(self.substeps)
-        pn = (pia, pib, ppa, ppb, pom)
-        for _ in range(self.substeps):
-            pn = rk4(pn, hs, plant_rhs)
+        if self.plant_method == "rk4":
+            hs = h / float(self.plant_n)
+            pn = (pia, pib, ppa, ppb, pom)
+            for _ in range(self.plant_n):
+                pn = rk4(pn, hs, plant_rhs)
+        else:
+            # The speed is imposed, so the electrical state x = (i, psi) obeys
+            # x' = A x + b with A and b constant over the sample.
+            A = ((c1, c2 - 1j * c3 * pom), (c6, c5 + 1j * pom))
+            b = (c4 * (upa + 1j * upb), 0.0)
+            ci, cp = exact_hold(A, b, (pia + 1j * pib, ppa + 1j * ppb), h, self.plant_n)
+            pn = (ci.real, ci.imag, cp.real, cp.imag, pom)
 
         # Observer: one RK4 step with u held and the current interpolated
         # from i[k] to i[k+1] (sampled before the update), or held at i[k].
@@ -325,6 +350,23 @@ def design_gain(gain, p, w):
     return a4 * (lam_s - lam_r), lr_lm * lam_r
 
 
+def exact_hold(A, b, x, h, terms):
+    """x(h) of x' = A x + b (complex 2x2 A, 2-vectors b and x, all held over h):
+    x + sum_{k=1..terms} h^k/k! A^(k-1) (A x + b), the Taylor series of the
+    matrix exponential's solution truncated after `terms` terms."""
+    def times_a(v):
+        return (A[0][0] * v[0] + A[0][1] * v[1], A[1][0] * v[0] + A[1][1] * v[1])
+
+    ax = times_a(x)
+    t = (h * (ax[0] + b[0]), h * (ax[1] + b[1]))  # the k = 1 term
+    s = t
+    for k in range(2, terms + 1):
+        at = times_a(t)
+        t = ((h / k) * at[0], (h / k) * at[1])
+        s = (s[0] + t[0], s[1] + t[1])
+    return x[0] + s[0], x[1] + s[1]
+
+
 def rk4(x, h, f):
     half = 0.5 * h
     k1 = f(0.0, *x)
@@ -340,7 +382,9 @@ def check(path):
     steps, Ts = int(meta["steps"]), float(meta["Ts"])
     current = meta.get("current", "interpolated")
     gain, pi_law = meta.get("gain", "paper"), meta.get("pi_law", "0") == "1"
-    d = Drive(cols, meta["variant"] == "nafo", Ts, interpolated=current == "interpolated", gain=gain, pi_law=pi_law)
+    plant = dump_plant(meta)
+    d = Drive(cols, meta["variant"] == "nafo", Ts, plant=plant, interpolated=current == "interpolated", gain=gain,
+              pi_law=pi_law)
     for k in range(steps):
         d.step(k)
     worst, exact, total = 0.0, 0, 0
@@ -361,17 +405,19 @@ def check(path):
     # The gain designs are written from their formulas, not in the kernel's
     # operation order: rounding differs per step, not the result.
     ok = worst <= (1e-12 if gain == "paper" else 1e-10) and inactive == 0
-    print(f"peer_check numpy {meta['variant']} gain={gain} pi_law={int(pi_law)} current={current} instances={len(cols['plant.a1'])} steps={steps} "
+    print(f"peer_check numpy {meta['variant']} plant={plant} gain={gain} pi_law={int(pi_law)} current={current} "
+          f"instances={len(cols['plant.a1'])} steps={steps} "
           f"max_rel={worst:.2e} bit_identical={exact}/{total} inactive={inactive} {'OK' if ok else 'FAIL'}")
     return ok
 
 
-def bench(path, sizes, reps, budget):
+def bench(path, sizes, reps, budget, plant=None):
     meta, cols = load(path)
     Ts = float(meta["Ts"])
+    plant = plant or dump_plant(meta)
     for n in sizes:
         # Enough steps for about `budget` seconds per repetition (first one calibrates).
-        d = Drive(cols, meta["variant"] == "nafo", Ts, n=n)
+        d = Drive(cols, meta["variant"] == "nafo", Ts, plant=plant, n=n)
         t0 = time.perf_counter()
         d.step(0)
         per_step = time.perf_counter() - t0
@@ -389,7 +435,7 @@ def bench(path, sizes, reps, budget):
         rates.sort()
         cpu_rates.sort()
         active = float(np.mean(d.active))
-        print(f"numpy_peer {meta['variant']} instances={n} steps={steps} reps={reps} "
+        print(f"numpy_peer {meta['variant']} plant={plant} instances={n} steps={steps} reps={reps} "
               f"inst_steps_per_s_median={rates[len(rates) // 2]:.6g} min={rates[0]:.6g} max={rates[-1]:.6g} "
               f"per_cpu_s_median={cpu_rates[len(cpu_rates) // 2]:.6g} active={active:.3f}", flush=True)
 
@@ -401,12 +447,18 @@ def main():
     ap.add_argument("sizes", nargs="*", type=int, default=[1000, 10000, 100000])
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=1.0, help="time per repetition")
+    ap.add_argument("--plant", help="--bench at this plant (rk4x<n>, hold<n>) instead of the dump's")
     a = ap.parse_args()
+    if a.plant:
+        try:
+            parse_plant(a.plant)
+        except ValueError as e:
+            ap.error(str(e))
     ok = True
     if a.check:
         ok = check(a.check)
     if a.bench:
-        bench(a.bench, a.sizes, a.reps, a.seconds)
+        bench(a.bench, a.sizes, a.reps, a.seconds, a.plant)
     sys.exit(0 if ok else 1)
 
 

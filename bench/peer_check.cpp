@@ -1,9 +1,12 @@
 // Agreement of the peers with the kernel on a short run of the population
-// (400 samples: through the speed ramp and the torque step).
+// (400 samples: through the speed ramp and the torque step), for every
+// plant of bench_plants() (the default and rk4x4).
 //   peer_check                 kernel (double x16) vs the scalar C++ peer
-//   peer_check --dump PREFIX   also writes PREFIX<variant>.txt: every lane's
-//                              parameters, initial and final state and
-//                              metrics, for bench/numpy_peer.py --check
+//   peer_check --dump PREFIX   also writes PREFIX<variant>[_held]_<plant>.txt:
+//                              every lane's parameters, initial and final
+//                              state and metrics, for bench/numpy_peer.py
+//                              --check; and PREFIXdesign_<design>_<plant>.txt
+//                              at the default plant
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -79,7 +82,8 @@ std::vector<Block<L>> run_kernel(Variant v, const std::vector<InstanceSpec>& spe
 // PREFIX<name>.txt for bench/numpy_peer.py --check: the kernel's result of
 // every instance beside its parameters and initial state.
 bool write_dump(const std::string& path, const char* variant, const char* gain, bool pi_law, const DriveConfig& cfg,
-                const std::vector<InstanceSpec>& specs, const std::vector<Block<L>>& blocks, bool interpolated) {
+                const PlantSetting& ps, const std::vector<InstanceSpec>& specs, const std::vector<Block<L>>& blocks,
+                bool interpolated) {
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return false;
   std::vector<std::string> names = param_names(), s0 = state_names("x0."), s1 = state_names("x1."), mn = metric_names();
@@ -95,8 +99,8 @@ bool write_dump(const std::string& path, const char* variant, const char* gain, 
   names.insert(names.end(), s1.begin(), s1.end());
   names.insert(names.end(), mn.begin(), mn.end());
   names.push_back("active");
-  std::fprintf(f, "# variant=%s gain=%s pi_law=%d steps=%ld Ts=%.17g current=%s\n", variant, gain,
-               int(pi_law), kSteps, cfg.Ts, interpolated ? "interpolated" : "held");
+  std::fprintf(f, "# variant=%s gain=%s pi_law=%d steps=%ld Ts=%.17g current=%s plant=%s\n", variant, gain,
+               int(pi_law), kSteps, cfg.Ts, interpolated ? "interpolated" : "held", ps.name().c_str());
   for (std::size_t c = 0; c < names.size(); ++c) std::fprintf(f, "%s%s", c ? " " : "", names[c].c_str());
   std::fprintf(f, "\n");
   for (std::size_t n = 0; n < specs.size(); ++n) {
@@ -156,11 +160,12 @@ int main(int argc, char** argv) {
   const char* dump = argc >= 3 && std::strcmp(argv[1], "--dump") == 0 ? argv[2] : nullptr;
   if (dump && argc >= 4) kSteps = std::atol(argv[3]);
   int failures = 0;
-  // Both observer current inputs the peers implement: the default
-  // (interpolated) and i[k] held.
+  // Both plants and both observer current inputs the peers implement: the
+  // default (interpolated) and i[k] held.
+  for (const PlantSetting& ps : bench_plants())
   for (Variant v : kVariants)
   for (const bool interpolated : {true, false}) {
-    DriveConfig cfg = variant_config(v);
+    DriveConfig cfg = variant_config(v, ps);
     cfg.observer_current = interpolated ? ObserverCurrent::interpolated : ObserverCurrent::held;
     const std::string name = std::string(variant_name(v)) + (interpolated ? "" : "_held");
     std::vector<InstanceSpec> specs;
@@ -174,7 +179,7 @@ int main(int argc, char** argv) {
     for (int n = 0; n < kInstances; ++n) {
       const peer::Params p = to_peer(specs[n], v);
       peer::State s = to_peer_state(specs[n]);
-      for (long k = 0; k < kSteps; ++k) peer::step(p, s, k, cfg.Ts, cfg.plant_substeps, interpolated);
+      for (long k = 0; k < kSteps; ++k) peer::step(p, s, k, cfg.Ts, to_peer(ps), interpolated);
       const Block<L>& b = blocks[n / 16];
       const int l = n % 16;
       const DriveState<double> x = get_lane(b.x, l);
@@ -196,21 +201,25 @@ int main(int argc, char** argv) {
     }
     const bool ok = worst_state <= 1e-11 && worst_metric <= 1e-11 && inactive == 0;
     failures += !ok;
-    std::printf("peer_check scalar_cpp %s instances=%d steps=%ld max_rel_state=%.2e max_rel_metric=%.2e inactive=%d %s\n",
-                name.c_str(), kInstances, kSteps, worst_state, worst_metric, inactive, ok ? "OK" : "FAIL");
+    std::printf("peer_check scalar_cpp %s plant=%s instances=%d steps=%ld max_rel_state=%.2e max_rel_metric=%.2e "
+                "inactive=%d %s\n",
+                name.c_str(), ps.name().c_str(), kInstances, kSteps, worst_state, worst_metric, inactive,
+                ok ? "OK" : "FAIL");
 
-    if (dump && !write_dump(std::string(dump) + name + ".txt", variant_name(v), "paper", false, cfg, specs, blocks,
-                            interpolated))
+    if (dump && !write_dump(std::string(dump) + name + "_" + ps.name() + ".txt", variant_name(v), "paper", false, cfg,
+                            ps, specs, blocks, interpolated))
       return 2;
   }
+  // The gain designs change the observer only: the default plant is enough.
   if (dump)
     for (const Design& d : kDesigns) {
-      const DriveConfig cfg = variant_config(Variant::afo);
+      const PlantSetting ps{};
+      const DriveConfig cfg = variant_config(Variant::afo, ps);
       std::vector<InstanceSpec> specs;
       for (int n = 0; n < kInstances; ++n) specs.push_back(design_instance(d, n, cfg.Ts));
       const std::vector<Block<L>> blocks = run_kernel(Variant::afo, specs, cfg);
-      if (!write_dump(std::string(dump) + "design_" + d.name + ".txt", "afo", d.gain, d.gamma_p != 0, cfg, specs,
-                      blocks, true))
+      if (!write_dump(std::string(dump) + "design_" + d.name + "_" + ps.name() + ".txt", "afo", d.gain,
+                      d.gamma_p != 0, cfg, ps, specs, blocks, true))
         return 2;
     }
   return failures ? 1 : 0;

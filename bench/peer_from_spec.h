@@ -10,6 +10,11 @@ namespace imr::bench {
 inline peer::Coeffs to_peer(const Coeffs<double>& c) { return {c.a1, c.a2, c.a3, c.a4, c.a5, c.a6, c.lm_lr, c.inv_J}; }
 inline peer::Pi to_peer(const PiGains<double>& g) { return {g.kp, g.ki, g.limit}; }
 
+inline peer::Plant to_peer(const PlantSetting& ps) {
+  if (ps.method == PlantMethod::rk4) return {peer::Plant::rk4, ps.substeps};
+  return {peer::Plant::exact_hold, ps.hold_terms};
+}
+
 inline peer::Params to_peer(const InstanceSpec& s, Variant v) {
   const auto& p = s.p;
   const ObserverGains<double> g = FullOrderAfo::params(s.model_machine, s.observer_keys.data(), s.Ts);

@@ -2,8 +2,9 @@
 // it by hand: one instance at a time, plain structs of doubles, if/else for
 // limits and saturation, std::sqrt/std::clamp, nothing templated on a lane.
 // Covers the benchmarked configurations only: dynamometer mode, constant
-// k_f, no filter, speed-law inputs held, RK4 observer, RK4 plant with n
-// sub-steps, no noise (the sensor and inverter models are kept in full).
+// k_f, no filter, speed-law inputs held, RK4 observer, the plant by RK4
+// sub-steps or by the exact hold (Plant), no noise (the sensor and inverter
+// models are kept in full).
 // Numerically it follows the kernel's formulas; bench/peer_check verifies
 // agreement with the kernel.
 #pragma once
@@ -85,6 +86,14 @@ inline double pi_step(const Pi& g, double& integ, double err, bool& saturated) {
   return std::clamp(y, -g.limit, g.limit);
 }
 
+// How the plant is advanced over one sample: n RK4 sub-steps, or the exact
+// solution of its electrical part with u and the speed held, as a series
+// truncated after n terms.
+struct Plant {
+  enum Method { rk4, exact_hold } method;
+  int n;
+};
+
 struct ObsDeriv {
   V2 di, dpsi;
   double domega;
@@ -93,7 +102,7 @@ struct ObsDeriv {
 // One control period of one instance.
 // `interpolated`: the observer's current input as the kernel's default
 // (ObserverCurrent::interpolated); false: i[k] held.
-inline void step(const Params& p, State& s, long k, double Ts, int substeps, bool interpolated = true) {
+inline void step(const Params& p, State& s, long k, double Ts, Plant plant, bool interpolated = true) {
   if (!s.active) return;
   const double t = double(k) * Ts;
   const double w_ref = p.speed_ref.at(t), t_load = p.torque_ref.at(t);
@@ -152,24 +161,44 @@ inline void step(const Params& p, State& s, long k, double Ts, int substeps, boo
   const V2 du{(2.0 / 3.0) * (ea - 0.5 * eb - 0.5 * ec), (1 / 1.7320508075688772) * (eb - ec)};
   const V2 up = (1 / (1 + p.dc_gain_error)) * ua + du;
 
-  // Plant, RK4 sub-steps (speed imposed: no mechanical equation).
+  // Plant with the voltage held (speed imposed: no mechanical equation).
+  // x = (i, psi): x' = A x + b, A x = (a1 i + (a2 - j a3 w) psi, a6 i + (a5 + j w) psi), b = (a4 u, 0).
   const double h = Ts, hh = 0.5 * Ts;
   const Coeffs& c = p.plant;
   const double w = s.omega;
-  auto plant = [&](V2 i, V2 psi, V2& di, V2& dpsi) {
-    di = c.a1 * i + c.a2 * psi - (c.a3 * w) * jrot(psi) + c.a4 * up;
-    dpsi = c.a5 * psi + w * jrot(psi) + c.a6 * i;
+  auto times_a = [&](V2 i, V2 psi, V2& ai, V2& apsi) {
+    ai = c.a1 * i + c.a2 * psi - (c.a3 * w) * jrot(psi);
+    apsi = c.a5 * psi + w * jrot(psi) + c.a6 * i;
+  };
+  auto deriv = [&](V2 i, V2 psi, V2& di, V2& dpsi) {
+    times_a(i, psi, di, dpsi);
+    di = di + c.a4 * up;
   };
   V2 i = s.i, psi = s.psi;
-  const double hs = h / substeps, hs2 = 0.5 * hs, hs6 = hs / 6;
-  for (int n = 0; n < substeps; ++n) {
-    V2 di1, dp1, di2, dp2, di3, dp3, di4, dp4;
-    plant(i, psi, di1, dp1);
-    plant(i + hs2 * di1, psi + hs2 * dp1, di2, dp2);
-    plant(i + hs2 * di2, psi + hs2 * dp2, di3, dp3);
-    plant(i + hs * di3, psi + hs * dp3, di4, dp4);
-    i = i + hs6 * (di1 + 2 * di2 + 2 * di3 + di4);
-    psi = psi + hs6 * (dp1 + 2 * dp2 + 2 * dp3 + dp4);
+  if (plant.method == Plant::rk4) {
+    const double hs = h / plant.n, hs2 = 0.5 * hs, hs6 = hs / 6;
+    for (int n = 0; n < plant.n; ++n) {
+      V2 di1, dp1, di2, dp2, di3, dp3, di4, dp4;
+      deriv(i, psi, di1, dp1);
+      deriv(i + hs2 * di1, psi + hs2 * dp1, di2, dp2);
+      deriv(i + hs2 * di2, psi + hs2 * dp2, di3, dp3);
+      deriv(i + hs * di3, psi + hs * dp3, di4, dp4);
+      i = i + hs6 * (di1 + 2 * di2 + 2 * di3 + di4);
+      psi = psi + hs6 * (dp1 + 2 * dp2 + 2 * dp3 + dp4);
+    }
+  } else {
+    // x(h) = x + sum_{k=1..n} h^k/k! A^(k-1) (A x + b): each term is (h/k) A times the one before.
+    V2 ti, tp;
+    deriv(i, psi, ti, tp);
+    ti = h * ti, tp = h * tp;
+    V2 si = ti, sp = tp;
+    for (int k = 2; k <= plant.n; ++k) {
+      V2 ai, ap;
+      times_a(ti, tp, ai, ap);
+      ti = (h / k) * ai, tp = (h / k) * ap;
+      si = si + ti, sp = sp + tp;
+    }
+    i = i + si, psi = psi + sp;
   }
 
   // Observer, RK4 with u held; the current interpolated from i[k] to
