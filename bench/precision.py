@@ -34,7 +34,7 @@ LIMIT = 0.005  # the largest fraction of differing verdicts at which float is of
 
 
 def run(imrobust, study, out, precision, extra, threads):
-    cmd = [imrobust, "run", study, "--out", out, "--quiet", "--no-render", "--set", f"run.precision={precision}"]
+    cmd = [imrobust, "run", study, "--out", out, "--quiet", "--no-render", "--set", f'run.precision="{precision}"']
     if threads:
         cmd += ["--threads", str(threads)]
     for s in extra:

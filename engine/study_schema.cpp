@@ -340,7 +340,9 @@ void add_run_section(std::vector<SectionSchema<S>>& all) {
                                                                              "RK4 sub-steps of the plant per sample"));
   r.keys.push_back(integer<S, &S::base_config, &DriveConfig::hold_terms>("hold_terms", 2, 40, "",
                                                                          "series terms of the plant's exact-hold solution"));
-  r.keys.push_back(choice<S, &S::precision>("precision", {"double", "float"}, "`\"double\"` or `\"float\"` lanes"));
+  r.keys.push_back(choice<S, &S::precision>("precision", {"double", "float"}, "`\"double\"` or `\"float\"` lanes. Float classifies as double does on the default, baselines and "
+      "full-plane studies (no cell's p_unstable > 0.5 or > 0 verdict differs; 7 of 194,238 instances' outcomes do) "
+      "and runs 1.7-2.1x faster (`bench/precision.py`, bench/README.md)"));
   // One 512-bit vector per variable: at two per variable (16 doubles, 32
   // floats) GCC 12 spills the step's ~75 live values (bench/README.md).
   Key<S> lanes = integer<S, &S::lanes>(
