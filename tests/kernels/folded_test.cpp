@@ -63,7 +63,9 @@ void expect_folded_equals_generic(const std::vector<InstanceSpec>& specs, const 
   });
   EXPECT_TRUE(was_folded) << what << ": the default drive and this observer are folded";
   EXPECT_TRUE(same_bits(generic, folded)) << what << ": folded and generic steps differ";
-  if (must_diverge) EXPECT_FALSE(all_of(generic.active)) << what << ": frozen lanes are compared too";
+  if (must_diverge) {
+    EXPECT_FALSE(all_of(generic.active)) << what << ": frozen lanes are compared too";
+  }
 }
 
 TEST(Folded, DefaultStudysObserversGiveTheGenericStepsBits) {
