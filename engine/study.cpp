@@ -764,10 +764,10 @@ std::string format_bytes(double b) {
   return format_number(std::round(b * 10) / 10) + " " + units[u];
 }
 
-// One core's rate with the default lanes (double x8), from the README's
-// performance table: only for the estimate in the message. The bound is on
-// instance-steps, so a study validates alike on every machine.
-constexpr double kInstanceStepsPerCoreSecond = 3.0e7;
+// One core's rate of the default study with the default lanes (double x8),
+// half the README's two-core figure: only for the estimate in the message.
+// The bound is on instance-steps, so a study validates alike on every machine.
+constexpr double kInstanceStepsPerCoreSecond = 5.1e7;
 constexpr double kMaxInstanceSteps = 1e14;
 
 // A run that would take absurdly long, or hold more than this machine's memory.
