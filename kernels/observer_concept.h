@@ -187,8 +187,9 @@ inline std::string_view choice_name(const ObserverKey& key, double v) {
 // of its configurations, in the renderer's markup; without them a figure
 // names it by its study label),
 // `current_inputs` (which ObserverCurrent its step takes), `check_keys`
-// (cross-key rules of the study, with ObserverKeyTable below) and `Linear` (the
-// linearization's hooks, kernels/linear.h).
+// (cross-key rules of the study, with ObserverKeyTable below), `Linear` (the
+// linearization's hooks, kernels/linear.h) and `FoldedOptions` (option sets
+// compiled as constants, kernels/folded.h).
 template <class O>
 concept SpeedObserver =
     requires(const DriveConfig& cfg, const typename O::Options& opt, const Coeffs<double>& mc,
