@@ -128,7 +128,7 @@ TEST_F(Resume, AnotherStudyOrADamagedRecordIsRefused) {
   EXPECT_FALSE(fs::exists(out / "map.csv"));
   // Damage before the last line is not a crash: refused, not guessed at.
   std::string text = read_file(out / "cells.jsonl");
-  text.insert(text.find('\n') + 5, "#");
+  text.insert(text.find('\n') + 5, 1, '#');
   write_file(out / "cells.jsonl", text);
   const auto damaged = run_imrobust(run_args(study, out, {"--resume"}));
   EXPECT_EQ(damaged.status, 2);
@@ -360,13 +360,13 @@ TEST(Memory, TenTimesTheCellsNeedAtMostOneAndAHalfTimesThePeak) {
   for (int k = 0; k < 2; ++k) {
     const int n = k == 0 ? 10 : 100;
     std::string speeds;
-    for (int i = 0; i < n; ++i) speeds += (i ? ", " : "") + std::to_string(-0.5 + double(i) / n);
-    const fs::path study = dir / ("s" + std::to_string(n) + ".toml");
-    write_file(study, "[study]\nname = \"memory\"\n[grid]\nspeed = [" + speeds +
+    for (int i = 0; i < n; ++i) speeds.append(i ? ", " : "").append(std::to_string(-0.5 + double(i) / n));
+    const fs::path study = dir / (std::string("s").append(std::to_string(n)).append(".toml"));
+    write_file(study, std::string("[study]\nname = \"memory\"\n[grid]\nspeed = [") + speeds +
                           "]\ntorque = [-0.75, -0.5, -0.25, -0.1, 0.1, 0.25, 0.5, 0.75]\n[mc]\nsamples = 8\n"
                           "[uncertainty]\nRs = { uniform = 0.1 }\n[run]\nduration = 0.1\n" +
                           imr::test::kTwoObservers);
-    const fs::path out = dir / ("o" + std::to_string(n));
+    const fs::path out = dir / (std::string("o") + std::to_string(n));
     const int pid = imr::test::spawn_imrobust(run_args(study, out, {"--threads", "2"}), dir / "stdout", dir / "stderr");
     ASSERT_EQ(imr::test::wait_imrobust(pid, &peak[k]), 0) << read_file(dir / "stderr");
     EXPECT_EQ(record_count(out), std::size_t(n) * 8);
