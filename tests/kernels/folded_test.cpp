@@ -42,10 +42,13 @@ std::vector<InstanceSpec> population(int which) {
   return out;
 }
 
+// The states and metrics bit for bit (lanes of doubles or floats, no
+// padding); the masks lane by lane (their storage is the ISA's).
 template <class B>
 bool same_bits(const B& a, const B& b) {
-  return std::memcmp(&a.x, &b.x, sizeof a.x) == 0 && std::memcmp(&a.m, &b.m, sizeof a.m) == 0 &&
-         std::memcmp(&a.active, &b.active, sizeof a.active) == 0;
+  bool same = std::memcmp(&a.x, &b.x, sizeof a.x) == 0 && std::memcmp(&a.m, &b.m, sizeof a.m) == 0;
+  for (int l = 0; l < int(a.active.size()); ++l) same = same && bool(a.active[l]) == bool(b.active[l]);
+  return same;
 }
 
 template <class L, class O>
