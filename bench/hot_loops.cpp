@@ -40,3 +40,19 @@ IMR_BENCH_DEFINE_FOLDED(f32x16, F32x16)
 IMR_BENCH_DEFINE_FOLDED(f32x32, F32x32)
 
 }  // namespace imr::bench
+
+namespace imr::bench {
+// Two independent blocks stepped in one loop body: the second block's step is
+// work the core can overlap with the first's dependency chains (the
+// independent-work lever of issue 17, measured as kernel_pair/...).
+extern "C" [[gnu::noinline, gnu::flatten]] long imr_pair_f64x8_afo(Block<F64x8>& a, Block<F64x8>& b, long first,
+                                                                  long steps) {
+  NoTrace sink;
+  static constexpr DriveConfig cfg = kDefaultConfig;
+  for (long k = first; k < first + steps; ++k) {
+    drive_step<F64x8, FullOrderAfo, NoTrace>(a, cfg, kDefaultOptions, k, sink);
+    drive_step<F64x8, FullOrderAfo, NoTrace>(b, cfg, kDefaultOptions, k, sink);
+  }
+  return first + steps;
+}
+}  // namespace imr::bench

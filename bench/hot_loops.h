@@ -36,4 +36,7 @@ IMR_BENCH_DECLARE_LOOPS(f64x16, F64x16)
 IMR_BENCH_DECLARE_LOOPS(f32x16, F32x16)
 IMR_BENCH_DECLARE_LOOPS(f32x32, F32x32)
 
+// Two f64x8 blocks of the default config, classical AFO, in one loop body.
+extern "C" long imr_pair_f64x8_afo(Block<F64x8>& a, Block<F64x8>& b, long first, long steps);
+
 }  // namespace imr::bench

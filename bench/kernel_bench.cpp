@@ -3,6 +3,7 @@
 //
 //   kernel/<variant>/<plant>/<lane>/threads:<T>         the drive kernel
 //   kernel_folded/afo/<default plant>/<lane>/threads:1  the same, DriveConfig{} a compile-time constant
+//   kernel_pair/afo/<default plant>/f64x8/threads:1     the folded loop on two blocks in one loop body
 //   scalar_peer/<variant>/<plant>/threads:<T>           peer (b), bench/scalar_peer.h
 //   observer/<name>/<plant>/<lane>/threads:<T>          every registered observer
 //   peak/<fma_f64|fma_f32|muladd_f64>/threads:<T>       arithmetic peak
@@ -82,6 +83,21 @@ void bm_kernel(benchmark::State& st, Variant v, PlantSetting ps, int threads, St
     for (int l = 0; l < width_v<L>; ++l) active += lane_get(b.active, l);
   st.counters["active"] = active / double(nb * width_v<L>);
   set_rate_counters(st, double(st.iterations()) * nb * kStepsPerRep * width_v<L>, counts);
+}
+
+// The folded default loop on two blocks at a time (imr_pair_f64x8_afo).
+void bm_pair(benchmark::State& st, PlantSetting ps, StepCounts counts) {
+  const DriveConfig cfg = variant_config(Variant::afo, ps);
+  const int nb = kBlocksPerThread;
+  std::vector<Block<F64x8>> blocks;
+  for (int b = 0; b < nb; ++b) blocks.push_back(population_block<F64x8>(Variant::afo, long(b) * 8, cfg.Ts));
+  long k = 0;
+  for (auto _ : st) {
+    for (int b = 0; b + 1 < nb; b += 2) imr_pair_f64x8_afo(blocks[b], blocks[b + 1], k, kStepsPerRep);
+    k += kStepsPerRep;
+    benchmark::ClobberMemory();
+  }
+  set_rate_counters(st, double(st.iterations()) * nb * kStepsPerRep * 8, counts);
 }
 
 // A registered observer (kernels/observers.h) on the classical-AFO
@@ -204,6 +220,9 @@ int main(int argc, char** argv) {
   register_lane<F64x16>("f64x16", Variant::afo, PlantSetting{}, 1, true);
   register_lane<F32x16>("f32x16", Variant::afo, PlantSetting{}, 1, true);
   register_lane<F32x32>("f32x32", Variant::afo, PlantSetting{}, 1, true);
+  benchmark::RegisterBenchmark(("kernel_pair/afo/" + PlantSetting{}.name() + "/f64x8/threads:1").c_str(), bm_pair,
+                               PlantSetting{}, count_step(Variant::afo, PlantSetting{}))
+      ->UseRealTime();
   for (Variant v : kVariants)
     for (const PlantSetting& ps : plants)
       for (int threads : {1, 2})
