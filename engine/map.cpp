@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "engine/sequential.h"
+
 namespace imr::engine {
 
 std::string number_text(double x) {
@@ -65,11 +67,20 @@ bool feasible(const Study& st, const Cell& cell, const InstanceResult& r) {
 
 }  // namespace
 
+int samples_used(const Study& st, const CellResults& r, std::size_t o) {
+  if (!r.used.empty()) return r.used[o];
+  if (!st.adaptive.sequential) return st.samples;
+  std::vector<bool> unstable;
+  for (std::size_t s = 0; s < std::size_t(st.samples); ++s)
+    unstable.push_back(is_unstable(r.sensorless[o * std::size_t(st.samples) + s].m.outcome));
+  return samples_used(unstable, std::min(st.adaptive.round, st.samples), st.adaptive.levels);
+}
+
 std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
                                         const CellResults& res) {
   std::vector<CellSummary> rows;
-  const std::size_t n_samples = std::size_t(st.samples);
   for (std::size_t o = 0; o < st.observers.size(); ++o) {
+    const std::size_t n_samples = std::size_t(samples_used(st, res, o)), stride = std::size_t(st.samples);
     CellSummary r;
     r.observer = st.observers[o].label;
     r.speed = cell.speed_given;
@@ -79,7 +90,7 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
     std::vector<double> err_ss, ripple, signed_err, torque_err, flux_err, flux_mag, growth, speed_true, omega_s;
     int lost = 0;  // diverged or at a limit (is_lost)
     for (std::size_t s = 0; s < n_samples; ++s) {
-      const InstanceResult& x = res.sensorless[o * n_samples + s];
+      const InstanceResult& x = res.sensorless[o * stride + s];
       ++r.outcome_count[int(x.m.outcome)];
       growth.push_back(x.m.growth_rate);
       if (is_unstable(x.m.outcome)) ++r.unstable;
@@ -103,6 +114,7 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
     r.p_oscillating = double(r.outcome_count[int(Outcome::oscillating)]) / double(r.samples);
     r.flux_mag_err_mean = mean(flux_mag);
     wilson95(r.unstable, r.samples, r.p_lo, r.p_hi);
+    clopper_pearson95(r.unstable, r.samples, r.p_exact_lo, r.p_exact_hi);
     r.err_ss_mean = mean(err_ss);
     r.err_ss_p95 = percentile(err_ss, 0.95);
     r.err_ss_max = err_ss.empty() ? kNaN : *std::max_element(err_ss.begin(), err_ss.end());
@@ -124,7 +136,8 @@ const std::vector<std::string>& map_columns() {
       "speed", "torque", "samples", "unstable", "p_unstable", "err_ss_mean", "err_ss_p95", "err_ss_max",
       "te_ripple_mean", "observer", "omega", "p_unstable_lo", "p_unstable_hi", "converged", "biased", "oscillating",
       "limit", "diverged", "err_signed_mean", "torque_err_mean", "flux_angle_err_mean", "growth_median",
-      "speed_true", "omega_s", "feasible", "p_lost", "p_oscillating", "flux_mag_err_mean"};
+      "speed_true", "omega_s", "feasible", "p_lost", "p_oscillating", "flux_mag_err_mean", "p_unstable_exact_lo",
+      "p_unstable_exact_hi"};
   return cols;
 }
 
@@ -147,7 +160,8 @@ std::string map_row(const CellSummary& r) {
   s += ",";
   s += n(r.err_signed_mean) + "," + n(r.torque_err_mean) + "," + n(r.flux_angle_err_mean) + "," +
        n(r.growth_median) + "," + n(r.speed_true) + "," + n(r.omega_s) + "," + (r.feasible ? "1" : "0") + "," +
-       n(r.p_lost) + "," + n(r.p_oscillating) + "," + n(r.flux_mag_err_mean) + "\n";
+       n(r.p_lost) + "," + n(r.p_oscillating) + "," + n(r.flux_mag_err_mean) + "," + n(r.p_exact_lo) + "," +
+       n(r.p_exact_hi) + "\n";
   return s;
 }
 

@@ -15,7 +15,8 @@ struct CellSummary {
   double speed = 0, torque = 0, omega = 0;
   int samples = 0, unstable = 0;
   int outcome_count[kOutcomeCount] = {};
-  double p_unstable = 0, p_lo = 0, p_hi = 0;
+  double p_unstable = 0, p_lo = 0, p_hi = 0;  // p_lo, p_hi: Wilson 95 %
+  double p_exact_lo = 0, p_exact_hi = 0;        // Clopper-Pearson 95 % (engine/sequential.h)
   double err_ss_mean = 0, err_ss_p95 = 0, err_ss_max = 0;  // of each sample's max |omega_hat - omega| in the window
   double te_ripple_mean = 0;
   double err_signed_mean = 0, torque_err_mean = 0, flux_angle_err_mean = 0, growth_median = 0;
@@ -24,6 +25,11 @@ struct CellSummary {
   double speed_true = 0, omega_s = 0;
   bool feasible = true;
 };
+
+// The samples observer o used in a finished cell: what the run recorded
+// (CellResults::used), or for results of every sample (a one-cell run's
+// traces) what adaptive.sequential would have used of them.
+int samples_used(const Study& st, const CellResults& r, std::size_t o);
 
 // A finished cell's summaries, one per observer in study order.
 std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,

@@ -118,11 +118,10 @@ std::string version_text(bool mpi) {
          lane_type_name(Precision::f32, 32) + "\nMPI: " + (mpi ? "yes (mpirun -np N imrobust run)" : "no");
 }
 
-nlohmann::json run_section(const Study& st, std::size_t n_cells, const RunStats& stats) {
-  const long long instances = (long long)(st.observers.size() * n_cells) * st.samples;
+nlohmann::json run_section(const Study& st, long long instances, std::size_t n_cells, const RunStats& stats) {
   const long long instance_steps = (instances + (long long)n_cells) * st.steps;
   // A resumed run computes only the missing cells: its rate is of those.
-  const long long computed = ((long long)st.observers.size() * st.samples + 1) * st.steps * (long long)stats.cells_done;
+  const long long computed = stats.instances_computed * st.steps;
   return {{"threads", stats.threads},
           {"wall_time_s", stats.wall_seconds},
           {"instance_steps", instance_steps},
@@ -140,10 +139,13 @@ nlohmann::json run_section(const Study& st, std::size_t n_cells, const RunStats&
                    "included), live_lane_fraction the part of them an instance was live in"}};
 }
 
-nlohmann::json run_manifest(const Study& st, std::size_t n_cells, const std::string& command,
+long long dense_instances(const Study& st, std::size_t n_cells) {
+  return (long long)(st.observers.size() * n_cells) * st.samples;
+}
+
+nlohmann::json run_manifest(const Study& st, long long instances, std::size_t n_cells, const std::string& command,
                             const std::vector<std::string>& files, bool complete, const nlohmann::json& run) {
   using nlohmann::json;
-  const long long instances = (long long)(st.observers.size() * n_cells) * st.samples;
   const long long sensored = (long long)n_cells;
   const long long instance_steps = (instances + sensored) * st.steps;
   json j = manifest_head(st, command);
@@ -164,6 +166,13 @@ nlohmann::json run_manifest(const Study& st, std::size_t n_cells, const std::str
                  {"instances", instances},
                  {"sensored_instances", sensored},
                  {"instance_steps", instance_steps}};
+  if (st.adaptive.sequential) {
+    const long long dense = dense_instances(st, n_cells);
+    j["counts"]["instances_dense"] = dense;
+    j["counts"]["instance_steps_dense"] = (dense + sensored) * st.steps;
+    j["adaptive"] = {{"sequential", true}, {"round", std::min(st.adaptive.round, st.samples)},
+                     {"levels", st.adaptive.levels}, {"interval", "Clopper-Pearson 95 %"}};
+  }
   j["build"] = build_info(st);
   j["files"] = files;
   j["map_columns"] = map_columns();

@@ -11,6 +11,7 @@
 
 #include "engine/csv_table.h"
 #include "engine/map.h"
+#include "engine/sequential.h"
 
 namespace imr::engine {
 
@@ -100,25 +101,36 @@ void check_map_row(const std::string& row, const RecordShape& shape, std::size_t
   if (f[c_speed] != shape.speed_text.at(cell) || f[c_torque] != shape.torque_text.at(cell))
     fail("map row of the point (" + f[c_speed] + ", " + f[c_torque] + "), cell " + std::to_string(cell) + " is (" +
          shape.speed_text.at(cell) + ", " + shape.torque_text.at(cell) + ")");
-  if (f[c_samples] != std::to_string(shape.samples))
-    fail("map row of " + f[c_samples] + " samples, the study has " + std::to_string(shape.samples));
+  long long samples = 0;
+  if (!shape.sequential) {
+    if (f[c_samples] != std::to_string(shape.samples))
+      fail("map row of " + f[c_samples] + " samples, the study has " + std::to_string(shape.samples));
+    samples = shape.samples;
+  } else if (!is_count(f[c_samples], 1, shape.samples, &samples) ||
+             (samples != shape.samples && samples % shape.round != 0)) {
+    fail("map row of " + f[c_samples] + " samples: adaptive.sequential uses a whole number of rounds of " +
+         std::to_string(shape.round) + " or all " + std::to_string(shape.samples));
+  }
   long long unstable = 0, sum = 0;
-  if (!is_count(f[c_unstable], 0, shape.samples, &unstable))
-    fail("map row with unstable = '" + f[c_unstable] + "' (a count of 0 to " + std::to_string(shape.samples) + ")");
+  if (!is_count(f[c_unstable], 0, samples, &unstable))
+    fail("map row with unstable = '" + f[c_unstable] + "' (a count of 0 to " + std::to_string(samples) + ")");
   for (std::size_t k = c_first_outcome; k < c_first_outcome + std::size_t(kOutcomeCount); ++k) {
     long long n = 0;
-    if (!is_count(f[k], 0, shape.samples, &n))
+    if (!is_count(f[k], 0, samples, &n))
       fail("map row with " + map_columns()[k] + " = '" + f[k] + "' (a count of 0 to " +
-           std::to_string(shape.samples) + ")");
+           std::to_string(samples) + ")");
     sum += n;
   }
-  if (sum != shape.samples) fail("map row whose outcome counts add up to " + std::to_string(sum));
+  if (sum != samples) fail("map row whose outcome counts add up to " + std::to_string(sum));
   if (f[c_feasible] != "0" && f[c_feasible] != "1") fail("map row with feasible = '" + f[c_feasible] + "'");
   for (std::size_t k = 0; k < f.size(); ++k)
     if (k != c_obs && !is_number(f[k])) fail("map row with " + map_columns()[k] + " = '" + f[k] + "' (not a number)");
   double p = -1;
   std::from_chars(f[c_p].data(), f[c_p].data() + f[c_p].size(), p);
-  if (p != double(unstable) / double(shape.samples))
+  if (shape.sequential && samples != shape.samples && !decided(int(unstable), int(samples), shape.levels))
+    fail("map row that stopped at " + f[c_samples] + " samples with " + f[c_unstable] +
+         " unstable, where the interval is not decided");
+  if (p != double(unstable) / double(samples))
     fail("map row with p_unstable = " + f[c_p] + " for " + f[c_unstable] + " of " + f[c_samples] + " samples");
 }
 
@@ -166,12 +178,21 @@ CheckedRecord check_record(const std::string& line, const RecordShape& shape) {
     const auto rows = j.find("instances");
     if (rows == j.end() || !rows->is_array() || rows->size() != shape.labels.size() * n_samples)
       fail("not one instance row per observer and sample (" + std::to_string(shape.labels.size() * n_samples) + ")");
-    for (std::size_t o = 0; o < shape.labels.size(); ++o)
+    for (std::size_t o = 0; o < shape.labels.size(); ++o) {
+      // The samples the map row used have rows; the others did not run.
+      const std::string used_text = split_csv_line(r.map_rows[o].substr(0, r.map_rows[o].size() - 1))
+                                        .at(map_column("samples"));
+      const std::size_t used = std::stoul(used_text);
       for (std::size_t s = 0; s < n_samples; ++s) {
         const nlohmann::json& x = (*rows)[o * n_samples + s];
         if (!x.is_string()) fail("an instance row that is not text");
-        check_instance_row(x.get_ref<const std::string&>(), shape, r.cell, shape.labels[o], std::to_string(s));
+        const std::string& row = x.get_ref<const std::string&>();
+        if (row.empty() != (s >= used))
+          fail("instance row of sample " + std::to_string(s) + (s >= used ? " beyond" : " missing within") +
+               " the " + used_text + " samples the map row used");
+        check_instance_row(row, shape, r.cell, shape.labels[o], std::to_string(s));
       }
+    }
     const auto sensored = j.find("sensored");
     if (sensored == j.end() || !sensored->is_string()) fail("no sensored row");
     check_instance_row(sensored->get_ref<const std::string&>(), shape, r.cell, "sensored", "nominal");

@@ -17,6 +17,11 @@ struct RecordShape {
   std::size_t cells = 0;
   std::vector<std::string> labels;  // the observers, in study order
   int samples = 0;
+  // adaptive.sequential: a row's samples are a round's end (or all) where
+  // its interval is decided (engine/sequential.h).
+  bool sequential = false;
+  int round = 0;
+  std::vector<double> levels;
   bool instances = false;                        // the study writes instances.csv
   std::vector<std::string> speed_text, torque_text;  // per cell, as its rows print them
 };

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -11,6 +12,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "engine/csv_table.h"
 #include "engine/durable.h"
 #include "engine/map.h"
 #include "engine/output.h"
@@ -69,6 +71,9 @@ RecordShape record_shape(const Study& st) {
   shape.cells = shape.speed_text.size();
   for (const ObserverChoice& o : st.observers) shape.labels.push_back(o.label);
   shape.samples = st.samples;
+  shape.sequential = st.adaptive.sequential;
+  shape.round = std::min(st.adaptive.round, st.samples);
+  shape.levels = st.adaptive.levels;
   shape.instances = st.write_instances;
   return shape;
 }
@@ -84,10 +89,13 @@ std::string cell_record(const Study& st, const std::string& id, const Cell& cell
   if (st.write_instances) {
     json rows = json::array();
     const std::size_t n_samples = std::size_t(st.samples);
-    for (std::size_t o = 0; o < st.observers.size(); ++o)
+    for (std::size_t o = 0; o < st.observers.size(); ++o) {
+      const std::size_t used = std::size_t(samples_used(st, r, o));
       for (std::size_t s = 0; s < n_samples; ++s)
-        rows.push_back(
-            instance_row(st, st.observers[o].label, cell, r.cell, std::to_string(s), r.sensorless[o * n_samples + s]));
+        rows.push_back(s < used ? instance_row(st, st.observers[o].label, cell, r.cell, std::to_string(s),
+                                               r.sensorless[o * n_samples + s])
+                                : std::string());
+    }
     j["instances"] = std::move(rows);
     j["sensored"] = instance_row(st, "sensored", cell, r.cell, "nominal", r.sensored);
   }
@@ -294,6 +302,17 @@ void RecordWriter::sync_locked() {
   last_sync_ = std::chrono::steady_clock::now();
 }
 
+long long study_instances(const Study& st, const RecordSet& set, std::size_t n_cells) {
+  if (!st.adaptive.sequential) return dense_instances(st, n_cells);
+  static const int c_samples = int(std::find(map_columns().begin(), map_columns().end(), "samples") - map_columns().begin());
+  long long used = 0;
+  for (std::size_t c = 0; c < n_cells && c < set.map_rows.size(); ++c)
+    if (set.has(c))
+      for (const std::string& row : set.map_rows[c])
+        used += std::stoll(split_csv_line(row.substr(0, row.size() - 1)).at(std::size_t(c_samples)));
+  return used + dense_instances(st, n_cells - std::min(n_cells, set.count));
+}
+
 nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordSet& set, const nlohmann::json& run,
                              const std::atomic<bool>* stop) {
   const std::vector<Cell> cells = make_cells(st);
@@ -375,7 +394,7 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
   check_stop();
   // The manifest last: its presence says the files beside it are complete.
   files.push_back("manifest.json");
-  json manifest = run_manifest(st, n_cells, "run", files, set.count == n_cells, run);
+  json manifest = run_manifest(st, study_instances(st, set, n_cells), n_cells, "run", files, set.count == n_cells, run);
   write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
   return manifest;
 }

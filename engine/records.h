@@ -171,6 +171,11 @@ class RecordWriter {
 struct Interrupted : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+// The study's sensorless instances: every sample of every cell, or with
+// adaptive.sequential the samples the recorded rows used (and every sample
+// of the cells not recorded yet, the most they can use).
+long long study_instances(const Study& st, const RecordSet& set, std::size_t n_cells);
+
 nlohmann::json write_results(const std::filesystem::path& dir, const Study& st, const RecordSet& set,
                              const nlohmann::json& run, const std::atomic<bool>* stop = nullptr);
 

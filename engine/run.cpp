@@ -11,6 +11,7 @@
 
 #include "engine/lanes.h"
 #include "engine/progress.h"
+#include "engine/sequential.h"
 
 namespace imr::engine {
 
@@ -52,79 +53,127 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
                    const std::function<void(const CellResults&)>& on_cell) {
   const std::size_t n_obs = st.observers.size(), n_samples = std::size_t(st.samples);
   const std::size_t per_cell = n_obs * n_samples + 1;
+  const bool sequential = st.adaptive.sequential;
+  // The samples each open (cell, observer) takes before its interval is
+  // looked at again; a dense study takes them all in one round.
+  const std::size_t round = sequential ? std::min(n_samples, std::size_t(st.adaptive.round)) : n_samples;
   const int threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
   // A batch holds enough blocks to keep every thread busy (the last blocks of
   // a batch leave threads idle for about one block), and no more: its size
-  // fixes the memory of a run, whatever the number of cells.
+  // fixes the memory of a run, whatever the number of cells. Sequential
+  // batches are sized by their first round, their results by at most 16
+  // dense batches.
   const std::size_t batch_instances = std::size_t(threads) * std::size_t(st.lanes) * 64;
-  const std::size_t cells_per_batch = std::max<std::size_t>(1, batch_instances / per_cell);
+  const std::size_t cells_per_batch = std::max<std::size_t>(
+      1, std::min(batch_instances / (n_obs * round + 1), sequential ? 16 * batch_instances / per_cell : ~std::size_t(0)));
 
   RunStats stats;
   stats.threads = threads;
-  std::atomic<long long> steps_executed{0};
+  std::atomic<long long> steps_executed{0}, instances_computed{0};
   std::atomic<std::size_t> cells_done{0};
   LaneUse lane_use;
-  Progress progress(todo.size(), todo.size() * per_cell, opt.quiet);
+  Progress progress(todo.size(), todo.size() * per_cell, st.steps, opt.quiet);
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
   const auto t0 = std::chrono::steady_clock::now();
 
   for (std::size_t first = 0; first < todo.size(); first += cells_per_batch) {
     if (opt.stop && opt.stop->load()) break;
     const std::size_t nb = std::min(cells_per_batch, todo.size() - first);
-    const std::size_t n_sensorless = n_obs * nb * n_samples;
-    // Batch slots: sensorless (observer * nb + b) * samples + sample, then
-    // one sensored run per cell of the batch.
-    std::vector<InstanceResult> results(n_sensorless + nb);
-    WorkPlan plan;
-    // The sensored runs first: a cell needs its feasibility.
-    WorkGroup sensored{sensored_config(st), sensored_observer(), {}};
-    for (std::size_t b = 0; b < nb; ++b) sensored.slots.push_back(n_sensorless + b);
-    plan.groups.push_back(std::move(sensored));
-    // Then cell-major, so cells finish (and become durable) one after the
-    // other rather than all at the end of the batch: a group per observer and
-    // run of `chunk` cells, chunk * samples a whole number of blocks.
-    const std::size_t chunk = std::min(nb, std::size_t(st.lanes) / std::gcd(std::size_t(st.lanes), n_samples));
-    for (std::size_t b0 = 0; b0 < nb; b0 += chunk) {
-      const std::size_t b1 = std::min(nb, b0 + chunk);
-      for (std::size_t o = 0; o < n_obs; ++o) {
-        WorkGroup g{block_config(st, st.observers[o]), st.observers[o].observer, {}};
-        for (std::size_t k = b0 * n_samples; k < b1 * n_samples; ++k) g.slots.push_back(o * nb * n_samples + k);
-        plan.groups.push_back(std::move(g));
-      }
+    // Each cell's results so far; an observer samples a cell while it is open.
+    std::vector<CellResults> batch(nb);
+    std::vector<char> open(nb * n_obs, 1);
+    for (std::size_t b = 0; b < nb; ++b) {
+      batch[b].cell = todo[first + b];
+      batch[b].sensorless.resize(n_obs * n_samples);
+      batch[b].used.assign(n_obs, 0);
     }
-    plan.spec_of = [&](std::size_t slot) {
-      if (slot >= n_sensorless) {
-        const std::size_t c = todo[first + slot - n_sensorless];
-        return make_sensored_instance(st, cells[c], c);
-      }
-      const std::size_t sample = slot % n_samples, b = (slot / n_samples) % nb, obs = slot / (n_samples * nb);
-      const std::size_t c = todo[first + b];
-      return make_instance(st, cells[c], c, samples[sample], sample, st.observers[obs]);
-    };
     std::unique_ptr<std::atomic<std::size_t>[]> remaining(new std::atomic<std::size_t>[nb]);
-    for (std::size_t b = 0; b < nb; ++b) remaining[b] = per_cell;
-    plan.on_done = [&](std::size_t slot) {
-      const std::size_t b = slot >= n_sensorless ? slot - n_sensorless : (slot / n_samples) % nb;
-      const bool finished = --remaining[b] == 0;
-      if (finished) {
-        CellResults cell;
-        cell.cell = todo[first + b];
-        cell.sensored = results[n_sensorless + b];
-        cell.sensorless.reserve(n_obs * n_samples);
-        for (std::size_t o = 0; o < n_obs; ++o)
-          for (std::size_t s = 0; s < n_samples; ++s) cell.sensorless.push_back(results[(o * nb + b) * n_samples + s]);
+    for (std::size_t r0 = 0; r0 < n_samples; r0 += round) {
+      if (opt.stop && opt.stop->load()) break;
+      const std::size_t r1 = std::min(n_samples, r0 + round);
+      // The round's instances: slot -> (cell of the batch, observer, sample);
+      // observer n_obs is the sensored run, in the first round.
+      struct Slot {
+        std::size_t b, o, s;
+      };
+      std::vector<Slot> slots;
+      WorkPlan plan;
+      for (std::size_t b = 0; b < nb; ++b) remaining[b] = 0;
+      // The sensored runs first: a cell needs its feasibility.
+      if (r0 == 0) {
+        WorkGroup sensored{sensored_config(st), sensored_observer(), {}};
+        for (std::size_t b = 0; b < nb; ++b) {
+          sensored.slots.push_back(slots.size());
+          slots.push_back({b, n_obs, 0});
+          ++remaining[b];
+        }
+        plan.groups.push_back(std::move(sensored));
+      }
+      // Then cell-major, so cells finish (and become durable) one after the
+      // other rather than all at the end of the batch: a group per observer and
+      // run of `chunk` cells, chunk * samples a whole number of blocks.
+      const std::size_t chunk = std::min(nb, std::size_t(st.lanes) / std::gcd(std::size_t(st.lanes), r1 - r0));
+      for (std::size_t b0 = 0; b0 < nb; b0 += chunk) {
+        const std::size_t b1 = std::min(nb, b0 + chunk);
+        for (std::size_t o = 0; o < n_obs; ++o) {
+          WorkGroup g{block_config(st, st.observers[o]), st.observers[o].observer, {}};
+          for (std::size_t b = b0; b < b1; ++b) {
+            if (!open[b * n_obs + o]) continue;
+            for (std::size_t s = r0; s < r1; ++s) {
+              g.slots.push_back(slots.size());
+              slots.push_back({b, o, s});
+            }
+            remaining[b] += r1 - r0;
+          }
+          if (!g.slots.empty()) plan.groups.push_back(std::move(g));
+        }
+      }
+      if (slots.empty()) break;
+      std::vector<InstanceResult> results(slots.size());
+      plan.spec_of = [&](std::size_t slot) {
+        const Slot& x = slots[slot];
+        const std::size_t c = todo[first + x.b];
+        if (x.o == n_obs) return make_sensored_instance(st, cells[c], c);
+        return make_instance(st, cells[c], c, samples[x.s], x.s, st.observers[x.o]);
+      };
+      // The round of a cell is over: each open observer has used samples
+      // 0..r1-1 and closes when they decide its p_unstable (or are all).
+      const auto close_round = [&](std::size_t b) {
+        CellResults& cell = batch[b];
+        bool any_open = false;
+        for (std::size_t o = 0; o < n_obs; ++o) {
+          if (!open[b * n_obs + o]) continue;
+          cell.used[o] = int(r1);
+          int unstable = 0;
+          for (std::size_t s = 0; s < r1; ++s) unstable += is_unstable(cell.sensorless[o * n_samples + s].m.outcome);
+          if (r1 == n_samples || decided(unstable, int(r1), st.adaptive.levels)) {
+            open[b * n_obs + o] = 0;
+            progress.unplan(n_samples - r1);
+          } else {
+            any_open = true;
+          }
+        }
+        if (any_open) return false;
+        instances_computed += std::accumulate(cell.used.begin(), cell.used.end(), 1LL);  // and the sensored run
         on_cell(cell);
         ++cells_done;
-      }
-      progress.instance_done(finished, steps_executed.load(std::memory_order_relaxed));
-    };
-    plan.steps = st.steps;
-    plan.thresholds = st.thresholds;
-    plan.results = &results;
-    plan.stop = opt.stop;
-    plan.steps_executed = &steps_executed;
-    plan.lane_use = &lane_use;
-    execute_plan(plan, st.precision, st.lanes);
+        return true;
+      };
+      plan.on_done = [&](std::size_t slot) {
+        const Slot& x = slots[slot];
+        CellResults& cell = batch[x.b];
+        (x.o == n_obs ? cell.sensored : cell.sensorless[x.o * n_samples + x.s]) = std::move(results[slot]);
+        const bool finished = --remaining[x.b] == 0 && close_round(x.b);
+        progress.instance_done(finished, steps_executed.load(std::memory_order_relaxed));
+      };
+      plan.steps = st.steps;
+      plan.thresholds = st.thresholds;
+      plan.results = &results;
+      plan.stop = opt.stop;
+      plan.steps_executed = &steps_executed;
+      plan.lane_use = &lane_use;
+      execute_plan(plan, st.precision, st.lanes);
+    }
   }
   stats.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress.finish(steps_executed.load());
@@ -132,6 +181,7 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
   stats.lane_steps_run = lane_use.run.load();
   stats.lane_steps_live = lane_use.live.load();
   stats.cells_done = cells_done.load();
+  stats.instances_computed = instances_computed.load();
   stats.interrupted = stats.cells_done < todo.size();
   return stats;
 }

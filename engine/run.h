@@ -64,6 +64,10 @@ struct CellResults {
   std::size_t cell = 0;  // index into make_cells(st)
   InstanceResult sensored;
   std::vector<InstanceResult> sensorless;  // observer * samples + sample
+  // Samples each observer used (adaptive.sequential: the first used[o];
+  // the others did not run). Empty: every sample.
+  std::vector<int> used;
+  int samples_used(std::size_t observer, int samples) const { return used.empty() ? samples : used[observer]; }
 };
 
 struct RunOptions {
@@ -76,13 +80,16 @@ struct RunStats {
   double wall_seconds = 0;
   long long steps_executed = 0;
   long long lane_steps_run = 0, lane_steps_live = 0;  // LaneUse's
+  long long instances_computed = 0;  // instances of the cells handed to on_cell (sensored runs included)
   int threads = 0;
   std::size_t cells_done = 0;  // handed to on_cell
   bool interrupted = false;    // stopped before every listed cell was done
 };
 
 // Computes the listed cells (indices into `cells`) in batches of a bounded
-// number of instances and hands each cell to `on_cell` as soon as its last
+// number of instances (with adaptive.sequential, round by round: a cell's
+// observers stop as soon as their intervals are decided, engine/sequential.h)
+// and hands each cell to `on_cell` as soon as its last
 // instance finishes (from a worker thread, possibly several at once); a
 // batch's per-instance results are dropped before the next batch starts, so
 // memory does not grow with the number of cells.

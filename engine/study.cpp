@@ -329,6 +329,34 @@ void read_keys(Section& s, const schema::SectionSchema<T>& schema, T& target,
 // ---- values with structure ---------------------------------------------------
 
 // A grid axis: a list of numbers, or { from, to, steps } (steps = point count).
+// adaptive.levels: a list of 1 to 16 numbers, each in (0, 1).
+std::vector<double> read_levels(Section& s, const std::vector<double>& def) {
+  const std::string key = "levels";
+  const toml::node* n = s.node(key);
+  std::vector<double> v = def;
+  if (n) {
+    const toml::array* a = n->as_array();
+    if (!a) {
+      s.issue(key, "expected a list of numbers in (0, 1), got " + type_name(*n));
+    } else if (a->empty() || a->size() > 16) {
+      s.issue(key, "give 1 to 16 levels (got " + std::to_string(a->size()) + ")");
+    } else {
+      v.clear();
+      for (const toml::node& e : *a) {
+        const double x = e.value<double>().value_or(NAN);
+        if (!e.is_number() || !(x > 0 && x < 1)) {
+          s.context().add(&e, s.path(key), "every level must be a number in (0, 1), got " +
+                                               (e.is_number() ? format_number(x) : type_name(e)));
+          return def;
+        }
+        v.push_back(x);
+      }
+    }
+  }
+  s.out()[key] = v;
+  return v;
+}
+
 std::vector<double> read_axis(Section& s, const std::string& key, const std::vector<double>& def) {
   const toml::node* n = s.node(key);
   std::vector<double> v = def;
@@ -1181,6 +1209,19 @@ struct StudyReader {
     s.finish();
   }
 
+  // [adaptive]
+  void read_adaptive() {
+    Section s = top.sub("adaptive");
+    const schema::SectionSchema<Study>& K = schema::study_section("adaptive");
+    read_keys(s, K, st, [&](const std::string& key) {
+      if (key == "round" && st.adaptive.round > st.samples && s.has("round"))
+        s.issue("round", "must be at most mc.samples (" + std::to_string(st.samples) + ", got " +
+                             std::to_string(st.adaptive.round) + ")");
+      if (key == "levels") st.adaptive.levels = read_levels(s, K.key("levels").value.get<std::vector<double>>());
+    });
+    s.finish();
+  }
+
   // [init], [profile]
   void read_init_profile() {
     Section s = top.sub("init");
@@ -1469,6 +1510,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
   reader.read_uncertainty();
   reader.read_grid();
   reader.read_mc();
+  reader.read_adaptive();
   reader.read_init_profile();
   reader.read_run();
   reader.read_thresholds();

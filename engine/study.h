@@ -126,6 +126,13 @@ struct LinearStudy {
   std::vector<LinearMismatch> mismatch;
 };
 
+// [adaptive]: sampling that stops where the answer is decided.
+struct AdaptiveSpec {
+  bool sequential = false;           // per (cell, observer): rounds until the exact interval is decided
+  int round = 8;                     // samples per round (a key, not the lane width: outputs do not depend on it)
+  std::vector<double> levels{0.5};   // decision levels of p_unstable, each in (0, 1)
+};
+
 struct Study {
   std::string name;
   std::string description;
@@ -152,6 +159,7 @@ struct Study {
   int samples = 16;
   std::uint64_t seed = 1;
   Sampling sampling = Sampling::random;
+  AdaptiveSpec adaptive;
 
   StartKind start = StartKind::operating_point;
   double init_speed_error = 0.02, init_flux_error = 0.02;

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "engine/sequential.h"
 #include "kernels/linear_names.h"
 
 namespace imr::engine {
@@ -281,6 +282,16 @@ void add_grid_section(std::vector<SectionSchema<S>>& all) {
   all.push_back(std::move(g));
 }
 
+Key<S> adaptive_round() {
+  Key<S> k = integer<S, &S::adaptive, &AdaptiveSpec::round>(
+      "round", 1, 1000000, "samples",
+      "samples per round (at most `mc.samples`); a study key, not the lane width, so the outputs do not depend "
+      "on the lanes");
+  k.prepare = [](S& s) { s.adaptive.round = std::min(s.samples, fewest_deciding(s.adaptive.levels)); };
+  k.default_text = "the fewest samples that can decide every level (6 for `[0.5]`), at most `mc.samples`";
+  return k;
+}
+
 void add_init_section(std::vector<SectionSchema<S>>& all) {
   SectionSchema<S> i{"init", "", "",
                      "The boundary a simulation finds moves with the initial error and the horizon; both are in "
@@ -461,6 +472,21 @@ std::vector<SectionSchema<S>> make_study_sections() {
                                           "seed of every random stream"),
                      choice<S, &S::sampling>("sampling", {"random", "lhs"},
                                              "`\"random\"` or `\"lhs\"` (Latin hypercube over the samples)"),
+                 }});
+  all.push_back({"adaptive", "", "",
+                 "Off by default. With `sequential`, each (cell, observer) takes its samples in rounds and stops "
+                 "once the exact (Clopper-Pearson) 95 % interval of its p_unstable holds no level: the first n "
+                 "samples of the same paired population, n in `map.csv`'s `samples`.",
+                 {
+                     boolean<S, &S::adaptive, &AdaptiveSpec::sequential>(
+                         "sequential", "sample each (cell, observer) in rounds until its p_unstable is decided at "
+                                       "every level, or `mc.samples` are used"),
+                     with_range(listed<S>("levels", Type::other, json::array({0.5}), "",
+                                          "decision levels of p_unstable: a cell is decided when its interval "
+                                          "lies below or above each (`[0.05, 0.5]`: fails in under 5 %, fails "
+                                          "mostly)"),
+                                "1 to 16 values, each in (0, 1)"),
+                     adaptive_round(),
                  }});
   add_init_section(all);
   add_profile_section(all);

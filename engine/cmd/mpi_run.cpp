@@ -120,7 +120,7 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
   RunStats stats;
   std::string failure, recv_failure;
   // Over all ranks: cells done, steps executed, interrupted, (failed), lane-steps run and live.
-  long long totals[6] = {0, 0, 0, 0, 0, 0};
+  long long totals[7] = {0, 0, 0, 0, 0, 0, 0};
   bool failed = false;
   if (rank == 0) {
     std::optional<RecordWriter> writer;
@@ -161,9 +161,9 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
           recv_failure = e.what();  // the worker thread owns `failure`
         }
       } else {
-        long long theirs[6];
-        MPI_Recv(theirs, 6, MPI_LONG_LONG, st.MPI_SOURCE, kTagDone, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-        for (int k = 0; k < 6; ++k) totals[k] += theirs[k];
+        long long theirs[7];
+        MPI_Recv(theirs, 7, MPI_LONG_LONG, st.MPI_SOURCE, kTagDone, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        for (int k = 0; k < 7; ++k) totals[k] += theirs[k];
         failed = failed || theirs[3] != 0;
         ++ranks_done;
       }
@@ -205,9 +205,10 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
     }
     worker.join();
     if (!failure.empty()) std::cerr << "imrobust: rank " << rank << ": error: " << failure << "\n";
-    long long mine[6] = {(long long)stats.cells_done, stats.steps_executed, stats.interrupted ? 1 : 0,
-                         failure.empty() ? 0 : 1, stats.lane_steps_run, stats.lane_steps_live};
-    MPI_Send(mine, 6, MPI_LONG_LONG, 0, kTagDone, MPI_COMM_WORLD);
+    long long mine[7] = {(long long)stats.cells_done, stats.steps_executed, stats.interrupted ? 1 : 0,
+                         failure.empty() ? 0 : 1, stats.lane_steps_run, stats.lane_steps_live,
+                         stats.instances_computed};
+    MPI_Send(mine, 7, MPI_LONG_LONG, 0, kTagDone, MPI_COMM_WORLD);
   }
 
   if (rank == 0) {
@@ -220,6 +221,7 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
       all.steps_executed += totals[1];
       all.lane_steps_run += totals[4];
       all.lane_steps_live += totals[5];
+      all.instances_computed += totals[6];
       all.interrupted = stats.interrupted || totals[2] > 0;
       all.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       try {
