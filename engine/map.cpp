@@ -126,6 +126,7 @@ std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const
     r.speed_true = mean(speed_true);
     r.omega_s = mean(omega_s);
     r.feasible = feasible(st, cell, res.sensored);
+    r.cell = res.cell;
     rows.push_back(std::move(r));
   }
   return rows;
@@ -137,7 +138,7 @@ const std::vector<std::string>& map_columns() {
       "te_ripple_mean", "observer", "omega", "p_unstable_lo", "p_unstable_hi", "converged", "biased", "oscillating",
       "limit", "diverged", "err_signed_mean", "torque_err_mean", "flux_angle_err_mean", "growth_median",
       "speed_true", "omega_s", "feasible", "p_lost", "p_oscillating", "flux_mag_err_mean", "p_unstable_exact_lo",
-      "p_unstable_exact_hi"};
+      "p_unstable_exact_hi", "computed", "filled_from"};
   return cols;
 }
 
@@ -161,8 +162,51 @@ std::string map_row(const CellSummary& r) {
   s += n(r.err_signed_mean) + "," + n(r.torque_err_mean) + "," + n(r.flux_angle_err_mean) + "," +
        n(r.growth_median) + "," + n(r.speed_true) + "," + n(r.omega_s) + "," + (r.feasible ? "1" : "0") + "," +
        n(r.p_lost) + "," + n(r.p_oscillating) + "," + n(r.flux_mag_err_mean) + "," + n(r.p_exact_lo) + "," +
-       n(r.p_exact_hi) + "\n";
+       n(r.p_exact_hi) + ",1," + std::to_string(r.cell) + "\n";
   return s;
+}
+
+namespace {
+
+std::size_t column_of(const char* name) {
+  const std::vector<std::string>& c = map_columns();
+  return std::size_t(std::find(c.begin(), c.end(), name) - c.begin());
+}
+
+std::vector<std::string> fields(const std::string& row) {
+  return split_csv_line(!row.empty() && row.back() == '\n' ? row.substr(0, row.size() - 1) : row);
+}
+
+}  // namespace
+
+CellVerdict cell_verdict(const std::vector<std::string>& map_rows, const std::vector<double>& levels) {
+  static const std::size_t c_p = column_of("p_unstable"), c_lo = column_of("p_unstable_exact_lo"),
+                           c_hi = column_of("p_unstable_exact_hi"), c_feasible = column_of("feasible");
+  CellVerdict v;
+  for (const std::string& row : map_rows) {
+    const std::vector<std::string> f = fields(row);
+    const double p = std::stod(f.at(c_p)), lo = std::stod(f.at(c_lo)), hi = std::stod(f.at(c_hi));
+    v.cls += f.at(c_feasible);
+    for (double level : levels) {
+      v.cls += p > level ? 'u' : 's';
+      v.undecided = v.undecided || (lo <= level && level <= hi);
+    }
+    v.cls += '|';
+  }
+  return v;
+}
+
+std::string filled_map_row(const std::string& source_row, const Cell& cell) {
+  static const std::size_t c_speed = column_of("speed"), c_torque = column_of("torque"), c_omega = column_of("omega"),
+                           c_computed = column_of("computed");
+  std::vector<std::string> f = fields(source_row);
+  f.at(c_speed) = number_text(cell.speed_given);
+  f.at(c_torque) = number_text(cell.torque);
+  f.at(c_omega) = number_text(cell.omega);
+  f.at(c_computed) = "0";
+  std::string s;
+  for (std::size_t k = 0; k < f.size(); ++k) s.append(k ? "," : "").append(f[k]);
+  return s + "\n";
 }
 
 const std::vector<std::string>& observer_table_columns() {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "engine/csv_table.h"
+#include "engine/refine.h"
 #include "engine/run.h"
 
 namespace imr::engine {
@@ -24,6 +25,7 @@ struct CellSummary {
   double flux_mag_err_mean = 0;          // of |psi_hat|/|psi| - 1, the samples that did not diverge
   double speed_true = 0, omega_s = 0;
   bool feasible = true;
+  std::size_t cell = 0;  // its index: filled_from of a computed row
 };
 
 // The samples observer o used in a finished cell: what the run recorded
@@ -42,6 +44,13 @@ void wilson95(int k, int n, double& lo, double& hi);
 const std::vector<std::string>& map_columns();
 std::string map_header();
 std::string map_row(const CellSummary& r);  // with its newline
+// A computed cell's rows (one per observer) as adaptive refinement sees
+// them: a class of every observer's feasibility and verdict at each level,
+// undecided when an exact interval holds a level.
+CellVerdict cell_verdict(const std::vector<std::string>& map_rows, const std::vector<double>& levels);
+// A filled cell's row: the source row's statistics at `cell`'s point,
+// computed = 0 (filled_from stays the source's index).
+std::string filled_map_row(const std::string& source_row, const Cell& cell);
 // observers.csv from map.csv's rows: one row per observer over the feasible
 // cells, the expected unstable fraction of the plane (mean p_unstable), the
 // cells unstable for most samples, and the worst steady-state speed error of

@@ -123,6 +123,10 @@ void check_map_row(const std::string& row, const RecordShape& shape, std::size_t
   }
   if (sum != samples) fail("map row whose outcome counts add up to " + std::to_string(sum));
   if (f[c_feasible] != "0" && f[c_feasible] != "1") fail("map row with feasible = '" + f[c_feasible] + "'");
+  static const std::size_t c_computed = map_column("computed"), c_from = map_column("filled_from");
+  if (f[c_computed] != "1" || f[c_from] != std::to_string(cell))
+    fail("map row with computed = '" + f[c_computed] + "', filled_from = '" + f[c_from] + "': a record is of cell " +
+         std::to_string(cell) + ", computed");
   for (std::size_t k = 0; k < f.size(); ++k)
     if (k != c_obs && !is_number(f[k])) fail("map row with " + map_columns()[k] + " = '" + f[k] + "' (not a number)");
   double p = -1;

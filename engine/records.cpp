@@ -78,14 +78,19 @@ RecordShape record_shape(const Study& st) {
   return shape;
 }
 
+std::vector<std::string> cell_map_rows(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
+                                       const CellResults& r) {
+  std::vector<std::string> rows;
+  for (const CellSummary& s : summarize_cell(st, cell, samples, r)) rows.push_back(map_row(s));
+  return rows;
+}
+
 std::string cell_record(const Study& st, const std::string& id, const Cell& cell, const std::vector<SampleDraw>& samples,
                         const CellResults& r) {
   json j;
   j["cell"] = r.cell;
   j["study"] = id;
-  json map = json::array();
-  for (const CellSummary& s : summarize_cell(st, cell, samples, r)) map.push_back(map_row(s));
-  j["map"] = std::move(map);
+  j["map"] = cell_map_rows(st, cell, samples, r);
   if (st.write_instances) {
     json rows = json::array();
     const std::size_t n_samples = std::size_t(st.samples);
@@ -303,14 +308,33 @@ void RecordWriter::sync_locked() {
 }
 
 long long study_instances(const Study& st, const RecordSet& set, std::size_t n_cells) {
-  if (!st.adaptive.sequential) return dense_instances(st, n_cells);
+  if (!st.adaptive.sequential && st.adaptive.coarse == 0) return dense_instances(st, n_cells);
   static const int c_samples = int(std::find(map_columns().begin(), map_columns().end(), "samples") - map_columns().begin());
   long long used = 0;
   for (std::size_t c = 0; c < n_cells && c < set.map_rows.size(); ++c)
     if (set.has(c))
       for (const std::string& row : set.map_rows[c])
         used += std::stoll(split_csv_line(row.substr(0, row.size() - 1)).at(std::size_t(c_samples)));
+  // Refined: the cells computed are all there is (the filled ones run nothing).
+  if (st.adaptive.coarse > 0) return used;
   return used + dense_instances(st, n_cells - std::min(n_cells, set.count));
+}
+
+std::vector<std::size_t> map_sources(const Study& st, const RecordSet& set, std::size_t* missing) {
+  const std::size_t n = st.grid_speed.size() * st.grid_torque.size();
+  if (st.adaptive.coarse == 0) {
+    std::vector<std::size_t> src(n, Refinement::kNone);
+    for (std::size_t c = 0; c < n; ++c)
+      if (set.has(c)) src[c] = c;
+    if (missing) *missing = n - set.count;
+    return src;
+  }
+  std::vector<std::size_t> lacking;
+  const std::vector<std::size_t> src = replay_refinement(
+      st.grid_speed.size(), st.grid_torque.size(), st.adaptive.coarse, [&](std::size_t c) { return set.has(c); },
+      [&](std::size_t c) { return cell_verdict(set.map_rows[c], st.adaptive.levels); }, &lacking);
+  if (missing) *missing = lacking.size();
+  return src;
 }
 
 nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordSet& set, const nlohmann::json& run,
@@ -328,11 +352,18 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
       for (const char* f : {"map.csv", "observers.csv", "samples.csv", "instances.csv"}) fs::remove(dir / f, ec);
     throw Interrupted("interrupted before " + (dir / "manifest.json").string() + " was written");
   };
+  // Every cell reached: computed (its record's rows) or, with
+  // adaptive.coarse, filled from the computed cell `src` names.
+  std::size_t missing = 0;
+  const std::vector<std::size_t> src = map_sources(st, set, &missing);
   write_atomically(dir / "map.csv", [&](std::ostream& out) {
     out << map_header();
     for (std::size_t o = 0; o < n_obs; ++o)
-      for (std::size_t c = 0; c < n_cells; ++c)
-        if (set.has(c)) out << set.map_rows[c].at(o);
+      for (std::size_t c = 0; c < n_cells; ++c) {
+        if (src[c] == Refinement::kNone) continue;
+        const std::string& row = set.map_rows[src[c]].at(o);
+        out << (src[c] == c ? row : filled_map_row(row, cells[c]));
+      }
   });
   write_atomically(dir / "observers.csv", observer_table_csv(st, read_csv_table(dir / "map.csv")));
   files.insert(files.begin() + 1, "observers.csv");
@@ -394,7 +425,13 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
   check_stop();
   // The manifest last: its presence says the files beside it are complete.
   files.push_back("manifest.json");
-  json manifest = run_manifest(st, study_instances(st, set, n_cells), n_cells, "run", files, set.count == n_cells, run);
+  json manifest = run_manifest(st, study_instances(st, set, n_cells), n_cells, "run", files, missing == 0, run);
+  if (st.adaptive.coarse > 0) {
+    std::size_t filled = 0;
+    for (std::size_t c = 0; c < n_cells; ++c) filled += src[c] != Refinement::kNone && src[c] != c;
+    manifest["counts"]["cells_computed"] = set.count;
+    manifest["counts"]["cells_filled"] = filled;
+  }
   write_atomically(dir / "manifest.json", manifest.dump(2) + "\n");
   return manifest;
 }

@@ -75,6 +75,9 @@ RecordShape record_shape(const Study& st);
 
 // One finished cell as a record line (with its newline).
 // `id` is study_id(st), computed once per run: it hashes the whole study.
+// A finished cell's map rows (one per observer, with newlines), as its record holds them.
+std::vector<std::string> cell_map_rows(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
+                                       const CellResults& r);
 std::string cell_record(const Study& st, const std::string& id, const Cell& cell, const std::vector<SampleDraw>& samples,
                         const CellResults& r);
 
@@ -175,6 +178,12 @@ struct Interrupted : std::runtime_error {
 // adaptive.sequential the samples the recorded rows used (and every sample
 // of the cells not recorded yet, the most they can use).
 long long study_instances(const Study& st, const RecordSet& set, std::size_t n_cells);
+
+// Per cell, the cell whose rows map.csv gives it: itself when recorded, with
+// adaptive.coarse the computed cell it is filled from (engine/refine.h),
+// Refinement::kNone when not reached yet; `missing`: the cells still to
+// compute before the map is complete (the current level's, when refined).
+std::vector<std::size_t> map_sources(const Study& st, const RecordSet& set, std::size_t* missing = nullptr);
 
 nlohmann::json write_results(const std::filesystem::path& dir, const Study& st, const RecordSet& set,
                              const nlohmann::json& run, const std::atomic<bool>* stop = nullptr);

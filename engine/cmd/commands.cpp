@@ -141,7 +141,7 @@ DirState prepare_out_dir(const fs::path& dir, const RecordedCommand& cmd, const 
       }
       state.records = true;
       same = true;
-      complete = state.recorded() == shard.owned(n_cells);
+      complete = cmd.complete ? cmd.complete(records) : state.recorded() == shard.owned(n_cells);
     }
   }
   const std::string here = dir.string() + " holds ";
@@ -209,8 +209,9 @@ std::optional<Shard> parse_shard(const std::string& text) {
 
 namespace {
 
-// run's records: DIR/cells.jsonl, checked by check_record.
-RecordedCommand run_records(const RecordShape& shape) {
+// run's records: DIR/cells.jsonl, checked by check_record; `st` (refined
+// studies) says when they are complete.
+RecordedCommand run_records(const RecordShape& shape, const Study* st = nullptr) {
   RecordedCommand c;
   c.command = "run";
   c.records_file = kRecordsFile;
@@ -224,6 +225,14 @@ RecordedCommand run_records(const RecordShape& shape) {
     return has;
   };
   c.drop_damaged = [shape](const fs::path& file) { return drop_damaged_records(file, shape); };
+  if (st && st->adaptive.coarse > 0)
+    c.complete = [shape, st](const fs::path& file) {
+      RecordSet set;
+      add_records(set, file, shape);
+      std::size_t missing = 0;
+      map_sources(*st, set, &missing);
+      return missing == 0;
+    };
   return c;
 }
 
@@ -278,6 +287,11 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
     return kExitBadInput;
   }
   p.shard = *shard;
+  if (p.st.adaptive.coarse > 0 && p.shard.n > 1) {
+    std::cerr << "imrobust: --shard " << a.shard << ": adaptive.coarse refines level by level from every cell's "
+              << "verdict, which a shard cannot see; run the study in one process (or with adaptive.coarse = 0)\n";
+    return kExitBadInput;
+  }
   p.dir = default_dir(a.out, fs::path("out") / p.st.name);
   p.cells = make_cells(p.st);
   DirState state;
@@ -289,7 +303,7 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   }
   try {
     p.shape = record_shape(p.st);
-    state = prepare_out_dir(p.dir, run_records(p.shape), p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged,
+    state = prepare_out_dir(p.dir, run_records(p.shape, &p.st), p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged,
                             a.quiet);
   } catch (const Refusal& e) {
     std::cerr << "imrobust: " << e.what() << "\n";
@@ -353,6 +367,45 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
   return kExitOk;
 }
 
+namespace {
+
+void add_stats(RunStats& total, const RunStats& s) {
+  total.wall_seconds += s.wall_seconds;
+  total.steps_executed += s.steps_executed;
+  total.lane_steps_run += s.lane_steps_run;
+  total.lane_steps_live += s.lane_steps_live;
+  total.instances_computed += s.instances_computed;
+  total.cells_done += s.cells_done;
+  total.threads = s.threads;
+  total.interrupted = total.interrupted || s.interrupted;
+}
+
+// adaptive.coarse: level by level (engine/refine.h), each level's cells
+// those the verdicts of the cells before ask for, less the recorded ones.
+RunStats run_refined(const RunPlan& p, const RunOptions& opt, const std::function<void(const CellResults&)>& record) {
+  RecordSet set;
+  add_records(set, p.dir / kRecordsFile, p.shape);
+  std::vector<std::vector<std::string>> rows(p.cells.size());
+  for (std::size_t c = 0; c < p.cells.size(); ++c)
+    if (set.has(c)) rows[c] = set.map_rows[c];
+  Refinement r(p.st.grid_speed.size(), p.st.grid_torque.size(), p.st.adaptive.coarse);
+  RunStats total;
+  while (!r.done()) {
+    std::vector<std::size_t> todo;
+    for (std::size_t c : r.level_cells())
+      if (rows[c].empty()) todo.push_back(c);
+    add_stats(total, run_cells(p.st, p.cells, p.samples, todo, opt, [&](const CellResults& res) {
+                record(res);
+                rows[res.cell] = cell_map_rows(p.st, p.cells[res.cell], p.samples, res);
+              }));
+    if (total.interrupted) break;
+    r.advance([&](std::size_t c) { return cell_verdict(rows[c], p.st.adaptive.levels); });
+  }
+  return total;
+}
+
+}  // namespace
+
 int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
   RunPlan p;
   try {
@@ -364,9 +417,11 @@ int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
       opt.threads = a.threads;
       opt.quiet = a.quiet;
       opt.stop = stop;
-      stats = run_cells(p.st, p.cells, p.samples, cells_to_compute(p, Shard{}), opt, [&](const CellResults& r) {
+      const auto record = [&](const CellResults& r) {
         writer.append(cell_record(p.st, p.shape.study_id, p.cells[r.cell], p.samples, r));
-      });
+      };
+      stats = p.st.adaptive.coarse > 0 ? run_refined(p, opt, record)
+                                       : run_cells(p.st, p.cells, p.samples, cells_to_compute(p, Shard{}), opt, record);
       writer.sync();
     }
     return finish_run(a, p, stats, nlohmann::json::object(), "");

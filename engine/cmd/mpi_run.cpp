@@ -67,7 +67,13 @@ int mpi_run_command(const RunArgs& a, const std::atomic<bool>* stop, int rank, i
       status = kExitBadInput;
     } else {
       try {
-        if (const std::optional<int> refused = plan_run(a, p)) status = *refused;
+        if (const std::optional<int> refused = plan_run(a, p)) {
+          status = *refused;
+        } else if (p.st.adaptive.coarse > 0) {
+          std::cerr << "imrobust: adaptive.coarse does not run under mpirun yet (it refines level by level from "
+                       "every cell's verdict): run the study in one process, or with adaptive.coarse = 0\n";
+          status = kExitBadInput;
+        }
       } catch (const std::exception& e) {
         std::cerr << "imrobust: error: " << e.what() << "\n";
         status = kExitFailure;

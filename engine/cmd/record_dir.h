@@ -46,6 +46,9 @@ struct RecordedCommand {
   std::function<std::vector<char>(const std::filesystem::path& file, std::uint64_t* keep)> read;
   // Rewrites the records file without its damaged lines; how many.
   std::function<std::size_t(const std::filesystem::path& file)> drop_damaged;
+  // Whether the records are the whole result; unset: every item recorded
+  // (a refined run's result leaves cells filled, never recorded).
+  std::function<bool(const std::filesystem::path& file)> complete;
 };
 
 // Checks DIR against the study (`study`: its resolved keys) and shard,

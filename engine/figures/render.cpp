@@ -82,10 +82,39 @@ std::string nafo_bias_lines(const Table& t, const std::vector<ObserverMap>& maps
   return out;
 }
 
+// Cell edges along one axis: halfway between centres, and as far again
+// beyond the outermost ones (plots::GridField's cells).
+std::vector<double> cell_edges(const std::vector<double>& c) {
+  std::vector<double> e;
+  if (c.size() < 2) return e;
+  e.push_back(c[0] - 0.5 * (c[1] - c[0]));
+  for (std::size_t i = 1; i < c.size(); ++i) e.push_back(0.5 * (c[i - 1] + c[i]));
+  e.push_back(c.back() + 0.5 * (c.back() - c[c.size() - 2]));
+  return e;
+}
+
+// Cells filled from a computed neighbour (adaptive.coarse, map.csv's
+// computed = 0): one diagonal stroke across each.
+void add_filled_hatch(plots::MapPanel& panel, const std::vector<double>& xs, const std::vector<double>& ys,
+                      const plots::GridField& computed) {
+  const std::vector<double> ex = cell_edges(xs), ey = cell_edges(ys);
+  if (ex.empty() || ey.empty()) return;
+  plots::PolylineOverlay hatch{{}, {}, "filled from the nearest computed cell, not computed",
+                               {plots::colors::white, 1.5, plots::Dash::solid, plots::colors::black.with_alpha(0.5f)}};
+  for (std::size_t iy = 0; iy < ys.size(); ++iy)
+    for (std::size_t ix = 0; ix < xs.size(); ++ix) {
+      if (computed.values[iy * xs.size() + ix] != 0) continue;
+      hatch.x.insert(hatch.x.end(), {ex[ix], ex[ix + 1], kNaN});
+      hatch.y.insert(hatch.y.end(), {ey[iy], ey[iy + 1], kNaN});
+    }
+  if (!hatch.x.empty()) panel.lines.push_back(std::move(hatch));
+}
+
 void add_overlays(plots::MapPanel& panel, const ManifestFacts& o, const std::vector<double>& xs,
-                  const std::vector<double>& ys, const plots::GridField& feasible) {
+                  const std::vector<double>& ys, const plots::GridField& feasible, const plots::GridField& computed) {
   add_drive_lines(panel, o.lines, xs, ys,
                   {plots::colors::white, 2.5, plots::Dash::dashed, plots::colors::black.with_alpha(0.6f)});
+  add_filled_hatch(panel, xs, ys, computed);
   bool any_infeasible = false;
   for (double v : feasible.values) any_infeasible |= v == 0;
   if (any_infeasible && xs.size() > 1 && ys.size() > 1)
@@ -136,7 +165,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         plots::MapPanel p;
         p.title = run_panel_title(ov, m.label);
         p.field = field_of(t, m, xs, ys, "p_unstable");
-        add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
+        add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"), field_of(t, m, xs, ys, "computed"));
         panels.panels.push_back(std::move(p));
       }
       const plots::ImageOptions size = wrap_panels(panels);
@@ -156,7 +185,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
             plots::MapPanel p;
             p.title = run_panel_title(ov, m.label) + (column == std::string("p_lost") ? ": lost" : ": oscillating");
             p.field = field_of(t, m, xs, ys, column);
-            add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
+            add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"), field_of(t, m, xs, ys, "computed"));
             kinds.panels.push_back(std::move(p));
           }
         const int cols = int(std::min<std::size_t>(maps.size(), 6));
@@ -193,7 +222,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
           bool any = false;
           for (double v : p.field.values) any |= !std::isnan(v);
           if (!any) continue;
-          add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"));
+          add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"), field_of(t, m, xs, ys, "computed"));
           f.panels.push_back(std::move(p));
           save(renderer.render(f, {.width = 900, .height = 650, .scale = 1}),
                "map_" + m.label + "_" + q.column + ".png");

@@ -3,6 +3,8 @@ add_executable(engine_test
   bad_study_test.cpp
   determinism_test.cpp
   sampling_test.cpp
+  adaptive_test.cpp
+  refine_test.cpp
   end_to_end_test.cpp
   study_test.cpp
   linearize_test.cpp
@@ -18,7 +20,7 @@ target_compile_definitions(engine_test PRIVATE
   IMROBUST_STUDIES="${PROJECT_SOURCE_DIR}/studies")
 add_dependencies(engine_test imrobust)
 if(TARGET imrobust_plots)
-  target_sources(engine_test PRIVATE titles_test.cpp linear_figures_test.cpp image_write_test.cpp)
+  target_sources(engine_test PRIVATE titles_test.cpp linear_figures_test.cpp image_write_test.cpp refined_image_test.cpp)
   target_link_libraries(engine_test PRIVATE imrobust_plots)
 endif()
 gtest_discover_tests(engine_test TEST_PREFIX "engine." DISCOVERY_TIMEOUT 60)

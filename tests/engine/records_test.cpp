@@ -145,7 +145,9 @@ TEST_F(Records, RowsThatDisagreeWithTheStudyAreRefusedEvenWhenResealed) {
       {"unstable_beyond", map_field(3, "6"), "a count of 0 to 5"},
       {"number_text", map_field(5, "small"), "err_ss_mean = 'small' (not a number)"},
       {"extra_comma", [](json& j) { j["map"][1] = j["map"][1].get<std::string>().insert(3, ","); },
-       "map row of 29 fields, not 28"},
+       "map row of 33 fields, not 32"},
+      {"not_computed", map_field(30, "0"), "computed = '0'"},
+      {"filled_from", map_field(31, "99"), "filled_from = '99'"},
       {"cell_index", [&](json& j) { j["cell"] = (cell + 3) % 6; },
        "map row of the point (" + field(line3, 0) + ", " + field(line3, 1) + "), cell " + std::to_string((cell + 3) % 6)},
       {"cell_beyond", [](json& j) { j["cell"] = 6; }, "no cell index of 0 to 5"},
@@ -164,6 +166,51 @@ TEST_F(Records, RowsThatDisagreeWithTheStudyAreRefusedEvenWhenResealed) {
     SCOPED_TRACE(c.name);
     const fs::path out = damaged(c.name, [&](const fs::path& f) { reseal_line(f, 3, c.edit); });
     expect_refused(out, "3", c.why);
+  }
+}
+
+// adaptive.sequential records: a row's samples are a round's end where its
+// interval is decided (or all), and the instance rows are those samples'.
+TEST(SequentialRecords, RowsThatStopWhereTheRuleDoesNotAreRefused) {
+  const fs::path dir = imr::test::scratch_dir();
+  const fs::path study = dir / "study.toml", ref = dir / "ref";
+  write_file(study, "[study]\nname = \"seq\"\n[grid]\nspeed = [0.05, 0.1, 0.2]\ntorque = [-0.5, 0.5]\n[mc]\n"
+                    "samples = 24\n[uncertainty]\nRs = { uniform = 0.2 }\n[run]\nduration = 0.3\n[adaptive]\n"
+                    "sequential = true\n");
+  ASSERT_EQ(run_imrobust(run_args(study, ref)).status, 0);
+  // Line 3: a cell whose every sample converged, stopped after the first round of 6.
+  const json line3 = json::parse(imr::engine::unsealed_json(lines_of(read_file(ref / "cells.jsonl")).at(2)));
+  const std::string row = line3["map"][0].get<std::string>();
+  ASSERT_NE(row.find(",6,0,0,"), std::string::npos) << row;  // speed,torque,6,0,0,...
+  struct Case {
+    const char* name;
+    std::function<void(json&)> edit;
+    std::string why;
+  };
+  const auto set_row = [](std::vector<std::pair<std::size_t, std::string>> fields) {
+    return [=](json& j) {
+      std::string r = j["map"][0].get<std::string>();
+      for (const auto& [k, v] : fields) r = with_field(r, k, v);
+      j["map"][0] = r;
+    };
+  };
+  const Case cases[] = {
+      // 7 is no round's end.
+      {"not_a_round", set_row({{2, "7"}, {13, "7"}, {14, "0"}, {15, "0"}, {16, "0"}, {17, "0"}}), "adaptive.sequential uses a whole number of rounds of 6"},
+      // 3 of 6 unstable holds 0.5: the rule goes on.
+      {"undecided", set_row({{3, "3"}, {4, "0.5"}, {13, "3"}, {14, "0"}, {15, "3"}, {16, "0"}, {17, "0"}}), "stopped at 6 samples with 3 unstable"},
+      {"row_beyond", [](json& j) { j["instances"][6] = j["instances"][5]; }, "instance row of sample 6 beyond the 6"},
+      {"row_missing", [](json& j) { j["instances"][5] = ""; }, "instance row of sample 5 missing within the 6"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const fs::path out = dir / c.name;
+    fs::copy(ref, out);
+    reseal_line(out / "cells.jsonl", 3, c.edit);
+    const auto r = run_imrobust(run_args(study, out, {"--resume"}));
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("cells.jsonl:3: damaged record"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.why), std::string::npos) << r.err;
   }
 }
 

@@ -31,6 +31,7 @@ add_executable(study_fuzz
   ${IMROBUST_ROOT}/engine/study_schema.cpp
   ${IMROBUST_ROOT}/engine/samples.cpp
   ${IMROBUST_ROOT}/engine/map.cpp
+  ${IMROBUST_ROOT}/engine/sequential.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp)
 target_include_directories(study_fuzz PRIVATE ${IMROBUST_ROOT})
 target_link_libraries(study_fuzz PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
@@ -46,6 +47,7 @@ add_executable(records_fuzz
   ${IMROBUST_ROOT}/engine/study_schema.cpp
   ${IMROBUST_ROOT}/engine/samples.cpp
   ${IMROBUST_ROOT}/engine/map.cpp
+  ${IMROBUST_ROOT}/engine/sequential.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp)
 target_include_directories(records_fuzz PRIVATE ${IMROBUST_ROOT})
 target_link_libraries(records_fuzz PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json ZLIB::ZLIB)

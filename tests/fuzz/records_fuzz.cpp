@@ -27,7 +27,7 @@ namespace {
 const imr::engine::RecordShape& seed_shape() {
   static const imr::engine::RecordShape shape = [] {
     imr::engine::RecordShape s;
-    s.study_id = "c5977c9abedb1726";
+    s.study_id = "6766f6a9f47f9e9f";
     s.cells = 6;
     s.labels = {"classical", "nafo"};
     s.samples = 5;

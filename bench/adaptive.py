@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""What adaptive sampling saves, and what it changes (issue 18's targets).
+
+Runs each study twice with the same imrobust, dense (as the study has it)
+and with `adaptive.sequential = true` (plus any --set given), and reports:
+
+- instance-steps of each run (manifest counts.instance_steps) and their
+  ratio, and the wall time of each;
+- per decision level L (adaptive.levels, default [0.5]): the fraction of
+  (cell, observer) rows whose verdict `p_unstable > L` differs from the
+  dense run's, among the rows where the dense run's own exact interval does
+  not straddle L (the target: at most 1 %), and how many rows straddle;
+- the samples used per row (mean, and the share that stopped at the first
+  round).
+
+    bench/adaptive.py build/engine/imrobust                 # default, full_plane, bench/paper_map.toml
+    bench/adaptive.py IMROBUST [STUDY...] [--set KEY=VALUE]... [--keep DIR] [--threads N]
+
+Exit status 0 whatever it finds (this measures; it does not gate), 2 on a
+failed run.
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT_STUDIES = [os.path.join(HERE, "..", "studies", "default.toml"),
+                   os.path.join(HERE, "..", "studies", "full_plane.toml"),
+                   os.path.join(HERE, "paper_map.toml")]
+
+
+def run(imrobust, study, out, extra, threads):
+    cmd = [imrobust, "run", study, "--out", out, "--quiet", "--no-render", "--force"]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    for s in extra:
+        cmd += ["--set", s]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.stderr.write(f"adaptive.py: {' '.join(cmd)} failed ({r.returncode}):\n{r.stderr}")
+        sys.exit(2)
+    with open(os.path.join(out, "manifest.json")) as f:
+        manifest = json.load(f)
+    with open(os.path.join(out, "map.csv")) as f:
+        rows = {(r["observer"], r["speed"], r["torque"]): r for r in csv.DictReader(f)}
+    return manifest, rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("imrobust")
+    ap.add_argument("studies", nargs="*")
+    ap.add_argument("--set", action="append", default=[], help="KEY=VALUE for the adaptive run (repeatable)")
+    ap.add_argument("--keep", help="keep the runs under this directory")
+    ap.add_argument("--threads", type=int)
+    a = ap.parse_args()
+    studies = a.studies or DEFAULT_STUDIES
+    base = a.keep or tempfile.mkdtemp(prefix="imrobust_adaptive_")
+    for study in studies:
+        name = os.path.splitext(os.path.basename(study))[0]
+        md, dense = run(a.imrobust, study, os.path.join(base, name + "_dense"), [], a.threads)
+        ma, adap = run(a.imrobust, study, os.path.join(base, name + "_adaptive"),
+                       ["adaptive.sequential=true"] + a.set, a.threads)
+        levels = ma.get("adaptive", {}).get("levels", [0.5])
+        sd, sa = md["counts"]["instance_steps"], ma["counts"]["instance_steps"]
+        wd, wa = md["run"]["wall_time_s"], ma["run"]["wall_time_s"]
+        print(f"{name}: {md['counts']['cells']} cells x {md['counts']['observers']} observers x "
+              f"{md['counts']['samples']} samples")
+        print(f"  instance-steps: dense {sd:.4g}, adaptive {sa:.4g}: {sd / sa:.2f}x fewer; "
+              f"wall {wd:.2f} s -> {wa:.2f} s ({wd / wa:.2f}x)")
+        used = [int(r["samples"]) for r in adap.values()]
+        first = ma.get("adaptive", {}).get("round", 0)
+        print(f"  samples used per row: mean {sum(used) / len(used):.1f} of {md['counts']['samples']}, "
+              f"{sum(u == first for u in used)} of {len(used)} rows stopped at the first round ({first})")
+        for level in levels:
+            decided = differ = 0
+            where = []
+            for key, d in dense.items():
+                s = adap[key]
+                if float(d["p_unstable_exact_lo"]) <= level <= float(d["p_unstable_exact_hi"]):
+                    continue
+                decided += 1
+                if (float(d["p_unstable"]) > level) != (float(s["p_unstable"]) > level):
+                    differ += 1
+                    where.append(f"{key[0]} ({key[1]}, {key[2]}): dense {d['p_unstable']}, adaptive {s['p_unstable']}")
+            print(f"  level {level}: {differ} of {decided} rows decided by the dense run differ "
+                  f"({100 * differ / max(1, decided):.2f} %; target <= 1 %); "
+                  f"{len(dense) - decided} rows straddle it in the dense run")
+            for w in where[:10]:
+                print("    " + w)
+    if not a.keep:
+        print(f"(runs in {base})")
+
+
+if __name__ == "__main__":
+    main()
