@@ -118,8 +118,8 @@ std::string version_text(bool mpi) {
          lane_type_name(Precision::f32, 32) + "\nMPI: " + (mpi ? "yes (mpirun -np N imrobust run)" : "no");
 }
 
-nlohmann::json run_section(const Study& st, long long instances, std::size_t n_cells, const RunStats& stats) {
-  const long long instance_steps = (instances + (long long)n_cells) * st.steps;
+nlohmann::json run_section(const Study& st, const InstanceCounts& instances, const RunStats& stats) {
+  const long long instance_steps = (instances.sensorless + instances.sensored) * st.steps;
   // A resumed run computes only the missing cells: its rate is of those.
   const long long computed = stats.instances_computed * st.steps;
   return {{"threads", stats.threads},
@@ -139,15 +139,15 @@ nlohmann::json run_section(const Study& st, long long instances, std::size_t n_c
                    "included), live_lane_fraction the part of them an instance was live in"}};
 }
 
-long long dense_instances(const Study& st, std::size_t n_cells) {
-  return (long long)(st.observers.size() * n_cells) * st.samples;
+InstanceCounts dense_instances(const Study& st, std::size_t n_cells) {
+  return {(long long)(st.observers.size() * n_cells) * st.samples, (long long)n_cells};
 }
 
-nlohmann::json run_manifest(const Study& st, long long instances, std::size_t n_cells, const std::string& command,
-                            const std::vector<std::string>& files, bool complete, const nlohmann::json& run) {
+nlohmann::json run_manifest(const Study& st, const InstanceCounts& instances, std::size_t n_cells,
+                            const std::string& command, const std::vector<std::string>& files, bool complete,
+                            const nlohmann::json& run) {
   using nlohmann::json;
-  const long long sensored = (long long)n_cells;
-  const long long instance_steps = (instances + sensored) * st.steps;
+  const long long instance_steps = (instances.sensorless + instances.sensored) * st.steps;
   json j = manifest_head(st, command);
   j["seed"] = st.seed;
   j["horizon"] = {{"duration_s", st.duration_s},
@@ -163,15 +163,18 @@ nlohmann::json run_manifest(const Study& st, long long instances, std::size_t n_
   j["counts"] = {{"cells", n_cells},
                  {"samples", st.samples},
                  {"observers", st.observers.size()},
-                 {"instances", instances},
-                 {"sensored_instances", sensored},
+                 {"instances", instances.sensorless},
+                 {"sensored_instances", instances.sensored},
                  {"instance_steps", instance_steps}};
-  if (st.adaptive.sequential) {
-    const long long dense = dense_instances(st, n_cells);
-    j["counts"]["instances_dense"] = dense;
-    j["counts"]["instance_steps_dense"] = (dense + sensored) * st.steps;
-    j["adaptive"] = {{"sequential", true}, {"round", std::min(st.adaptive.round, st.samples)},
-                     {"levels", st.adaptive.levels}, {"interval", "Clopper-Pearson 95 %"}};
+  if (st.adaptive.sequential || st.adaptive.coarse > 0) {
+    const InstanceCounts dense = dense_instances(st, n_cells);
+    j["counts"]["instances_dense"] = dense.sensorless;
+    j["counts"]["instance_steps_dense"] = (dense.sensorless + dense.sensored) * st.steps;
+    j["adaptive"] = {{"sequential", st.adaptive.sequential},
+                     {"round", st.adaptive.sequential ? std::min(st.adaptive.round, st.samples) : st.samples},
+                     {"levels", st.adaptive.levels},
+                     {"interval", "Clopper-Pearson 95 %"},
+                     {"coarse", st.adaptive.coarse}};
   }
   j["build"] = build_info(st);
   j["files"] = files;

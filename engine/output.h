@@ -34,12 +34,18 @@ std::string hash_hex(std::string_view bytes);
 
 // The manifest of a run: what was asked, what ran, how long it took. Facts
 // that change between identical runs (threads, timings) live under "run".
-// `run` is the "run" section (see run_section). `instances`: the
-// sensorless instances the map rows used (dense_instances unless adaptive).
-nlohmann::json run_manifest(const Study& st, long long instances, std::size_t n_cells, const std::string& command,
-                            const std::vector<std::string>& files, bool complete, const nlohmann::json& run);
-nlohmann::json run_section(const Study& st, long long instances, std::size_t n_cells, const RunStats& stats);
+// The instances a map rests on: sensorless (observer x sample) and the
+// sensored run of each computed cell.
+struct InstanceCounts {
+  long long sensorless = 0, sensored = 0;
+};
 // Every sample of every observer in `n_cells` cells.
-long long dense_instances(const Study& st, std::size_t n_cells);
+InstanceCounts dense_instances(const Study& st, std::size_t n_cells);
+// `run` is the "run" section (see run_section). `instances`: those the map
+// rows used (dense_instances unless adaptive).
+nlohmann::json run_manifest(const Study& st, const InstanceCounts& instances, std::size_t n_cells,
+                            const std::string& command, const std::vector<std::string>& files, bool complete,
+                            const nlohmann::json& run);
+nlohmann::json run_section(const Study& st, const InstanceCounts& instances, const RunStats& stats);
 
 }  // namespace imr::engine

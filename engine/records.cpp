@@ -307,17 +307,20 @@ void RecordWriter::sync_locked() {
   last_sync_ = std::chrono::steady_clock::now();
 }
 
-long long study_instances(const Study& st, const RecordSet& set, std::size_t n_cells) {
+InstanceCounts study_instances(const Study& st, const RecordSet& set, std::size_t n_cells) {
   if (!st.adaptive.sequential && st.adaptive.coarse == 0) return dense_instances(st, n_cells);
   static const int c_samples = int(std::find(map_columns().begin(), map_columns().end(), "samples") - map_columns().begin());
-  long long used = 0;
+  InstanceCounts used;
   for (std::size_t c = 0; c < n_cells && c < set.map_rows.size(); ++c)
-    if (set.has(c))
+    if (set.has(c)) {
+      ++used.sensored;
       for (const std::string& row : set.map_rows[c])
-        used += std::stoll(split_csv_line(row.substr(0, row.size() - 1)).at(std::size_t(c_samples)));
+        used.sensorless += std::stoll(split_csv_line(row.substr(0, row.size() - 1)).at(std::size_t(c_samples)));
+    }
   // Refined: the cells computed are all there is (the filled ones run nothing).
   if (st.adaptive.coarse > 0) return used;
-  return used + dense_instances(st, n_cells - std::min(n_cells, set.count));
+  const InstanceCounts rest = dense_instances(st, n_cells - std::min(n_cells, set.count));
+  return {used.sensorless + rest.sensorless, used.sensored + rest.sensored};
 }
 
 std::vector<std::size_t> map_sources(const Study& st, const RecordSet& set, std::size_t* missing) {

@@ -18,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/output.h"
 #include "engine/record_lines.h"
 #include "engine/run.h"
 
@@ -174,10 +175,11 @@ class RecordWriter {
 struct Interrupted : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
-// The study's sensorless instances: every sample of every cell, or with
-// adaptive.sequential the samples the recorded rows used (and every sample
-// of the cells not recorded yet, the most they can use).
-long long study_instances(const Study& st, const RecordSet& set, std::size_t n_cells);
+// The study's instances: every sample of every cell, or adaptive, the
+// samples the recorded rows used and their cells' sensored runs (and, for
+// sequential sampling alone, every sample of the cells not recorded yet,
+// the most they can use).
+InstanceCounts study_instances(const Study& st, const RecordSet& set, std::size_t n_cells);
 
 // Per cell, the cell whose rows map.csv gives it: itself when recorded, with
 // adaptive.coarse the computed cell it is filled from (engine/refine.h),

@@ -335,7 +335,7 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
   RecordSet set;
   add_records(set, records, p.shape);
   const std::size_t owned = p.shard.owned(p.cells.size());
-  nlohmann::json run = run_section(p.st, study_instances(p.st, set, p.cells.size()), p.cells.size(), stats);
+  nlohmann::json run = run_section(p.st, study_instances(p.st, set, p.cells.size()), stats);
   run["cells_computed"] = stats.cells_done;
   run.update(run_extra);
   if (stats.interrupted) {

@@ -161,10 +161,10 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
     instances += instance_row(st, "sensored", cell, 0, "nominal", res.sensored);
     write_atomically(dir / "trace.csv", trace);
     write_atomically(dir / "instances.csv", instances);
-    const long long n_instances = dense_instances(st, cells.size());
+    const InstanceCounts n_instances = dense_instances(st, cells.size());
     nlohmann::json manifest = run_manifest(st, n_instances, cells.size(), "simulate",
                                            {"trace.csv", "instances.csv", "manifest.json"}, true,
-                                           run_section(st, n_instances, cells.size(), stats));
+                                           run_section(st, n_instances, stats));
     manifest["simulate"] = {{"speed", a.speed}, {"torque", a.torque}, {"trace_every", st.trace_every}};
     if (a.sample) manifest["simulate"]["sample"] = *a.sample;
     manifest["build"]["lane_type"] = "double";  // traces run on the scalar reference lane
