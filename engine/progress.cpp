@@ -6,8 +6,8 @@
 
 namespace imr::engine {
 
-Progress::Progress(std::size_t cells, std::size_t instances, long steps_per_instance, bool quiet)
-    : cells_(cells), steps_(steps_per_instance), quiet_(quiet), tty_(isatty(2) == 1), instances_(instances),
+Progress::Progress(std::size_t cells, std::size_t instances, long steps_per_instance, bool quiet, std::string label)
+    : cells_(cells), steps_(steps_per_instance), label_(std::move(label)), quiet_(quiet), tty_(isatty(2) == 1), instances_(instances),
       start_(Clock::now()), last_(start_) {}
 
 void Progress::instance_done(bool cell_finished, long long steps_executed) {
@@ -43,13 +43,13 @@ void Progress::report(bool final, long long steps_executed) {
     const int filled = int(frac * width + 0.5);
     std::string bar(std::size_t(filled), '#');
     bar.resize(width, '.');
-    std::fprintf(stderr, "\r[%s] %zu/%zu cells  %.3g/%.3g instance-steps  %.3g/s  %s %.0f s   ", bar.c_str(),
+    std::fprintf(stderr, "\r%s[%s] %zu/%zu cells  %.3g/%.3g instance-steps  %.3g/s  %s %.0f s   ", label_.c_str(), bar.c_str(),
                  cells_done_.load(), cells_, steps_done, steps_planned, rate, final ? "took" : "ETA",
                  final ? elapsed : eta);
     if (final) std::fputc('\n', stderr);
   } else {
-    std::fprintf(stderr, "imrobust: %zu/%zu cells, %.3g of %.3g planned instance-steps done, %.3g instance-steps/s, %s %.0f s\n",
-                 cells_done_.load(), cells_, steps_done, steps_planned, rate, final ? "took" : "ETA",
+    std::fprintf(stderr, "imrobust: %s%zu/%zu cells, %.3g of %.3g planned instance-steps done, %.3g instance-steps/s, %s %.0f s\n",
+                 label_.c_str(), cells_done_.load(), cells_, steps_done, steps_planned, rate, final ? "took" : "ETA",
                  final ? elapsed : eta);
   }
   std::fflush(stderr);

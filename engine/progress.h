@@ -15,7 +15,7 @@ namespace imr::engine {
 
 class Progress {
  public:
-  Progress(std::size_t cells, std::size_t instances, long steps_per_instance, bool quiet);
+  Progress(std::size_t cells, std::size_t instances, long steps_per_instance, bool quiet, std::string label = "");
   void instance_done(bool cell_finished, long long steps_executed);
   // `instances` of the plan will not run after all.
   void unplan(std::size_t instances);
@@ -26,6 +26,7 @@ class Progress {
   using Clock = std::chrono::steady_clock;
   std::size_t cells_;
   long steps_;
+  std::string label_;
   bool quiet_, tty_;
   std::atomic<std::size_t> cells_done_{0}, instances_done_{0}, instances_{0};
   Clock::time_point start_, last_;

@@ -48,6 +48,17 @@ std::string lane_type_name(Precision precision, int lanes) {
   return lanes == 1 ? std::string(t) : "Simd<" + std::string(t) + "," + std::to_string(lanes) + ">";
 }
 
+void add_run_stats(RunStats& total, const RunStats& s) {
+  total.wall_seconds += s.wall_seconds;
+  total.steps_executed += s.steps_executed;
+  total.lane_steps_run += s.lane_steps_run;
+  total.lane_steps_live += s.lane_steps_live;
+  total.instances_computed += s.instances_computed;
+  total.cells_done += s.cells_done;
+  total.threads = s.threads;
+  total.interrupted = total.interrupted || s.interrupted;
+}
+
 RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::vector<SampleDraw>& samples,
                    const std::vector<std::size_t>& todo, const RunOptions& opt,
                    const std::function<void(const CellResults&)>& on_cell) {
@@ -72,7 +83,7 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
   std::atomic<long long> steps_executed{0}, instances_computed{0};
   std::atomic<std::size_t> cells_done{0};
   LaneUse lane_use;
-  Progress progress(todo.size(), todo.size() * per_cell, st.steps, opt.quiet);
+  Progress progress(todo.size(), todo.size() * per_cell, st.steps, opt.quiet, opt.progress_label);
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
   const auto t0 = std::chrono::steady_clock::now();
 

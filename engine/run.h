@@ -73,6 +73,7 @@ struct CellResults {
 struct RunOptions {
   int threads = 0;        // 0: all cores
   bool quiet = false;
+  std::string progress_label;  // before the progress line (a refined run's level)
   const std::atomic<bool>* stop = nullptr;
 };
 
@@ -85,6 +86,9 @@ struct RunStats {
   std::size_t cells_done = 0;  // handed to on_cell
   bool interrupted = false;    // stopped before every listed cell was done
 };
+
+// Sums a part's stats into a total (wall times add: the parts ran one after the other).
+void add_run_stats(RunStats& total, const RunStats& part);
 
 // Computes the listed cells (indices into `cells`) in batches of a bounded
 // number of instances (with adaptive.sequential, round by round: a cell's

@@ -492,8 +492,8 @@ std::vector<SectionSchema<S>> make_study_sections() {
                          "0: compute every cell. j > 0: compute every 2^j-th speed and torque (and the last of "
                          "each) first, then halve the step where the cells around differ in class (a verdict at "
                          "a level, or feasibility) or one is undecided; the others are filled from the nearest "
-                         "computed cell (`map.csv`'s `computed` = 0, hatched on the maps). One process only: "
-                         "not with `--shard` or `mpirun` yet"),
+                         "computed cell (`map.csv`'s `computed` = 0, hatched on the maps). "
+                         "Not with `--shard` yet; `mpirun` works"),
                  }});
   add_init_section(all);
   add_profile_section(all);

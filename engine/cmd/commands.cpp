@@ -367,44 +367,28 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
   return kExitOk;
 }
 
-namespace {
-
-void add_stats(RunStats& total, const RunStats& s) {
-  total.wall_seconds += s.wall_seconds;
-  total.steps_executed += s.steps_executed;
-  total.lane_steps_run += s.lane_steps_run;
-  total.lane_steps_live += s.lane_steps_live;
-  total.instances_computed += s.instances_computed;
-  total.cells_done += s.cells_done;
-  total.threads = s.threads;
-  total.interrupted = total.interrupted || s.interrupted;
-}
-
-// adaptive.coarse: level by level (engine/refine.h), each level's cells
-// those the verdicts of the cells before ask for, less the recorded ones.
-RunStats run_refined(const RunPlan& p, const RunOptions& opt, const std::function<void(const CellResults&)>& record) {
+std::vector<std::vector<std::string>> recorded_rows(const RunPlan& p) {
   RecordSet set;
   add_records(set, p.dir / kRecordsFile, p.shape);
   std::vector<std::vector<std::string>> rows(p.cells.size());
   for (std::size_t c = 0; c < p.cells.size(); ++c)
     if (set.has(c)) rows[c] = set.map_rows[c];
+  return rows;
+}
+
+void refine_levels(const RunPlan& p,
+                   const std::function<bool(const std::string& label, const std::vector<std::size_t>& cells)>& compute) {
   Refinement r(p.st.grid_speed.size(), p.st.grid_torque.size(), p.st.adaptive.coarse);
-  RunStats total;
-  while (!r.done()) {
+  std::vector<std::vector<std::string>> rows = recorded_rows(p);
+  for (int level = 0; !r.done(); ++level) {
     std::vector<std::size_t> todo;
     for (std::size_t c : r.level_cells())
       if (rows[c].empty()) todo.push_back(c);
-    add_stats(total, run_cells(p.st, p.cells, p.samples, todo, opt, [&](const CellResults& res) {
-                record(res);
-                rows[res.cell] = cell_map_rows(p.st, p.cells[res.cell], p.samples, res);
-              }));
-    if (total.interrupted) break;
+    if (!compute("level " + std::to_string(level) + " of " + std::to_string(p.st.adaptive.coarse) + ": ", todo)) return;
+    rows = recorded_rows(p);
     r.advance([&](std::size_t c) { return cell_verdict(rows[c], p.st.adaptive.levels); });
   }
-  return total;
 }
-
-}  // namespace
 
 int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
   RunPlan p;
@@ -420,8 +404,15 @@ int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
       const auto record = [&](const CellResults& r) {
         writer.append(cell_record(p.st, p.shape.study_id, p.cells[r.cell], p.samples, r));
       };
-      stats = p.st.adaptive.coarse > 0 ? run_refined(p, opt, record)
-                                       : run_cells(p.st, p.cells, p.samples, cells_to_compute(p, Shard{}), opt, record);
+      if (p.st.adaptive.coarse == 0) {
+        stats = run_cells(p.st, p.cells, p.samples, cells_to_compute(p, Shard{}), opt, record);
+      } else {
+        refine_levels(p, [&](const std::string& label, const std::vector<std::size_t>& todo) {
+          opt.progress_label = label;
+          add_run_stats(stats, run_cells(p.st, p.cells, p.samples, todo, opt, record));
+          return !stats.interrupted;
+        });
+      }
       writer.sync();
     }
     return finish_run(a, p, stats, nlohmann::json::object(), "");

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -33,6 +34,16 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p);
 
 // The cells of `share` (within the plan's shard) not yet recorded.
 std::vector<std::size_t> cells_to_compute(const RunPlan& p, const Shard& share);
+
+// Every recorded cell's map rows (empty: not recorded), from DIR/cells.jsonl.
+std::vector<std::vector<std::string>> recorded_rows(const RunPlan& p);
+
+// adaptive.coarse: the plan's refinement (engine/refine.h) level by level,
+// each level's cells not yet recorded handed to `compute` (with a label for
+// the progress line), which records them and says whether to go on; the
+// next level is decided from the records.
+void refine_levels(const RunPlan& p,
+                   const std::function<bool(const std::string& label, const std::vector<std::size_t>& cells)>& compute);
 
 // After the cells ran: the final files (or the shard's message), the resume
 // hint if interrupted, and the exit status. `run_extra` joins the

@@ -36,6 +36,18 @@ computed=$(/usr/bin/python3 -c "import json; print(json.load(open('$tmp/two/mani
 [ "$computed" = 11 ]
 echo "mpi_check: 2 ranks = 1 process, byte for byte (15 cells; resumed run computed $computed)"
 
+# Adaptive: sequential sampling and a refined grid (level by level, rank 0
+# dealing each level's cells) on 2 ranks give the files of one process.
+adaptive=(--set 'grid.speed={ from = -0.3, to = 0.3, steps = 9 }' --set 'grid.torque={ from = -0.8, to = 0.8, steps = 5 }'
+          --set mc.samples=12 --set mc.seed=11 --set run.duration=0.4 --set adaptive.sequential=true
+          --set adaptive.coarse=2)
+run "$exe" run "${adaptive[@]}" --out "$tmp/adaptive1"
+run mpirun -np 2 "$exe" run "${adaptive[@]}" --out "$tmp/adaptive2"
+same "$tmp/adaptive1" "$tmp/adaptive2"
+filled=$(/usr/bin/python3 -c "import json; print(json.load(open('$tmp/adaptive2/manifest.json'))['counts']['cells_filled'])")
+[ "$filled" -gt 0 ]
+echo "mpi_check: adaptive (sequential, coarse = 2) on 2 ranks = 1 process ($filled of 45 cells filled)"
+
 # Interrupts, as each way of sending one reaches the ranks. A study long
 # enough to be stopped midway: 60 cells of 25 samples, about 8 s on two
 # AVX-512 cores, 40 s on AVX2 ones. Ctrl-C on mpirun takes 2 s to reach the
