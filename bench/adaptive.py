@@ -72,9 +72,13 @@ def main():
               f"{md['counts']['samples']} samples")
         print(f"  instance-steps: dense {sd:.4g}, adaptive {sa:.4g}: {sd / sa:.2f}x fewer; "
               f"wall {wd:.2f} s -> {wa:.2f} s ({wd / wa:.2f}x)")
-        used = [int(r["samples"]) for r in adap.values()]
+        computed = [r for r in adap.values() if r.get("computed", "1") == "1"]
+        used = [int(r["samples"]) for r in computed]
         first = ma.get("adaptive", {}).get("round", 0)
-        print(f"  samples used per row: mean {sum(used) / len(used):.1f} of {md['counts']['samples']}, "
+        if "cells_filled" in ma["counts"]:
+            print(f"  cells: {ma['counts']['cells_computed']} computed, {ma['counts']['cells_filled']} filled "
+                  f"(adaptive.coarse = {ma['study']['adaptive']['coarse']})")
+        print(f"  samples used per computed row: mean {sum(used) / len(used):.1f} of {md['counts']['samples']}, "
               f"{sum(u == first for u in used)} of {len(used)} rows stopped at the first round ({first})")
         for level in levels:
             decided = differ = 0
