@@ -222,22 +222,12 @@ TEST(Adaptive, SequentialRowsAreTheDenseRunsFirstSamples) {
   EXPECT_EQ(read_csv(seq / "instances.csv").size(), std::size_t(used) + 8);
 }
 
-nlohmann::json stable_manifest(const fs::path& dir) {
-  nlohmann::json j = nlohmann::json::parse(read_file(dir / "manifest.json"));
-  j.erase("run");
-  j["build"].erase("lane_width");
-  j["build"].erase("lane_type");
-  j["study"]["run"].erase("lanes");
-  j.erase("overrides");
-  return j;
-}
-
 void expect_same_files(const fs::path& a, const fs::path& b) {
   for (const char* f : {"map.csv", "samples.csv", "instances.csv"}) {
     ASSERT_TRUE(fs::exists(b / f)) << (b / f);
     EXPECT_TRUE(read_file(a / f) == read_file(b / f)) << f << " differs between " << a << " and " << b;
   }
-  EXPECT_EQ(stable_manifest(a), stable_manifest(b));
+  EXPECT_EQ(imr::test::manifest_of_results(a), imr::test::manifest_of_results(b));
 }
 
 TEST(Adaptive, FilesDoNotDependOnThreadsLanesOrShards) {
@@ -255,12 +245,7 @@ TEST(Adaptive, FilesDoNotDependOnThreadsLanesOrShards) {
   expect_same_files(ref, dir / "merged");
 }
 
-std::size_t record_count(const fs::path& dir) {
-  std::ifstream in(dir / "cells.jsonl");
-  std::size_t lines = 0;
-  for (std::string line; std::getline(in, line) && !in.eof();) ++lines;
-  return lines > 0 ? lines - 1 : 0;
-}
+std::size_t record_count(const fs::path& dir) { return imr::test::record_count(dir / "cells.jsonl"); }
 
 TEST(Adaptive, KillNineThenResumeGivesTheFilesOfOneRun) {
   const fs::path dir = imr::test::scratch_dir();

@@ -20,6 +20,24 @@ static std::string quote(const std::string& s) {
   return q + "'";
 }
 
+std::size_t record_count(const fs::path& file) {
+  std::ifstream in(file);
+  std::size_t lines = 0;
+  for (std::string line; std::getline(in, line) && !in.eof();) ++lines;
+  return lines > 0 ? lines - 1 : 0;  // less the header
+}
+
+nlohmann::json manifest_of_results(const fs::path& dir) {
+  std::ifstream in(dir / "manifest.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j.erase("run");
+  j["build"].erase("lane_width");
+  j["build"].erase("lane_type");
+  j["study"]["run"].erase("lanes");
+  j.erase("overrides");
+  return j;
+}
+
 fs::path scratch_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   const fs::path dir = fs::temp_directory_path() / "imrobust_engine_test" /

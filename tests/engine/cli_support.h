@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace imr::test {
 
 struct CommandResult {
@@ -29,6 +31,15 @@ std::filesystem::path scratch_dir();
 
 void write_file(const std::filesystem::path& p, const std::string& text);
 std::string read_file(const std::filesystem::path& p);
+
+// Records in a records file (`cells.jsonl`, `linear.jsonl`), less its header;
+// a torn last line (no newline) does not count.
+std::size_t record_count(const std::filesystem::path& file);
+
+// DIR/manifest.json without what may differ between two runs of the same
+// results: the "run" section (threads, timings), the lane width and the
+// --set strings (the files do not depend on them).
+nlohmann::json manifest_of_results(const std::filesystem::path& dir);
 
 // A CSV file the engine wrote, one map per row from the header's columns.
 using CsvRow = std::map<std::string, std::string>;

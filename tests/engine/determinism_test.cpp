@@ -30,23 +30,13 @@ fs::path run_into(const fs::path& dir, const std::string& name, const std::vecto
   return out;
 }
 
-nlohmann::json stable_manifest(const fs::path& dir) {
-  nlohmann::json j = nlohmann::json::parse(read_file(dir / "manifest.json"));
-  j.erase("run");
-  j["build"].erase("lane_width");
-  j["build"].erase("lane_type");
-  j["study"]["run"].erase("lanes");
-  j.erase("overrides");
-  return j;
-}
-
 void expect_same_files(const fs::path& a, const fs::path& b) {
   for (const char* f : {"map.csv", "samples.csv", "instances.csv"}) {
     const std::string x = read_file(a / f), y = read_file(b / f);
     EXPECT_FALSE(x.empty()) << f;
     EXPECT_TRUE(x == y) << f << " differs between " << a << " and " << b;
   }
-  EXPECT_EQ(stable_manifest(a), stable_manifest(b));
+  EXPECT_EQ(imr::test::manifest_of_results(a), imr::test::manifest_of_results(b));
 }
 
 TEST(Determinism, ThreadsOneAndTwoGiveIdenticalFiles) {

@@ -130,12 +130,7 @@ std::vector<std::string> lines_of(const fs::path& file) {
   return lines;
 }
 
-std::size_t record_count(const fs::path& dir) {
-  std::ifstream in(dir / "linear.jsonl");
-  std::size_t lines = 0;
-  for (std::string line; std::getline(in, line) && !in.eof();) ++lines;
-  return lines > 0 ? lines - 1 : 0;  // less the header
-}
+std::size_t record_count(const fs::path& dir) { return imr::test::record_count(dir / "linear.jsonl"); }
 
 void write_lines(const fs::path& file, const std::vector<std::string>& lines, const std::string& tail = "") {
   std::string text;

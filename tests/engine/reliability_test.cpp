@@ -67,12 +67,7 @@ void expect_same_files(const fs::path& a, const fs::path& b) {
   EXPECT_TRUE(manifest_without_run(b)["complete"].get<bool>());
 }
 
-std::size_t record_count(const fs::path& dir) {
-  std::ifstream in(dir / "cells.jsonl");
-  std::size_t lines = 0;
-  for (std::string line; std::getline(in, line) && !in.eof();) ++lines;
-  return lines > 0 ? lines - 1 : 0;  // less the header
-}
+std::size_t record_count(const fs::path& dir) { return imr::test::record_count(dir / "cells.jsonl"); }
 
 // Keeps the header and `keep` records, then half a record: what a crash in
 // the middle of a write leaves, and no final files.
