@@ -493,7 +493,7 @@ std::vector<SectionSchema<S>> make_study_sections() {
                          "each) first, then halve the step where the cells around differ in class (a verdict at "
                          "a level, or feasibility) or one is undecided; the others are filled from the nearest "
                          "computed cell (`map.csv`'s `computed` = 0, hatched on the maps). "
-                         "Not with `--shard` yet; `mpirun` works"),
+                         "Shards read each other's verdicts between levels: `--shard K/N --peers DIR...`"),
                  }});
   add_init_section(all);
   add_profile_section(all);

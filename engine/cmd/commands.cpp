@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "engine/csv_table.h"
 #include "engine/durable.h"
@@ -209,9 +210,28 @@ std::optional<Shard> parse_shard(const std::string& text) {
 
 namespace {
 
+// DIR/cells.jsonl and the peers' records in one set (a peer without
+// records yet adds none); a peer of another study or split is refused.
+RecordSet records_with_peers(const fs::path& dir, const std::vector<fs::path>& peers, const RecordShape& shape,
+                             int shards) {
+  RecordSet set;
+  if (fs::exists(dir / kRecordsFile)) add_records(set, dir / kRecordsFile, shape);
+  for (const fs::path& peer : peers) {
+    const fs::path file = peer / kRecordsFile;
+    if (!fs::exists(file)) continue;
+    const RecordHeader h = read_header(file);
+    if (h.id != shape.study_id || h.shard.n != shards)
+      throw Refusal(file.string() + ": not a shard of this study's " + std::to_string(shards) + " (study id " + h.id +
+                    ", shard " + h.shard.text() + ")");
+    add_records(set, file, shape);
+  }
+  return set;
+}
+
 // run's records: DIR/cells.jsonl, checked by check_record; `st` (refined
 // studies) says when they are complete.
-RecordedCommand run_records(const RecordShape& shape, const Study* st = nullptr) {
+RecordedCommand run_records(const RecordShape& shape, const Study* st = nullptr,
+                            const std::vector<fs::path>& peers = {}, int shards = 1) {
   RecordedCommand c;
   c.command = "run";
   c.records_file = kRecordsFile;
@@ -226,9 +246,8 @@ RecordedCommand run_records(const RecordShape& shape, const Study* st = nullptr)
   };
   c.drop_damaged = [shape](const fs::path& file) { return drop_damaged_records(file, shape); };
   if (st && st->adaptive.coarse > 0)
-    c.complete = [shape, st](const fs::path& file) {
-      RecordSet set;
-      add_records(set, file, shape);
+    c.complete = [shape, st, peers, shards](const fs::path& file) {
+      const RecordSet set = records_with_peers(file.parent_path(), peers, shape, shards);
       std::size_t missing = 0;
       map_sources(*st, set, &missing);
       return missing == 0;
@@ -287,11 +306,18 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
     return kExitBadInput;
   }
   p.shard = *shard;
-  if (p.st.adaptive.coarse > 0 && p.shard.n > 1) {
+  if (p.st.adaptive.coarse > 0 && p.shard.n > 1 && int(a.peers.size()) != p.shard.n - 1) {
     std::cerr << "imrobust: --shard " << a.shard << ": adaptive.coarse refines level by level from every cell's "
-              << "verdict, which a shard cannot see; run the study in one process (or with adaptive.coarse = 0)\n";
+              << "verdict: give the other " << p.shard.n - 1 << " shards' output directories as --peers DIR... "
+              << "(read between levels; a shared filesystem), or run the study in one process\n";
     return kExitBadInput;
   }
+  if (!a.peers.empty() && p.st.adaptive.coarse == 0) {
+    std::cerr << "imrobust: --peers is for the shards of a refined study (adaptive.coarse > 0): each shard of "
+                 "this one needs only its own cells\n";
+    return kExitBadInput;
+  }
+  for (const std::string& d : a.peers) p.peers.emplace_back(d);
   p.dir = default_dir(a.out, fs::path("out") / p.st.name);
   p.cells = make_cells(p.st);
   DirState state;
@@ -303,7 +329,7 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   }
   try {
     p.shape = record_shape(p.st);
-    state = prepare_out_dir(p.dir, run_records(p.shape, &p.st), p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged,
+    state = prepare_out_dir(p.dir, run_records(p.shape, &p.st, p.peers, p.shard.n), p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged,
                             a.quiet);
   } catch (const Refusal& e) {
     std::cerr << "imrobust: " << e.what() << "\n";
@@ -368,8 +394,7 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
 }
 
 std::vector<std::vector<std::string>> recorded_rows(const RunPlan& p) {
-  RecordSet set;
-  add_records(set, p.dir / kRecordsFile, p.shape);
+  const RecordSet set = records_with_peers(p.dir, p.peers, p.shape, p.shard.n);
   std::vector<std::vector<std::string>> rows(p.cells.size());
   for (std::size_t c = 0; c < p.cells.size(); ++c)
     if (set.has(c)) rows[c] = set.map_rows[c];
@@ -390,6 +415,30 @@ void refine_levels(const RunPlan& p,
   }
 }
 
+namespace {
+
+// A refined shard between levels: until every cell of the level is in its
+// own or a peer's records; false if a stop request came first.
+bool wait_for_peers(const RunPlan& p, const std::vector<std::size_t>& cells, const std::string& label,
+                    const std::atomic<bool>* stop, bool quiet) {
+  auto last_note = std::chrono::steady_clock::now();
+  for (;;) {
+    const std::vector<std::vector<std::string>> rows = recorded_rows(p);
+    std::size_t missing = 0;
+    for (std::size_t c : cells) missing += rows[c].empty();
+    if (missing == 0) return true;
+    if (stop && stop->load()) return false;
+    if (!quiet && std::chrono::steady_clock::now() - last_note > std::chrono::seconds(10)) {
+      std::cerr << "imrobust: shard " << p.shard.text() << ", " << label << "waiting for " << missing
+                << " cells of the other shards (--peers)\n";
+      last_note = std::chrono::steady_clock::now();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+}
+
+}  // namespace
+
 int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
   RunPlan p;
   try {
@@ -408,8 +457,15 @@ int run_command(const RunArgs& a, const std::atomic<bool>* stop) {
         stats = run_cells(p.st, p.cells, p.samples, cells_to_compute(p, Shard{}), opt, record);
       } else {
         refine_levels(p, [&](const std::string& label, const std::vector<std::size_t>& todo) {
+          std::vector<std::size_t> mine;
+          for (std::size_t c : todo)
+            if (p.shard.owns(c)) mine.push_back(c);
           opt.progress_label = label;
-          add_run_stats(stats, run_cells(p.st, p.cells, p.samples, todo, opt, record));
+          add_run_stats(stats, run_cells(p.st, p.cells, p.samples, mine, opt, record));
+          if (stats.interrupted) return false;
+          if (mine.size() == todo.size()) return true;
+          writer.sync();
+          stats.interrupted = !wait_for_peers(p, todo, label, stop, a.quiet);
           return !stats.interrupted;
         });
       }
@@ -480,11 +536,20 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
         throw Refusal(std::string(e.what()) + "; to compute its damaged cells again run\n  " + cmd + " --shard " +
                       headers[i].shard.text() + " --out " + shell_quote(a.dirs[i]) + " --resume --drop-damaged");
       }
+      // A refined study's shards are judged together, below.
       const std::size_t owned = headers[i].shard.owned(n_cells);
-      if (set.count - before != owned)
+      if (st.adaptive.coarse == 0 && set.count - before != owned)
         throw Refusal(a.dirs[i] + ": shard " + headers[i].shard.text() + " is unfinished (" +
                       std::to_string(set.count - before) + " of " + std::to_string(owned) +
                       " cells); finish it with imrobust run ... --shard " + headers[i].shard.text() + " --resume");
+    }
+    if (st.adaptive.coarse > 0) {
+      std::size_t missing = 0;
+      map_sources(st, set, &missing);
+      if (missing > 0)
+        throw Refusal("the shards' records do not finish the refinement (" + std::to_string(missing) +
+                      " cells of its next level missing); finish the shards with imrobust run ... --shard K/N "
+                      "--peers ... --resume");
     }
     const fs::path dir = claim_merge_dir(a, fs::path("out") / st.name, run_records(shape), st.resolved);
     const auto t0 = std::chrono::steady_clock::now();

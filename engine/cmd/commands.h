@@ -22,6 +22,9 @@ struct RunArgs {
   bool force = false;   // replace whatever results DIR holds
   bool drop_damaged = false;  // with resume: drop damaged records, compute their cells again
   std::string shard;    // "K/N": only that share of the cells, records only
+  // With --shard and adaptive.coarse: the other shards' directories, whose
+  // records give the verdicts between levels (a shared filesystem).
+  std::vector<std::string> peers;
   std::vector<std::string> argv;  // the command line as typed, for the resume hint
 };
 int run_command(const RunArgs& a, const std::atomic<bool>* stop);

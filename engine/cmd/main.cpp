@@ -52,7 +52,13 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
       ->add_flag("--drop-damaged", run.drop_damaged,
                  "with --resume: drop the records that fail their checks and compute their cells again")
       ->needs(resume_opt);
-  run_cmd->add_option("--shard", run.shard, "K/N: compute only shard K of N (records only; see merge)");
+  CLI::Option* shard_opt =
+      run_cmd->add_option("--shard", run.shard, "K/N: compute only shard K of N (records only; see merge)");
+  run_cmd
+      ->add_option("--peers", run.peers,
+                   "with --shard and adaptive.coarse: the other shards' output directories (each level waits for "
+                   "their verdicts)")
+      ->needs(shard_opt);
 
   MergeArgs merge;
   CLI::App* merge_cmd = app.add_subcommand("merge", "combine the records of every shard into the files of one run or linearize");

@@ -26,6 +26,7 @@ struct RunPlan {
   std::vector<SampleDraw> samples;
   std::vector<char> recorded;  // per cell: already in DIR/cells.jsonl
   std::uint64_t keep = 0;      // > 0: continue the records file, cut at this size
+  std::vector<std::filesystem::path> peers;  // the other shards' directories (a refined shard)
 };
 
 // Loads the study and checks the output directory (before any work); an
@@ -35,7 +36,8 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p);
 // The cells of `share` (within the plan's shard) not yet recorded.
 std::vector<std::size_t> cells_to_compute(const RunPlan& p, const Shard& share);
 
-// Every recorded cell's map rows (empty: not recorded), from DIR/cells.jsonl.
+// Every recorded cell's map rows (empty: not recorded), from DIR/cells.jsonl
+// and the peers' (a peer that has no records yet adds none).
 std::vector<std::vector<std::string>> recorded_rows(const RunPlan& p);
 
 // adaptive.coarse: the plan's refinement (engine/refine.h) level by level,

@@ -350,11 +350,27 @@ TEST(Adaptive, ARefinedMapIsTheDenseMapWhereComputedAndAgreesWhereFilled) {
   const std::vector<std::string> both = {"--set", "adaptive.coarse=2", "--set", "adaptive.sequential=true"};
   expect_same_files(run_into(dir, "both1", with(both, {"--threads", "1"})),
                     run_into(dir, "both16", with(both, {"--set", "run.lanes=16"})));
-  // Shards cannot see the other cells' verdicts: refused, nothing run.
+  // Two shards run at once, each reading the other's verdicts between
+  // levels (--peers): merged, the files of one run.
+  std::vector<int> pids;
+  for (int k = 1; k <= 2; ++k) {
+    const std::string me = std::to_string(k), other = std::to_string(3 - k);
+    pids.push_back(imr::test::spawn_imrobust(
+        {"run", (dir / "study.toml").string(), "--out", (dir / ("shard" + me)).string(), "--quiet", "--no-render",
+         "--threads", "1", "--set", "adaptive.coarse=2", "--shard", me + "/2", "--peers", (dir / ("shard" + other)).string()},
+        dir / ("shard" + me + ".out"), dir / ("shard" + me + ".err")));
+  }
+  for (int pid : pids) EXPECT_EQ(imr::test::wait_imrobust(pid), 0);
+  const auto merged = run_imrobust({"merge", (dir / "shard2").string(), (dir / "shard1").string(), "--out",
+                                    (dir / "merged").string(), "--quiet", "--no-render"});
+  ASSERT_EQ(merged.status, 0) << merged.err;
+  expect_same_files(refined, dir / "merged");
+  // A shard without its peers cannot see their verdicts: refused, nothing run.
   const auto shard = run_imrobust({"run", (dir / "study.toml").string(), "--out", (dir / "s").string(), "--quiet",
                                    "--set", "adaptive.coarse=2", "--shard", "1/2"});
   EXPECT_EQ(shard.status, 2);
-  EXPECT_NE(shard.err.find("adaptive.coarse"), std::string::npos) << shard.err;
+  EXPECT_NE(shard.err.find("--peers"), std::string::npos) << shard.err;
+  EXPECT_FALSE(fs::exists(dir / "s" / "cells.jsonl"));
 }
 
 }  // namespace
