@@ -329,8 +329,8 @@ std::optional<int> plan_run(const RunArgs& a, RunPlan& p) {
   }
   try {
     p.shape = record_shape(p.st);
-    state = prepare_out_dir(p.dir, run_records(p.shape, &p.st, p.peers, p.shard.n), p.st.resolved, p.shard, a.resume, a.force, a.drop_damaged,
-                            a.quiet);
+    state = prepare_out_dir(p.dir, run_records(p.shape, &p.st, p.peers, p.shard.n), p.st.resolved, p.shard, a.resume,
+                            a.force, a.drop_damaged, a.quiet);
   } catch (const Refusal& e) {
     std::cerr << "imrobust: " << e.what() << "\n";
     return kExitBadInput;
@@ -376,7 +376,8 @@ int finish_run(const RunArgs& a, const RunPlan& p, const RunStats& stats, const 
   }
   if (p.shard.n > 1) {
     if (!a.quiet)
-      std::cerr << "imrobust: shard " << p.shard.text() << " complete (" << owned << " cells) in " << records.string()
+      std::cerr << "imrobust: shard " << p.shard.text() << " complete ("
+                << (p.st.adaptive.coarse > 0 ? set.count : owned) << " cells) in " << records.string()
                 << "; with every shard done, imrobust merge DIR_1 ... DIR_" << p.shard.n << " --out DIR\n";
     return kExitOk;
   }
