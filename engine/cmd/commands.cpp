@@ -423,10 +423,22 @@ namespace {
 bool wait_for_peers(const RunPlan& p, const std::vector<std::size_t>& cells, const std::string& label,
                     const std::atomic<bool>* stop, bool quiet) {
   auto last_note = std::chrono::steady_clock::now();
+  // The records are read again only when a peer's file has grown.
+  const auto sizes = [&] {
+    std::vector<std::uintmax_t> v;
+    std::error_code ec;
+    for (const fs::path& d : p.peers) v.push_back(fs::file_size(d / kRecordsFile, ec));
+    return v;
+  };
+  std::vector<std::uintmax_t> seen;
+  std::size_t missing = cells.size();
   for (;;) {
-    const std::vector<std::vector<std::string>> rows = recorded_rows(p);
-    std::size_t missing = 0;
-    for (std::size_t c : cells) missing += rows[c].empty();
+    if (std::vector<std::uintmax_t> now = sizes(); now != seen) {
+      seen = std::move(now);
+      const std::vector<std::vector<std::string>> rows = recorded_rows(p);
+      missing = 0;
+      for (std::size_t c : cells) missing += rows[c].empty();
+    }
     if (missing == 0) return true;
     if (stop && stop->load()) return false;
     if (!quiet && std::chrono::steady_clock::now() - last_note > std::chrono::seconds(10)) {
