@@ -58,7 +58,7 @@ void Refinement::advance(const std::function<CellVerdict(std::size_t cell)>& ver
         todo_.push_back(c);
         continue;
       }
-      // The nearest corner, the first of the nearest in (torque, speed) order.
+      // The nearest corner; of equally near ones the first in cell order.
       std::size_t best = corners.front(), best_d = ~std::size_t(0);
       for (std::size_t k : corners) {
         const std::size_t ks = k % ns_, kt = k / ns_;

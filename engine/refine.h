@@ -24,8 +24,8 @@ struct CellVerdict {
 // each axis, the last index included; each further level halves the step.
 // A cell of the finer lattice is computed when the corners of the coarser
 // box (or edge) around it differ in class or one is undecided; otherwise it
-// is filled from its nearest corner (the first in (speed, torque) order
-// among the nearest), whose own source it takes.
+// is filled from its nearest corner (of equally near ones the first in cell
+// order, torque then speed), whose own source it takes.
 class Refinement {
  public:
   Refinement(std::size_t n_speed, std::size_t n_torque, int coarse);
