@@ -73,7 +73,7 @@ int samples_used(const Study& st, const CellResults& r, std::size_t o) {
   std::vector<bool> unstable;
   for (std::size_t s = 0; s < std::size_t(st.samples); ++s)
     unstable.push_back(is_unstable(r.sensorless[o * std::size_t(st.samples) + s].m.outcome));
-  return samples_used(unstable, std::min(st.adaptive.round, st.samples), st.adaptive.levels);
+  return samples_used(unstable, st.adaptive.round, st.adaptive.levels);
 }
 
 std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
@@ -166,25 +166,21 @@ std::string map_row(const CellSummary& r) {
   return s;
 }
 
-namespace {
-
-std::size_t column_of(const char* name) {
+std::size_t map_column(const char* name) {
   const std::vector<std::string>& c = map_columns();
   return std::size_t(std::find(c.begin(), c.end(), name) - c.begin());
 }
 
-std::vector<std::string> fields(const std::string& row) {
+std::vector<std::string> map_row_fields(const std::string& row) {
   return split_csv_line(!row.empty() && row.back() == '\n' ? row.substr(0, row.size() - 1) : row);
 }
 
-}  // namespace
-
 CellVerdict cell_verdict(const std::vector<std::string>& map_rows, const std::vector<double>& levels) {
-  static const std::size_t c_p = column_of("p_unstable"), c_lo = column_of("p_unstable_exact_lo"),
-                           c_hi = column_of("p_unstable_exact_hi"), c_feasible = column_of("feasible");
+  static const std::size_t c_p = map_column("p_unstable"), c_lo = map_column("p_unstable_exact_lo"),
+                           c_hi = map_column("p_unstable_exact_hi"), c_feasible = map_column("feasible");
   CellVerdict v;
   for (const std::string& row : map_rows) {
-    const std::vector<std::string> f = fields(row);
+    const std::vector<std::string> f = map_row_fields(row);
     const double p = std::stod(f.at(c_p)), lo = std::stod(f.at(c_lo)), hi = std::stod(f.at(c_hi));
     v.cls += f.at(c_feasible);
     for (double level : levels) {
@@ -197,9 +193,9 @@ CellVerdict cell_verdict(const std::vector<std::string>& map_rows, const std::ve
 }
 
 std::string filled_map_row(const std::string& source_row, const Cell& cell) {
-  static const std::size_t c_speed = column_of("speed"), c_torque = column_of("torque"), c_omega = column_of("omega"),
-                           c_computed = column_of("computed");
-  std::vector<std::string> f = fields(source_row);
+  static const std::size_t c_speed = map_column("speed"), c_torque = map_column("torque"), c_omega = map_column("omega"),
+                           c_computed = map_column("computed");
+  std::vector<std::string> f = map_row_fields(source_row);
   f.at(c_speed) = number_text(cell.speed_given);
   f.at(c_torque) = number_text(cell.torque);
   f.at(c_omega) = number_text(cell.omega);

@@ -43,6 +43,10 @@ void wilson95(int k, int n, double& lo, double& hi);
 // The columns of map.csv: the contract's first, in its order.
 const std::vector<std::string>& map_columns();
 std::string map_header();
+// A column's index in map_columns() (its size for a name not there).
+std::size_t map_column(const char* name);
+// A map row's fields (its newline, if any, dropped).
+std::vector<std::string> map_row_fields(const std::string& row);
 std::string map_row(const CellSummary& r);  // with its newline
 // A computed cell's rows (one per observer) as adaptive refinement sees
 // them: a class of every observer's feasibility and verdict at each level,

@@ -171,7 +171,7 @@ nlohmann::json run_manifest(const Study& st, const InstanceCounts& instances, st
     j["counts"]["instances_dense"] = dense.sensorless;
     j["counts"]["instance_steps_dense"] = (dense.sensorless + dense.sensored) * st.steps;
     j["adaptive"] = {{"sequential", st.adaptive.sequential},
-                     {"round", st.adaptive.sequential ? std::min(st.adaptive.round, st.samples) : st.samples},
+                     {"round", st.adaptive.sequential ? st.adaptive.round : st.samples},
                      {"levels", st.adaptive.levels},
                      {"interval", "Clopper-Pearson 95 %"},
                      {"coarse", st.adaptive.coarse}};

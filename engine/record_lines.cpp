@@ -64,11 +64,6 @@ std::vector<std::string> fields_of(const std::string& row, std::size_t expected,
   return f;
 }
 
-std::size_t map_column(const char* name) {
-  const std::vector<std::string>& c = map_columns();
-  return std::size_t(std::find(c.begin(), c.end(), name) - c.begin());
-}
-
 }  // namespace
 
 std::string sealed_line(const std::string& json_object) {
@@ -184,8 +179,7 @@ CheckedRecord check_record(const std::string& line, const RecordShape& shape) {
       fail("not one instance row per observer and sample (" + std::to_string(shape.labels.size() * n_samples) + ")");
     for (std::size_t o = 0; o < shape.labels.size(); ++o) {
       // The samples the map row used have rows; the others did not run.
-      const std::string used_text = split_csv_line(r.map_rows[o].substr(0, r.map_rows[o].size() - 1))
-                                        .at(map_column("samples"));
+      const std::string used_text = map_row_fields(r.map_rows[o]).at(map_column("samples"));
       const std::size_t used = std::stoul(used_text);
       for (std::size_t s = 0; s < n_samples; ++s) {
         const nlohmann::json& x = (*rows)[o * n_samples + s];

@@ -12,7 +12,6 @@
 #include <memory>
 #include <stdexcept>
 
-#include "engine/csv_table.h"
 #include "engine/durable.h"
 #include "engine/map.h"
 #include "engine/output.h"
@@ -72,7 +71,7 @@ RecordShape record_shape(const Study& st) {
   for (const ObserverChoice& o : st.observers) shape.labels.push_back(o.label);
   shape.samples = st.samples;
   shape.sequential = st.adaptive.sequential;
-  shape.round = std::min(st.adaptive.round, st.samples);
+  shape.round = st.adaptive.round;
   shape.levels = st.adaptive.levels;
   shape.instances = st.write_instances;
   return shape;
@@ -309,13 +308,13 @@ void RecordWriter::sync_locked() {
 
 InstanceCounts study_instances(const Study& st, const RecordSet& set, std::size_t n_cells) {
   if (!st.adaptive.sequential && st.adaptive.coarse == 0) return dense_instances(st, n_cells);
-  static const int c_samples = int(std::find(map_columns().begin(), map_columns().end(), "samples") - map_columns().begin());
+  static const std::size_t c_samples = map_column("samples");
   InstanceCounts used;
   for (std::size_t c = 0; c < n_cells && c < set.map_rows.size(); ++c)
     if (set.has(c)) {
       ++used.sensored;
       for (const std::string& row : set.map_rows[c])
-        used.sensorless += std::stoll(split_csv_line(row.substr(0, row.size() - 1)).at(std::size_t(c_samples)));
+        used.sensorless += std::stoll(map_row_fields(row).at(c_samples));
     }
   // Refined: the cells computed are all there is (the filled ones run nothing).
   if (st.adaptive.coarse > 0) return used;

@@ -67,7 +67,7 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
   const bool sequential = st.adaptive.sequential;
   // The samples each open (cell, observer) takes before its interval is
   // looked at again; a dense study takes them all in one round.
-  const std::size_t round = sequential ? std::min(n_samples, std::size_t(st.adaptive.round)) : n_samples;
+  const std::size_t round = sequential ? std::size_t(st.adaptive.round) : n_samples;
   const int threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
   // A batch holds enough blocks to keep every thread busy (the last blocks of
   // a batch leave threads idle for about one block), and no more: its size

@@ -129,7 +129,7 @@ struct LinearStudy {
 // [adaptive]: sampling that stops where the answer is decided.
 struct AdaptiveSpec {
   bool sequential = false;           // per (cell, observer): rounds until the exact interval is decided
-  int round = 8;                     // samples per round (a key, not the lane width: outputs do not depend on it)
+  int round = 8;                     // samples per round, at most mc.samples (the loader sees to it); a key, not the lane width
   std::vector<double> levels{0.5};   // decision levels of p_unstable, each in (0, 1)
   int coarse = 0;                    // > 0: start from every 2^coarse-th speed and torque and refine (engine/refine.h)
 };
