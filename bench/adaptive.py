@@ -20,34 +20,15 @@ Exit status 0 whatever it finds (this measures; it does not gate), 2 on a
 failed run.
 """
 import argparse
-import csv
-import json
 import os
-import subprocess
-import sys
 import tempfile
+
+from study_runs import run_study
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 DEFAULT_STUDIES = [os.path.join(HERE, "..", "studies", "default.toml"),
                    os.path.join(HERE, "..", "studies", "full_plane.toml"),
                    os.path.join(HERE, "paper_map.toml")]
-
-
-def run(imrobust, study, out, extra, threads):
-    cmd = [imrobust, "run", study, "--out", out, "--quiet", "--no-render", "--force"]
-    if threads:
-        cmd += ["--threads", str(threads)]
-    for s in extra:
-        cmd += ["--set", s]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        sys.stderr.write(f"adaptive.py: {' '.join(cmd)} failed ({r.returncode}):\n{r.stderr}")
-        sys.exit(2)
-    with open(os.path.join(out, "manifest.json")) as f:
-        manifest = json.load(f)
-    with open(os.path.join(out, "map.csv")) as f:
-        rows = {(r["observer"], r["speed"], r["torque"]): r for r in csv.DictReader(f)}
-    return manifest, rows
 
 
 def main():
@@ -62,9 +43,9 @@ def main():
     base = a.keep or tempfile.mkdtemp(prefix="imrobust_adaptive_")
     for study in studies:
         name = os.path.splitext(os.path.basename(study))[0]
-        md, dense = run(a.imrobust, study, os.path.join(base, name + "_dense"), [], a.threads)
-        ma, adap = run(a.imrobust, study, os.path.join(base, name + "_adaptive"),
-                       ["adaptive.sequential=true"] + a.set, a.threads)
+        md, dense = run_study(a.imrobust, study, os.path.join(base, name + "_dense"), [], a.threads, "adaptive.py")
+        ma, adap = run_study(a.imrobust, study, os.path.join(base, name + "_adaptive"),
+                             ["adaptive.sequential=true"] + a.set, a.threads, "adaptive.py")
         levels = ma.get("adaptive", {}).get("levels", [0.5])
         sd, sa = md["counts"]["instance_steps"], ma["counts"]["instance_steps"]
         wd, wa = md["run"]["wall_time_s"], ma["run"]["wall_time_s"]

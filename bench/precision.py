@@ -22,11 +22,10 @@ a failed run.
 """
 import argparse
 import csv
-import json
 import os
-import subprocess
-import sys
 import tempfile
+
+from study_runs import run_study
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 DEFAULT_STUDIES = [os.path.join(HERE, "..", "studies", s) for s in ("default.toml", "baselines.toml", "full_plane.toml")]
@@ -34,19 +33,7 @@ LIMIT = 0.005  # the largest fraction of differing verdicts at which float is of
 
 
 def run(imrobust, study, out, precision, extra, threads):
-    cmd = [imrobust, "run", study, "--out", out, "--quiet", "--no-render", "--set", f'run.precision="{precision}"']
-    if threads:
-        cmd += ["--threads", str(threads)]
-    for s in extra:
-        cmd += ["--set", s]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        sys.stderr.write(f"precision.py: {' '.join(cmd)} failed ({r.returncode}):\n{r.stderr}")
-        sys.exit(2)
-    with open(os.path.join(out, "manifest.json")) as f:
-        manifest = json.load(f)
-    with open(os.path.join(out, "map.csv")) as f:
-        cells = {(r["observer"], r["speed"], r["torque"]): r for r in csv.DictReader(f)}
+    manifest, cells = run_study(imrobust, study, out, [f'run.precision="{precision}"'] + extra, threads, "precision.py")
     with open(os.path.join(out, "instances.csv")) as f:
         inst = {(r["observer"], r["cell"], r["sample"]): r["outcome"] for r in csv.DictReader(f)}
     return manifest, cells, inst
