@@ -97,6 +97,7 @@ inline const std::vector<RenderedCsv>& rendered_csvs() {
       {"spectra.csv", {"value", "speed", "torque"}},
       {"estimation_error.csv", {"ratio", "speed", "torque"}},
       {"adaptation_tf.csv", {"w", "speed", "torque"}},
+      {"tolerance.csv", {"speed", "torque", "lower_end", "upper_end"}, "speed", "torque"},
   };
   return files;
 }

@@ -15,6 +15,12 @@ struct DrawRange {
   double lo, hi;
 };
 DrawRange draw_range(const Study& st, Quantity q);
+// A quantity's nominal value: 1 for a ratio, 0 K of temperature error, the
+// nominal key's value for the inverter's and sensors'.
+double nominal_value(const Study& st, Quantity q);
+// The largest distance of a draw of q from its nominal value (the spread
+// as given: 0.1 for uniform = 0.1, not (1 + 0.1) - 1).
+double half_width(const Study& st, Quantity q);
 
 // The machine a sample describes (the perturbed side's): independent ratios
 // on Rs, Rr, Lm, the two leakages and J, and the temperature on Rs and Rr.

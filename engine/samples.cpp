@@ -82,14 +82,14 @@ double inverse_normal(double p) {
   return x - u / (1 + x * u / 2);
 }
 
+}  // namespace
+
 double nominal_value(const Study& st, Quantity q) {
   const QuantityInfo& i = quantity_info(q);
   if (i.inverter) return st.inverter.*i.inverter;
   if (i.sensor) return st.sensors.*i.sensor;
   return i.kind == QuantityInfo::Kind::temperature ? 0 : 1;
 }
-
-}  // namespace
 
 DrawRange draw_range(const Study& st, Quantity q) {
   const Distribution& d = st.uncertainty[int(q)];
@@ -106,6 +106,23 @@ DrawRange draw_range(const Study& st, Quantity q) {
     }
   }
   return {centre, centre};
+}
+
+double half_width(const Study& st, Quantity q) {
+  const Distribution& d = st.uncertainty[int(q)];
+  const double centre = nominal_value(st, q);
+  switch (d.kind) {
+    case Distribution::Kind::none: break;
+    case Distribution::Kind::fixed: return std::fabs(d.value - centre);
+    case Distribution::Kind::uniform: return d.spread;
+    case Distribution::Kind::normal: return d.spread * d.truncate;
+    case Distribution::Kind::list: {
+      double w = 0;
+      for (double v : d.values) w = std::max(w, std::fabs(v - centre));
+      return w;
+    }
+  }
+  return 0;
 }
 
 std::vector<SampleDraw> draw_samples(const Study& st) {

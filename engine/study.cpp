@@ -12,6 +12,7 @@
 #include <iterator>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -1460,6 +1461,67 @@ struct StudyReader {
     s.finish();
   }
 
+  // [tolerance]: read only where given, so that a study without it
+  // resolves (and is identified) as before; without it, its defaults.
+  void read_tolerance() {
+    ToleranceSpec& t = st.tolerance;
+    if (!top.has("tolerance")) {
+      t.errors = uncertain_errors();
+      return;
+    }
+    Section s = top.sub("tolerance");
+    read_keys(s, schema::study_section("tolerance"), st, [&](const std::string& key) {
+      if (key == "errors") t.errors = read_tolerance_errors(s);
+    });
+    s.finish();
+  }
+
+  // tolerance.errors: keys of [uncertainty] that have a distribution there
+  // (their half-width sets the scale); default every one of them.
+  std::vector<int> uncertain_errors() const {
+    std::vector<int> uncertain;
+    for (int q = 0; q < kQuantityCount; ++q)
+      if (st.uncertainty[q].kind != Distribution::Kind::none && half_width(st, Quantity(q)) > 0) uncertain.push_back(q);
+    return uncertain;
+  }
+  std::vector<int> read_tolerance_errors(Section& s) {
+    const std::vector<int> uncertain = uncertain_errors();
+    const toml::node* n = s.node("errors");
+    std::vector<int> v;
+    if (!n) {
+      if (uncertain.empty())
+        s.issue("errors", "the study has no uncertain quantity: give [uncertainty] a distribution for each error "
+                          "the tolerance should search (its half-width sets the scale)");
+      v = uncertain;
+    } else if (const toml::array* a = n->as_array(); !a || a->empty()) {
+      s.issue("errors", "expected a non-empty list of [uncertainty] keys, got " + type_name(*n));
+    } else {
+      for (const toml::node& e : *a) {
+        const std::optional<std::string> key = e.value<std::string>();
+        int found = -1;
+        for (int q = 0; key && q < kQuantityCount; ++q)
+          if (*key == quantity_key(Quantity(q))) found = q;
+        if (found < 0) {
+          s.context().add(&e, s.path("errors"), "'" + (key ? *key : type_name(e)) + "' is not a key of [uncertainty]");
+        } else if (st.uncertainty[found].kind == Distribution::Kind::none) {
+          s.context().add(&e, s.path("errors"), "'" + *key + "' has no distribution in [uncertainty]: give it one "
+                                                "(its half-width sets the tolerance's scale)");
+        } else if (half_width(st, Quantity(found)) == 0) {
+          s.context().add(&e, s.path("errors"), "'" + *key + "' never leaves its nominal value in [uncertainty]: "
+                                                "no half-width to scale the search by");
+        } else if (std::find(v.begin(), v.end(), found) != v.end()) {
+          s.context().add(&e, s.path("errors"), "'" + *key + "' is listed twice");
+        } else {
+          v.push_back(found);
+        }
+      }
+    }
+    json names = json::array();
+    for (int q : v) names.push_back(quantity_key(Quantity(q)));
+    s.out()["errors"] = names;
+    return v;
+  }
+
   // Cross-key checks, once every key has a value.
   void cross_checks() {
     double last_knot = 0;
@@ -1516,6 +1578,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
   reader.read_thresholds();
   reader.read_output();
   reader.read_linear();
+  reader.read_tolerance();
   top.finish();
   reader.cross_checks();
 

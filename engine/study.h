@@ -116,6 +116,16 @@ struct LinearHeadlineSpec {
   double speed_from = 0.6, speed_to = -0.1, speed_step = 0.0025;
   double Rs = 0.1, Rr = 0.1, Lm = 0.05, Lsigma = 0;
 };
+// [tolerance] (imrobust tolerance): per cell and observer, how far each
+// error of the study may go, the others nominal, before the linearized
+// drive is no longer stable (engine/tolerance.h).
+struct ToleranceSpec {
+  std::vector<int> errors;  // Quantity indices; default every uncertain quantity of [uncertainty]
+  double reach = 5;         // searched to reach x the error's half-width in [uncertainty], each way
+  int steps = 20;           // continuation steps over the reach, each way
+  double accuracy = 1e-3;   // the limit located to this fraction of the half-width
+  bool closed_loop = true;  // tolerance.analysis
+};
 struct LinearStudy {
   LinearHeadlineSpec headline;
   bool closed_loop = false;  // linear.analysis: "estimator" (default) or "closed_loop"
@@ -182,6 +192,7 @@ struct Study {
   int trace_every = 10;
 
   LinearStudy linear;
+  ToleranceSpec tolerance;
 
   nlohmann::json resolved;   // the study with every default filled in, presets expanded
   nlohmann::json overrides;  // the --set strings as given

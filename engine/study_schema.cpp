@@ -450,6 +450,39 @@ void add_linear_headline_section(std::vector<SectionSchema<S>>& all) {
   all.push_back(std::move(h));
 }
 
+void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
+  using T = ToleranceSpec;
+  SectionSchema<S> t{"tolerance", "",
+                     "Per cell and observer, for each error of `errors` alone (the others nominal), the farthest "
+                     "value each way at which the linearized drive is still stable, into `tolerance.csv` by "
+                     "`imrobust linearize` (engine/README.md, \"Tolerance\"). The equilibrium is followed from the "
+                     "nominal one by continuation; a step that turns the class brackets the limit, then located by "
+                     "Newton on max Re(s) with its derivative (kernels/LINEAR.md).",
+                     "", {}};
+  t.keys.push_back(with_default(with_range(listed<S>("errors", Type::other, nullptr, "",
+                                                     "the errors searched, by their `[uncertainty]` keys; the "
+                                                     "inverter's and sensors' have no equilibrium to linearize "
+                                                     "about and are listed as `not_linearizable`"),
+                                           "a list of keys of `[uncertainty]` given a distribution there"),
+                                "every uncertain quantity of `[uncertainty]`"));
+  t.keys.push_back(number<S, &S::tolerance, &T::reach>(
+      "reach", Range{0, 1000, true, false}, "",
+      "how far each way, in multiples of the error's half-width in `[uncertainty]` (its largest draw's distance "
+      "from nominal); a ratio stops at 0.05 of its nominal, a temperature where 1 + copper_alpha dT = 0.05"));
+  t.keys.push_back(integer<S, &S::tolerance, &T::steps>(
+      "steps", 1, 10000, "",
+      "continuation steps over the reach, each way: an unstable island narrower than a step can be missed"));
+  t.keys.push_back(number<S, &S::tolerance, &T::accuracy>(
+      "accuracy", Range{0, 0.1, true, false}, "",
+      "the limit's accuracy, as a fraction of the half-width: `tolerance.csv`'s stable value and the nearest "
+      "value found not stable are at most this apart"));
+  t.keys.push_back(choice<S, &S::tolerance, &T::closed_loop>(
+      "analysis", {"estimator", "closed_loop"},
+      "`\"closed_loop\"` (the sensorless drive, whose equilibrium can be lost: the tolerance the simulation "
+      "sees) or `\"estimator\"` (the observer alone on the true plant)"));
+  all.push_back(std::move(t));
+}
+
 std::vector<SectionSchema<S>> make_study_sections() {
   std::vector<SectionSchema<S>> all;
   all.push_back({"study", "", "", "", {
@@ -507,6 +540,7 @@ std::vector<SectionSchema<S>> make_study_sections() {
   }});
   add_linear_section(all);
   add_linear_headline_section(all);
+  add_tolerance_section(all);
   return all;
 }
 

@@ -375,6 +375,7 @@ struct LinearResult {
   double dc_gain = 0;
   int dc_sign = 0;
   DriveState<double> x{};  // the equilibrium, at a sample instant, in the phase-condition frame
+  VecX fixed_point;        // the map's state there (StateLayout order): a warm start for a neighbour
 };
 
 namespace lin_detail {
@@ -484,8 +485,10 @@ inline bool solve_fixed_point(const CellMap& c, VecX& z, double& omega_s, MapJac
 // so the Jacobian is block-triangular). Closed loop: the quotient by the
 // rotation generator v (J v = v by rotation invariance): in the basis
 // [v, e_k (k != p)] with p the largest component of v, drop the first row
-// and column.
-inline MatX analysed_matrix(const CellMap& c, const MatX& Jz, const VecX& z, double* invariance_residual) {
+// and column. `pivot`: p, when given >= 0 (matrices of neighbouring fixed
+// points compared entry by entry need one basis); set to the p used.
+inline MatX analysed_matrix(const CellMap& c, const MatX& Jz, const VecX& z, double* invariance_residual,
+                            int* pivot = nullptr) {
   const StateLayout& l = c.lay;
   const int n = l.n;
   if (c.analysis == Analysis::estimator) {
@@ -497,7 +500,11 @@ inline MatX analysed_matrix(const CellMap& c, const MatX& Jz, const VecX& z, dou
     if (l.pair_a[k]) v[k] = -z[k + 1], v[k + 1] = z[k];
   if (invariance_residual) *invariance_residual = (Jz * v - v).cwiseAbs().maxCoeff() / v.cwiseAbs().maxCoeff();
   int p = 0;
-  v.cwiseAbs().maxCoeff(&p);
+  if (pivot && *pivot >= 0)
+    p = *pivot;
+  else
+    v.cwiseAbs().maxCoeff(&p);
+  if (pivot) *pivot = p;
   MatX Q = MatX::Identity(n, n);
   Q.col(p) = v;
   // Reorder so v is the first column.
@@ -609,6 +616,96 @@ inline ExactStart exact_start(const InstanceSpec& spec, const DriveConfig& cfg, 
   return e;
 }
 
+namespace lin_detail {
+
+// The torque beyond the drive's limit (in its model's terms) or the
+// steady state's voltage beyond the circle.
+inline bool beyond_limits(const CellMap& c) {
+  const double tlim = c.spec.p.control.speed.limit * c.spec.p.model.lm_lr;
+  return std::fabs(c.op.torque) > tlim * (1 + 1e-12) ||
+         norm2(c.ss.u) > c.spec.p.control.u_max * c.spec.p.control.u_max;
+}
+
+// The cell without a fixed point on its branch. Where an eigenvalue of the
+// map sits at 1 (a real pole crossing s = 0, e.g. the outer edge of the
+// classical AFO's unstable band, or omega_s = 0 at no load) the fixed point
+// is not isolated and Newton stalls: judged at the analytic warm start, such
+// a cell is marginal, not missing.
+inline void judge_without_equilibrium(const CellMap& c, const LinearOptions& opt, LinearResult& r) {
+  r.equilibrium = false;
+  r.cls = LinearClass::no_equilibrium;
+  const MapJacobian j0 = map_jacobian(c, c.z0, c.omega_s0);
+  const MatX M0 = analysed_matrix(c, j0.J.leftCols(c.lay.n), c.z0, nullptr);
+  if (M0.allFinite()) {
+    LinearResult t;
+    fill_spectrum(t, M0, c.cfg.Ts);
+    for (int k = 0; k < t.n_eig; ++k)
+      if (std::abs(t.s[k]) <= 10 * std::max(opt.tol, 1e-3)) r.cls = LinearClass::marginal;
+    r.n_eig = t.n_eig, r.z = t.z, r.s = t.s, r.spectral_radius = t.spectral_radius, r.max_real = t.max_real;
+    r.least_damping = t.least_damping, r.least_damping_freq = t.least_damping_freq;
+  }
+}
+
+// The cell at its fixed point (z, omega_s) with the map's Jacobian there:
+// the equilibrium's readings, the spectrum and the class.
+inline void judge_fixed_point(const CellMap& c, const LinearOptions& opt, const VecX& z, double ws,
+                              const MapJacobian& jac, LinearResult& r) {
+  const InstanceSpec& spec = c.spec;
+  const OperatingPoint& op = c.op;
+  if (!r.equilibrium || !z.allFinite()) {
+    judge_without_equilibrium(c, opt, r);
+    return;
+  }
+  r.fixed_point = z;
+  r.omega_hat = equilibrium_omega_hat(c, z, &r.x);
+  r.omega = r.x.plant.omega;
+  r.speed_bias = r.omega_hat - r.omega;
+  if (!(std::fabs(r.speed_bias) <= opt.max_bias)) {
+    r.equilibrium = false;
+    r.cls = LinearClass::no_equilibrium;
+    return;
+  }
+  r.omega_s = ws;
+  r.torque = torque(c.spec.p.plant, r.x.plant.psi, r.x.plant.i);
+  const Vec2<double> e = r.x.obs.i - r.x.plant.i;
+  r.cross_err = cross_error(e, r.x.obs.psi);
+  r.s_omega = s_omega(e, r.x.obs.psi);
+  // A sign rule's switching surface, and the adaptation loop's DC gain, where the observer has them.
+  bool on_switching_surface = false;
+  with_observer(spec.observer, [&]<class O>() {
+    if constexpr (requires { typename O::Linear; }) {
+      const auto b = make_block<double, O>({c.spec});
+      const SwitchingRule sw = O::Linear::switching(b.opt, b.p.gains, r.x, op.speed);
+      r.sign_arg = sw.argument;
+      on_switching_surface = sw.rule && std::fabs(sw.argument) <= std::max(opt.discontinuity_tol, sw.band);
+      const EstimatorPoint ep =
+          O::Linear::estimator_point(b.opt, b.p.gains, r.x, r.omega, r.omega_hat, r.omega_s, r.sign_arg, op.speed);
+      const double g0 = O::Linear::adaptation_tf(b.p.model, b.p.gains, b.opt, ep, {0.0, 0.0}).real();
+      r.dc_gain = g0;
+      r.dc_sign = g0 > 0 ? 1 : (g0 < 0 ? -1 : 0);
+    }
+  });
+
+  const MatX Jz = jac.J.leftCols(c.lay.n);
+  const MatX M = analysed_matrix(c, Jz, z, &r.invariance_residual);
+  // The fixed point's inaccuracy: Newton's residual, and (closed loop) how
+  // far the rotation's generator is from an eigenvector of the Jacobian.
+  lin_detail::fill_spectrum(r, M, c.cfg.Ts, r.residual + r.invariance_residual);
+  if (opt.tol > 0) r.tolerance = opt.tol;
+
+  if (on_switching_surface) {
+    r.cls = LinearClass::discontinuity;
+  } else if (r.max_real > r.tolerance) {
+    r.cls = LinearClass::unstable;
+  } else if (r.max_real < -r.tolerance) {
+    r.cls = LinearClass::stable;
+  } else {
+    r.cls = LinearClass::marginal;
+  }
+}
+
+}  // namespace lin_detail
+
 // One cell: equilibrium, spectrum, class and criteria. `start`: the exact
 // model's equilibrium at this point (exact_start), when the caller has it.
 inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, const OperatingPoint& op,
@@ -616,12 +713,9 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
   LinearResult r;
   const CellMap c = make_cell_map(spec, cfg, op, opt.analysis);
   r.omega = op.speed;
-  if (opt.check_limits) {
-    const double tlim = c.spec.p.control.speed.limit * c.spec.p.model.lm_lr;
-    if (std::fabs(op.torque) > tlim * (1 + 1e-12) || norm2(c.ss.u) > c.spec.p.control.u_max * c.spec.p.control.u_max) {
-      r.cls = LinearClass::out_of_range;
-      return r;
-    }
+  if (opt.check_limits && lin_detail::beyond_limits(c)) {
+    r.cls = LinearClass::out_of_range;
+    return r;
   }
   VecX z = c.z0;
   double ws = c.omega_s0;
@@ -669,70 +763,38 @@ inline LinearResult linearize(const InstanceSpec& spec, const DriveConfig& cfg, 
       if (ok) break;
     }
   }
-  if (!r.equilibrium || !z.allFinite()) {
-    // Where an eigenvalue of the map sits at 1 (a real pole crossing s = 0,
-    // e.g. the outer edge of the classical AFO's unstable band, or omega_s = 0
-    // at no load) the fixed point is not isolated and Newton stalls: judged
-    // at the analytic warm start, such a cell is marginal, not missing.
-    r.equilibrium = false;
-    r.cls = LinearClass::no_equilibrium;
-    const MapJacobian j0 = map_jacobian(c, c.z0, c.omega_s0);
-    const MatX M0 = analysed_matrix(c, j0.J.leftCols(c.lay.n), c.z0, nullptr);
-    if (M0.allFinite()) {
-      LinearResult t;
-      lin_detail::fill_spectrum(t, M0, c.cfg.Ts);
-      for (int k = 0; k < t.n_eig; ++k)
-        if (std::abs(t.s[k]) <= 10 * std::max(opt.tol, 1e-3)) r.cls = LinearClass::marginal;
-      r.n_eig = t.n_eig, r.z = t.z, r.s = t.s, r.spectral_radius = t.spectral_radius, r.max_real = t.max_real;
-      r.least_damping = t.least_damping, r.least_damping_freq = t.least_damping_freq;
-    }
+  lin_detail::judge_fixed_point(c, opt, z, ws, jac, r);
+  return r;
+}
+
+// One cell whose fixed point is continued from `near`, the equilibrium of a
+// neighbouring drive on a parameter path (a model or plant a little off
+// this one's): Newton from its fixed point alone, no exact start. Following
+// the branch in small steps keeps the operating point's own equilibrium
+// where a fresh start could settle on another root (see linearize); where
+// Newton fails or leaves |bias| <= max_bias the branch is lost here.
+inline LinearResult linearize_from(const InstanceSpec& spec, const DriveConfig& cfg, const OperatingPoint& op,
+                                   const LinearOptions& opt, const LinearResult& near) {
+  LinearResult r;
+  const CellMap c = make_cell_map(spec, cfg, op, opt.analysis);
+  r.omega = op.speed;
+  if (opt.check_limits && lin_detail::beyond_limits(c)) {
+    r.cls = LinearClass::out_of_range;
     return r;
   }
-  r.omega_hat = equilibrium_omega_hat(c, z, &r.x);
-  r.omega = r.x.plant.omega;
-  r.speed_bias = r.omega_hat - r.omega;
-  if (!(std::fabs(r.speed_bias) <= opt.max_bias)) {
-    r.equilibrium = false;
-    r.cls = LinearClass::no_equilibrium;
+  if (!near.equilibrium || near.fixed_point.size() != c.lay.n) {
+    lin_detail::judge_without_equilibrium(c, opt, r);
     return r;
   }
-  r.omega_s = ws;
-  r.torque = torque(c.spec.p.plant, r.x.plant.psi, r.x.plant.i);
-  const Vec2<double> e = r.x.obs.i - r.x.plant.i;
-  r.cross_err = cross_error(e, r.x.obs.psi);
-  r.s_omega = s_omega(e, r.x.obs.psi);
-  // A sign rule's switching surface, and the adaptation loop's DC gain, where the observer has them.
-  bool on_switching_surface = false;
-  with_observer(spec.observer, [&]<class O>() {
-    if constexpr (requires { typename O::Linear; }) {
-      const auto b = make_block<double, O>({c.spec});
-      const SwitchingRule sw = O::Linear::switching(b.opt, b.p.gains, r.x, op.speed);
-      r.sign_arg = sw.argument;
-      on_switching_surface = sw.rule && std::fabs(sw.argument) <= std::max(opt.discontinuity_tol, sw.band);
-      const EstimatorPoint ep =
-          O::Linear::estimator_point(b.opt, b.p.gains, r.x, r.omega, r.omega_hat, r.omega_s, r.sign_arg, op.speed);
-      const double g0 = O::Linear::adaptation_tf(b.p.model, b.p.gains, b.opt, ep, {0.0, 0.0}).real();
-      r.dc_gain = g0;
-      r.dc_sign = g0 > 0 ? 1 : (g0 < 0 ? -1 : 0);
-    }
-  });
-
-  const MatX Jz = jac.J.leftCols(c.lay.n);
-  const MatX M = analysed_matrix(c, Jz, z, &r.invariance_residual);
-  // The fixed point's inaccuracy: Newton's residual, and (closed loop) how
-  // far the rotation's generator is from an eigenvector of the Jacobian.
-  lin_detail::fill_spectrum(r, M, c.cfg.Ts, r.residual + r.invariance_residual);
-  if (opt.tol > 0) r.tolerance = opt.tol;
-
-  if (on_switching_surface) {
-    r.cls = LinearClass::discontinuity;
-  } else if (r.max_real > r.tolerance) {
-    r.cls = LinearClass::unstable;
-  } else if (r.max_real < -r.tolerance) {
-    r.cls = LinearClass::stable;
-  } else {
-    r.cls = LinearClass::marginal;
-  }
+  VecX z = near.fixed_point;
+  double ws = near.omega_s;
+  MapJacobian jac;
+  int it = 0;
+  r.equilibrium = near_operating_point(
+      c, z, solve_fixed_point(c, z, ws, jac, opt.max_newton, opt.newton_tol, &it, &r.residual), opt);
+  r.newton_iterations = it;
+  r.continuation = true;
+  lin_detail::judge_fixed_point(c, opt, z, ws, jac, r);
   return r;
 }
 

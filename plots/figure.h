@@ -42,6 +42,7 @@ struct ColorScale {
   double min = auto_limit;
   double max = auto_limit;
   std::vector<Category> categories;
+  std::string missing = "no data";  // the legend's entry for cells without a value (grey)
 };
 
 enum class Dash { solid, dashed, dotted };

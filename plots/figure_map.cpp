@@ -141,9 +141,9 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
     for (std::size_t k = 0; k < color_scale.categories.size(); ++k)
       class_legend.push_back({color_scale.categories[k].label, {}, true, MarkerShape::square,
                               color_for_value(color_scale, 0, 1, static_cast<double>(k))});
-    if (any_missing) class_legend.push_back({"no data", {}, true, MarkerShape::square, colors::missing});
+    if (any_missing) class_legend.push_back({color_scale.missing, {}, true, MarkerShape::square, colors::missing});
   } else if (any_missing) {
-    legend.push_back({"no data", {}, true, MarkerShape::square, colors::missing});
+    legend.push_back({color_scale.missing, {}, true, MarkerShape::square, colors::missing});
   }
 
   // ---- Layout, outside in. ----

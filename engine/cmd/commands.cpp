@@ -109,7 +109,9 @@ DirState prepare_out_dir(const fs::path& dir, const RecordedCommand& cmd, const 
     }
   }
   // Another command's records (a shard has no manifest): theirs, not ours.
-  for (const auto& [file, command] : {std::pair<std::string, std::string>{kRecordsFile, "run"}, {"linear.jsonl", "linearize"}})
+  for (const auto& [file, command] : {std::pair<std::string, std::string>{kRecordsFile, "run"},
+                                      {kLinearRecordsFile, "linearize"},
+                                      {kToleranceRecordsFile, "tolerance"}})
     if (file != cmd.records_file && existed && fs::exists(dir / file, ec)) {
       if (other.empty()) other = "records of imrobust " + command + " (" + file + ")";
       old_files.push_back(file);
@@ -496,12 +498,13 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
     if (a.dirs.empty()) throw Refusal("merge needs the shard directories");
     std::vector<RecordHeader> headers;
     for (const std::string& d : a.dirs) {
-      // run's records, or linearize's.
+      // run's records, linearize's or tolerance's.
       fs::path f = fs::path(d) / kRecordsFile;
-      if (!fs::exists(f)) f = fs::path(d) / "linear.jsonl";
+      if (!fs::exists(f)) f = fs::path(d) / kLinearRecordsFile;
+      if (!fs::exists(f)) f = fs::path(d) / kToleranceRecordsFile;
       if (!fs::exists(f))
-        throw Refusal(d + ": no " + kRecordsFile + " or linear.jsonl (not the output of imrobust run --shard or "
-                      "linearize --shard)");
+        throw Refusal(d + ": no " + kRecordsFile + ", " + kLinearRecordsFile + " or " + kToleranceRecordsFile +
+                      " (not the output of imrobust run, linearize or tolerance --shard)");
       try {
         headers.push_back(read_header(f));
       } catch (const std::exception& e) {
@@ -528,7 +531,7 @@ int merge_command(const MergeArgs& a, const std::atomic<bool>* stop) {
     for (int k = 1; k <= h0.shard.n; ++k)
       if (seen[std::size_t(k)] < 0)
         throw Refusal("shard " + std::to_string(k) + "/" + std::to_string(h0.shard.n) + " is missing");
-    if (h0.command == "linearize") return merge_linearize(a, headers, stop);
+    if (h0.command == "linearize" || h0.command == "tolerance") return merge_linearize(a, headers, stop);
     // The study as the shards recorded it (its file may have changed since).
     std::optional<Study> loaded = load_or_report(h0.source);
     if (!loaded) return kExitBadInput;
@@ -597,9 +600,10 @@ int render_command(const std::string& dir) {
       return kExitBadInput;
     }
   }
-  const bool linear = fs::exists(fs::path(dir) / "linear_map.csv") || fs::exists(fs::path(dir) / "spectra.csv");
+  const bool linear = fs::exists(fs::path(dir) / "linear_map.csv") || fs::exists(fs::path(dir) / "spectra.csv") ||
+                      fs::exists(fs::path(dir) / "tolerance.csv");
   if (!fs::exists(fs::path(dir) / "map.csv") && !fs::exists(fs::path(dir) / "trace.csv") && !linear) {
-    std::cerr << dir << ": no map.csv, trace.csv or linear_map.csv to render\n";
+    std::cerr << dir << ": no map.csv, trace.csv, linear_map.csv or tolerance.csv to render\n";
     return kExitBadInput;
   }
   // What render reads must be what the engine wrote: a damaged file is bad

@@ -70,6 +70,9 @@ struct LinearizeArgs {
   bool drop_damaged = false;  // with resume: drop damaged records, compute their tasks again
   std::string shard;    // "K/N": only that share of the tasks, records only
   std::vector<std::string> argv;  // the command line as typed, for the resume hint
+  // imrobust tolerance: the [tolerance] tasks instead of the map (default
+  // DIR out/<study name>/tolerance, records DIR/tolerance.jsonl).
+  bool tolerance = false;
 };
 int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop);
 

@@ -37,6 +37,7 @@
 #include "engine/figures/render.h"
 #include "engine/samples.h"
 #include "engine/study.h"
+#include "engine/tolerance.h"
 #include "kernels/linear.h"
 
 namespace imr::engine {
@@ -249,29 +250,39 @@ namespace {
 // (observer-major, then torque, speed), the sweep points (sweep, observer,
 // value), the [[linear.tf]] points, the [[linear.mismatch]] points, then one
 // headline scan per observer. A task is one record of DIR/linear.jsonl.
-enum class TaskKind { map, sweep, tf, mismatch, headline };
+// imrobust tolerance has one kind of task, every (observer, cell)'s
+// tolerance (observer-major, as the map), recorded in DIR/tolerance.jsonl.
+enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance };
 
 struct LinearPlan {
+  bool tolerance = false;  // imrobust tolerance's plan (only tolerance tasks)
   std::vector<Cell> cells;
   std::size_t n_obs = 0, n_cells = 0;
   std::vector<SweepTask> sweeps;
   std::vector<TfTask> tfs;
   std::vector<MismatchTask> mms;
-  std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_tasks = 0;
+  std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_hl_end = 0, n_tasks = 0;
   TaskKind kind(std::size_t k) const {
+    if (tolerance) return TaskKind::tolerance;
     return k < n_map ? TaskKind::map
            : k < n_sw_end ? TaskKind::sweep
            : k < n_tf_end ? TaskKind::tf
            : k < n_mm_end ? TaskKind::mismatch
-                          : TaskKind::headline;
+           : k < n_hl_end ? TaskKind::headline
+                          : TaskKind::tolerance;
   }
 };
 
-LinearPlan plan_tasks(const Study& st) {
+LinearPlan plan_tasks(const Study& st, bool tolerance) {
   LinearPlan p;
+  p.tolerance = tolerance;
   p.cells = make_cells(st);
   p.n_obs = st.observers.size();
   p.n_cells = p.cells.size();
+  if (tolerance) {
+    p.n_tasks = p.n_obs * p.n_cells;
+    return p;
+  }
   // Sweep tasks: sweep-major, then observer, then value.
   for (std::size_t w = 0; w < st.linear.sweeps.size(); ++w)
     for (std::size_t o = 0; o < p.n_obs; ++o) {
@@ -295,7 +306,8 @@ LinearPlan plan_tasks(const Study& st) {
   p.n_sw_end = p.n_map + p.sweeps.size();
   p.n_tf_end = p.n_sw_end + p.tfs.size();
   p.n_mm_end = p.n_tf_end + p.mms.size();
-  p.n_tasks = p.n_mm_end + p.n_obs;
+  p.n_hl_end = p.n_mm_end + p.n_obs;
+  p.n_tasks = p.n_hl_end;
   return p;
 }
 
@@ -477,6 +489,27 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
       expect_field(f, 12, m.closed_loop ? "closed_loop" : "estimator", "estimation_error.csv", "analysis");
       break;
     }
+    case TaskKind::tolerance: {
+      const std::size_t o = k / p.n_cells, c = k % p.n_cells;
+      const std::vector<int>& errors = st.tolerance.errors;
+      if (r.rows.size() != errors.size())
+        fail("tolerance.csv rows: " + std::to_string(r.rows.size()) + ", not one per error (" +
+             std::to_string(errors.size()) + ")");
+      for (std::size_t e = 0; e < r.rows.size(); ++e) {
+        const auto f = checked_fields(r.rows[e], tolerance_columns().size(), "tolerance.csv", {2, 4, 5, 7, 11, 15, 19});
+        expect_field(f, 0, n(p.cells[c].speed_given), "tolerance.csv", "speed");
+        expect_field(f, 1, n(p.cells[c].torque), "tolerance.csv", "torque");
+        expect_field(f, 2, st.observers[o].label, "tolerance.csv", "observer");
+        expect_field(f, 4, quantity_key(Quantity(errors[e])), "tolerance.csv", "error");
+        expect_field(f, 7, r.cls, "tolerance.csv", "nominal_class");
+        for (const std::size_t lk : {std::size_t(11), std::size_t(15)}) {
+          bool known = f[lk] == "not_linearizable";
+          for (const char* name : kLimitKindNames) known = known || f[lk] == name;
+          if (!known) fail("tolerance.csv row with limit '" + f[lk] + "'");
+        }
+      }
+      break;
+    }
     case TaskKind::headline:
       break;
   }
@@ -484,9 +517,10 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
   return k;
 }
 
-inline constexpr const char* kLinearRecordsFile = "linear.jsonl";
+const char* command_of(const LinearPlan& p) { return p.tolerance ? "tolerance" : "linearize"; }
+const char* records_file_of(const LinearPlan& p) { return p.tolerance ? kToleranceRecordsFile : kLinearRecordsFile; }
 
-RecordKey linear_key(const LinearPlan& p, const std::string& id) { return {"linearize", id, p.n_tasks, "tasks"}; }
+RecordKey linear_key(const LinearPlan& p, const std::string& id) { return {command_of(p), id, p.n_tasks, "tasks"}; }
 
 // Adds linearize's records file to `set` (every record checked); throws
 // DamagedRecords naming the file and line of a damaged line before the
@@ -513,9 +547,9 @@ RecordHeader add_linear_records(LinearRecordSet& set, const fs::path& file, cons
 
 RecordedCommand linear_records(const Study& st, const LinearPlan& p, const std::string& id) {
   RecordedCommand c;
-  c.command = "linearize";
-  c.records_file = kLinearRecordsFile;
-  c.files = linearize_files();
+  c.command = command_of(p);
+  c.records_file = records_file_of(p);
+  c.files = p.tolerance ? std::vector<std::string>{"tolerance.csv"} : linearize_files();
   c.key = linear_key(p, id);
   c.read = [&st, &p, id](const fs::path& file, std::uint64_t* keep) {
     LinearRecordSet set;
@@ -546,6 +580,7 @@ struct LinearSetup {
   std::vector<SampleDraw> draws;  // with linear.monte_carlo
   std::vector<double> scan;       // the headline's speeds
   std::vector<ModelError> box;    // the headline's model errors
+  std::vector<ToleranceError> tolerance;  // [tolerance]'s errors
 };
 
 LinearSetup setup_of(const Study& st) {
@@ -558,6 +593,7 @@ LinearSetup setup_of(const Study& st) {
   if (st.linear.monte_carlo) s.draws = draw_samples(st);
   const LinearHeadlineSpec& hl = st.linear.headline;
   s.box = tolerance_box(hl.Rs, hl.Rr, hl.Lm, hl.Lsigma);
+  s.tolerance = tolerance_errors(st);
   const long n_scan = std::lround((hl.speed_from - hl.speed_to) / hl.speed_step);
   for (long k = 0; k <= n_scan; ++k) s.scan.push_back(hl.speed_from - hl.speed_step * double(k));
   return s;
@@ -650,6 +686,14 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
       rows.push_back(mismatch_row(st, t, res));
       break;
     }
+    case TaskKind::tolerance: {
+      // Every error alone, each way, from the nominal equilibrium (engine/tolerance.h).
+      const std::size_t o = k / p.n_cells, c = k % p.n_cells;
+      const CellTolerance t = linear_tolerance(st, p.cells[c], c, st.observers[o], su.cfgs[o], su.tolerance);
+      res = t.nominal;
+      rows = tolerance_rows(st, p.cells[c], st.observers[o], su.tolerance, t);
+      break;
+    }
     case TaskKind::headline: {
       // The headline number per observer (kernels/linear.h, [linear.headline]).
       const std::size_t o = k - p.n_mm_end;
@@ -670,14 +714,55 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
 // The final files from the records, in task order (tasks without a record
 // are left out, and the manifest says complete = false); returns the
 // manifest, written last.
+// The rows of tasks [from, to) that have a record, under the header.
+std::string concat_rows(const LinearRecordSet& set, std::size_t from, std::size_t to,
+                        const std::vector<std::string>& cols) {
+  std::string s = csv_header(cols);
+  for (std::size_t k = from; k < to; ++k)
+    if (set.recs[k].has)
+      for (const std::string& r : set.recs[k].rows) s += r;
+  return s;
+}
+
+// imrobust tolerance's files: tolerance.csv and the manifest (written last).
+nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, const LinearPlan& p,
+                                       const LinearRecordSet& set, const nlohmann::json& run) {
+  write_atomically(dir / "tolerance.csv", concat_rows(set, 0, p.n_tasks, tolerance_columns()));
+  nlohmann::json j = manifest_head(st, "tolerance");
+  nlohmann::json errs = nlohmann::json::array();
+  for (const ToleranceError& e : tolerance_errors(st))
+    errs.push_back({{"error", quantity_key(e.q)},
+                    {"unit", deviation_unit(e.q)},
+                    {"half_width", e.half_width},
+                    {"lower_end", e.lower_end},
+                    {"upper_end", e.upper_end},
+                    {"linearizable", e.linearizable}});
+  j["tolerance"] = {
+      {"what", "per cell and observer, each error alone (the others nominal): the farthest deviation from nominal "
+               "each way (lower < 0 < upper) at which the linearized drive is stable, and what ends it (unstable: "
+               "max Re(s) crosses 0; no_equilibrium: the equilibrium's branch is lost; discontinuity: a sign "
+               "rule's surface; reach: stable to the end searched; nominal: not stable without error); beyond: "
+               "the nearest deviation found not stable; slope: d max Re(s) / d deviation at nominal"},
+      {"analysis", st.tolerance.closed_loop ? "closed_loop" : "estimator"},
+      {"reach", st.tolerance.reach},
+      {"steps", st.tolerance.steps},
+      {"accuracy", st.tolerance.accuracy},
+      {"errors", errs}};
+  j["counts"] = {{"cells", p.n_cells}, {"observers", p.n_obs}, {"errors", st.tolerance.errors.size()}};
+  j["build"] = build_info(st);
+  j["files"] = {"tolerance.csv", "manifest.json"};
+  j["tolerance_columns"] = tolerance_columns();
+  j["complete"] = set.count == p.n_tasks;
+  j["run"] = run;
+  write_atomically(dir / "manifest.json", j.dump(2) + "\n");
+  return j;
+}
+
 nlohmann::json write_linear_results(const fs::path& dir, const Study& st, const LinearPlan& p,
                                     const LinearRecordSet& set, const nlohmann::json& run, double mc_wall) {
+  if (p.tolerance) return write_tolerance_results(dir, st, p, set, run);
   const auto concat = [&](std::size_t from, std::size_t to, const std::vector<std::string>& cols) {
-    std::string s = csv_header(cols);
-    for (std::size_t k = from; k < to; ++k)
-      if (set.recs[k].has)
-        for (const std::string& r : set.recs[k].rows) s += r;
-    return s;
+    return concat_rows(set, from, to, cols);
   };
   std::vector<std::string> map_cols = linear_map_columns();
   if (st.linear.monte_carlo) map_cols.insert(map_cols.end(), linear_mc_columns().begin(), linear_mc_columns().end());
@@ -789,8 +874,13 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
   const Shard shard = *parsed;
   try {
     // Beside a run's results of the same study, not over them.
-    const fs::path dir = default_dir(a.out, fs::path("out") / st.name / "linear");
-    const LinearPlan p = plan_tasks(st);
+    const fs::path dir = default_dir(a.out, fs::path("out") / st.name / (a.tolerance ? "tolerance" : "linear"));
+    const LinearPlan p = plan_tasks(st, a.tolerance);
+    if (a.tolerance && st.tolerance.errors.empty()) {
+      std::cerr << "imrobust: " << a.study << ": [tolerance] searches the errors of [uncertainty], and this study has "
+                   "none: give [uncertainty] a distribution for each error to search (its half-width sets the scale)\n";
+      return kExitBadInput;
+    }
     const std::string id = study_id(st);
     const RecordedCommand recorded = linear_records(st, p, id);
     DirState state;
@@ -801,7 +891,7 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
       std::cerr << "imrobust: " << e.what() << "\n";
       return kExitBadInput;
     }
-    const fs::path records = dir / kLinearRecordsFile;
+    const fs::path records = dir / records_file_of(p);
     std::vector<std::size_t> todo;
     for (std::size_t k = 0; k < p.n_tasks; ++k)
       if (shard.owns(k) && !(state.records && state.has[k])) todo.push_back(k);
@@ -814,7 +904,7 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
     const int threads = a.threads > 0 ? a.threads : tbb::info::default_concurrency();
     const auto t0 = std::chrono::steady_clock::now();
     {
-      RecordWriter writer(records, task_header_line(st, src, shard, "linearize", p.n_tasks),
+      RecordWriter writer(records, task_header_line(st, src, shard, command_of(p), p.n_tasks),
                           state.records ? state.keep : 0);
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -854,15 +944,20 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
     nlohmann::json j = write_linear_results(dir, st, p, set, run, mc_wall);
     if (a.render && st.render && !draw_into_manifest(dir, j, [&] { return render_linear_directory(dir, a.quiet); }))
       return kExitFailure;
-    if (!a.quiet) report_headlines(st, p, set);
+    if (!a.quiet && !p.tolerance) report_headlines(st, p, set);
     if (!a.quiet && st.linear.monte_carlo && finished.load() > 0)
       std::cerr << "imrobust: Monte Carlo: " << st.samples << " samples x " << p.n_map << " cells in " << mc_wall
                 << " s (" << (mc_wall > 0 ? double(p.n_map) * st.samples / mc_wall : 0.0) << " sample-cells/s)\n";
+    const fs::path main_file = dir / (p.tolerance ? "tolerance.csv" : "linear_map.csv");
     if (!a.quiet && finished.load() == 0)
-      std::cerr << "imrobust: wrote " << (dir / "linear_map.csv").string() << " from " << records.string()
+      std::cerr << "imrobust: wrote " << main_file.string() << " from " << records.string()
                 << " (nothing left to compute)\n";
+    else if (!a.quiet && p.tolerance)
+      std::cerr << "imrobust: wrote " << main_file.string() << " (" << p.n_cells << " cells x " << p.n_obs
+                << " observers x " << st.tolerance.errors.size() << " errors, " << finished.load()
+                << " tasks computed, " << wall << " s, " << threads << " threads)\n";
     else if (!a.quiet)
-      std::cerr << "imrobust: wrote " << (dir / "linear_map.csv").string() << " (" << p.n_map << " cells, "
+      std::cerr << "imrobust: wrote " << main_file.string() << " (" << p.n_map << " cells, "
                 << p.sweeps.size() << " sweep points, " << finished.load() << " tasks computed, " << wall << " s, "
                 << threads << " threads)\n";
     return kExitOk;
@@ -882,14 +977,14 @@ int merge_linearize(const MergeArgs& a, const std::vector<RecordHeader>& headers
   if (id != h0.id)
     throw Refusal("the shards were computed by another build of imrobust (study id " + h0.id + ", this build gives " +
                   id + ")");
-  const LinearPlan p = plan_tasks(st);
+  const LinearPlan p = plan_tasks(st, h0.command == "tolerance");
   LinearRecordSet set;
   for (std::size_t i = 0; i < headers.size(); ++i) {
     const std::size_t before = set.count;
     try {
-      add_linear_records(set, fs::path(a.dirs[i]) / kLinearRecordsFile, st, p, id);
+      add_linear_records(set, fs::path(a.dirs[i]) / records_file_of(p), st, p, id);
     } catch (const DamagedRecords& e) {
-      std::string cmd = "imrobust linearize " + shell_quote(h0.source.path);
+      std::string cmd = std::string("imrobust ") + command_of(p) + " " + shell_quote(h0.source.path);
       for (const std::string& kv : h0.source.sets) cmd += " --set " + shell_quote(kv);
       throw Refusal(std::string(e.what()) + "; to compute its damaged tasks again run\n  " + cmd + " --shard " +
                     headers[i].shard.text() + " --out " + shell_quote(a.dirs[i]) + " --resume --drop-damaged");
@@ -900,9 +995,10 @@ int merge_linearize(const MergeArgs& a, const std::vector<RecordHeader>& headers
     if (set.count - before != owned)
       throw Refusal(a.dirs[i] + ": shard " + headers[i].shard.text() + " is unfinished (" +
                     std::to_string(set.count - before) + " of " + std::to_string(owned) +
-                    " tasks); finish it with imrobust linearize ... --shard " + headers[i].shard.text() + " --resume");
+                    " tasks); finish it with imrobust " + command_of(p) + " ... --shard " + headers[i].shard.text() + " --resume");
   }
-  const fs::path dir = claim_merge_dir(a, fs::path("out") / st.name / "linear", linear_records(st, p, id), st.resolved);
+  const fs::path dir = claim_merge_dir(a, fs::path("out") / st.name / (p.tolerance ? "tolerance" : "linear"),
+                                       linear_records(st, p, id), st.resolved);
   if (stop && stop->load()) throw Interrupted("interrupted before " + (dir / "manifest.json").string() + " was written");
   const auto t0 = std::chrono::steady_clock::now();
   const nlohmann::json run = {{"merged_shards", h0.shard.n}, {"wall_time_s", 0.0}};

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "engine/cmd/commands.h"
+#include "engine/cmd/linearize.h"
 #include "engine/output.h"
 #ifdef IMROBUST_MPI
 #include "engine/cmd/mpi_run.h"
@@ -89,23 +90,34 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   bool sim_no_render = false;
   sim_cmd->add_flag("--no-render", sim_no_render, "do not draw the trace images");
 
+  // linearize and tolerance: the same machinery, the same options.
+  const auto linear_options = [&](CLI::App* cmd, LinearizeArgs& args, bool& no_render, const char* records) {
+    cmd->add_option("study", args.study, "study file (TOML)")->required();
+    cmd->add_option("--out", args.out, std::string("output directory (default out/<study name>/") +
+                                           (args.tolerance ? "tolerance)" : "linear)"));
+    CLI::Option* resume =
+        cmd->add_flag("--resume", args.resume, std::string("compute only the tasks missing from DIR/") + records);
+    cmd->add_flag("--force", args.force, "replace whatever results the output directory holds")->excludes(resume);
+    cmd->add_flag("--drop-damaged", args.drop_damaged,
+                  "with --resume: drop the records that fail their checks and compute their tasks again")
+        ->needs(resume);
+    cmd->add_option("--shard", args.shard, "K/N: compute only shard K of N's tasks (records only; see merge)");
+    cmd->add_option("--threads", args.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 4096));
+    cmd->add_option("--set", args.sets, "override a study key: KEY=VALUE with a TOML value")->take_all();
+    cmd->add_flag("--quiet", args.quiet, "no messages on stderr");
+    cmd->add_flag("--no-render", no_render, "do not draw the PNG images");
+  };
   LinearizeArgs lin;
-  CLI::App* lin_cmd = app.add_subcommand("linearize", "linearized stability: linear_map.csv, spectra.csv of sweeps");
-  lin_cmd->add_option("study", lin.study, "study file (TOML)")->required();
-  lin_cmd->add_option("--out", lin.out, "output directory (default out/<study name>/linear)");
-  CLI::Option* lin_resume =
-      lin_cmd->add_flag("--resume", lin.resume, "compute only the tasks missing from DIR/linear.jsonl");
-  lin_cmd->add_flag("--force", lin.force, "replace whatever results the output directory holds")->excludes(lin_resume);
-  lin_cmd
-      ->add_flag("--drop-damaged", lin.drop_damaged,
-                 "with --resume: drop the records that fail their checks and compute their tasks again")
-      ->needs(lin_resume);
-  lin_cmd->add_option("--shard", lin.shard, "K/N: compute only shard K of N's tasks (records only; see merge)");
-  lin_cmd->add_option("--threads", lin.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 4096));
-  lin_cmd->add_option("--set", lin.sets, "override a study key: KEY=VALUE with a TOML value")->take_all();
-  lin_cmd->add_flag("--quiet", lin.quiet, "no messages on stderr");
   bool lin_no_render = false;
-  lin_cmd->add_flag("--no-render", lin_no_render, "do not draw the PNG images");
+  CLI::App* lin_cmd = app.add_subcommand("linearize", "linearized stability: linear_map.csv, spectra.csv of sweeps");
+  linear_options(lin_cmd, lin, lin_no_render, kLinearRecordsFile);
+  LinearizeArgs tol;
+  tol.tolerance = true;
+  bool tol_no_render = false;
+  CLI::App* tol_cmd = app.add_subcommand(
+      "tolerance", "per cell, how far each error of [uncertainty] may go alone before the drive is unstable: "
+                   "tolerance.csv");
+  linear_options(tol_cmd, tol, tol_no_render, kToleranceRecordsFile);
 
   std::string render_dir;
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
@@ -152,6 +164,11 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
     lin.render = !lin_no_render;
     lin.argv.assign(argv, argv + argc);
     return linearize_command(lin, &g_stop);
+  }
+  if (*tol_cmd) {
+    tol.render = !tol_no_render;
+    tol.argv.assign(argv, argv + argc);
+    return linearize_command(tol, &g_stop);
   }
   if (*render_cmd) return render_command(render_dir);
   if (*keys_cmd) return keys_command();

@@ -2,7 +2,8 @@
 // (the CSVs are the source of truth): the linear map with the diverging
 // colour map centred on zero for max Re(s), the max Re = 0 contour, the
 // omega_s = 0 line and the torque limit; spectra in the complex plane
-// coloured by the swept parameter (the paper's Figs. 3-7).
+// coloured by the swept parameter (the paper's Figs. 3-7); and imrobust
+// tolerance's maps from tolerance.csv.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -287,10 +288,85 @@ std::vector<LinearTraceFigure> estimation_error_figures(const fs::path& dir) {
   return figures;
 }
 
+// tolerance_<error>.png: per error of [tolerance], the largest deviation
+// from nominal each way kept linearly stable, observers side by side, the
+// row below nominal over the row above; one colour scale per error across
+// observers (up to the farthest end searched), grey where the drive is not
+// stable without error.
+std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
+  std::vector<LinearFigure> figures;
+  if (!fs::exists(dir / "tolerance.csv")) return figures;
+  const ManifestFacts facts = read_manifest_facts(dir);
+  const CsvTable t = read_csv_table(dir / "tolerance.csv");
+  const int cs = t.column("speed"), ct = t.column("torque"), co = t.column("observer"), ce = t.column("error"),
+            cu = t.column("unit"), ca = t.column("analysis");
+  const int cl[2] = {t.column("lower"), t.column("upper")}, ck[2] = {t.column("lower_limit"), t.column("upper_limit")},
+            cend[2] = {t.column("lower_end"), t.column("upper_end")};
+  const auto at = [](const std::vector<std::string>& row, int c) {
+    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
+  };
+  auto [keys, rows] = group_rows(t, ce, -1);
+  for (const auto& key : keys) {
+    const std::string& error = key.first;
+    const auto& rs = rows[key];
+    std::vector<std::string> labels;
+    std::set<double> xs_set, ys_set;
+    std::map<std::string, std::map<std::pair<double, double>, double>> value[2];
+    double top = 0;
+    bool linearizable = false;
+    for (const auto* r : rs) {
+      const std::string lab = at(*r, co);
+      if (std::find(labels.begin(), labels.end(), lab) == labels.end()) labels.push_back(lab);
+      const double x = cell_number(*r, cs), y = cell_number(*r, ct);
+      xs_set.insert(x), ys_set.insert(y);
+      for (int side = 0; side < 2; ++side) {
+        const std::string kind = at(*r, ck[side]);
+        linearizable = linearizable || kind != "not_linearizable";
+        top = std::max(top, std::fabs(cell_number(*r, cend[side])));
+        // Not stable without error (or no equilibrium to linearize about): grey.
+        value[side][lab][{y, x}] = kind == "nominal" || kind == "not_linearizable" ? kNaN : std::fabs(cell_number(*r, cl[side]));
+      }
+    }
+    const std::vector<double> xs(xs_set.begin(), xs_set.end()), ys(ys_set.begin(), ys_set.end());
+    if (!linearizable || xs.size() < 2 || ys.size() < 2) continue;
+    const std::string unit = at(*rs.front(), cu), analysis = at(*rs.front(), ca);
+    plots::MapFigure f;
+    f.title = escaped_markup(error) + ": the largest error kept linearly stable, the other errors nominal";
+    f.subtitle = escaped_markup(facts.study) + " · " +
+                 (analysis == "estimator" ? "estimator (sampled)" : "closed loop (sampled)") +
+                 " · the top of the scale: stable to the end searched (" + number_text_short(top) + ")";
+    f.x_axis.label = facts.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
+    f.y_axis.label = "torque T_L (p.u.)";
+    const std::string what = unit == "relative" ? "tolerable relative error" : "tolerable error" + (unit.empty() ? "" : " (" + unit + ")");
+    f.color_scale = {plots::ColormapKind::viridis, what, 0.0, top > 0 ? top : 1.0, {}, "not stable without error"};
+    for (int side = 0; side < 2; ++side)
+      for (const std::string& lab : labels) {
+        plots::MapPanel p;
+        // The gains are in the run's and linearize's titles; here the row's direction.
+        p.title = observer_title(lab) + (side == 0 ? ": error below nominal" : ": error above nominal");
+        p.field = plots::GridField{xs, ys, std::vector<double>(xs.size() * ys.size(), kNaN)};
+        for (std::size_t iy = 0; iy < ys.size(); ++iy)
+          for (std::size_t ix = 0; ix < xs.size(); ++ix) {
+            const auto it = value[side][lab].find({ys[iy], xs[ix]});
+            if (it != value[side][lab].end()) p.field.values[iy * xs.size() + ix] = it->second;
+          }
+        add_overlays(p, facts, xs, ys);
+        f.panels.push_back(std::move(p));
+      }
+    f.columns = int(labels.size());
+    std::string file = "tolerance_" + error + ".png";
+    std::replace(file.begin(), file.end(), '.', '_');
+    file.replace(file.size() - 4, 4, ".png");
+    figures.push_back({file, std::move(f), panels_image(int(labels.size()), 2)});
+  }
+  return figures;
+}
+
 std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet) {
   std::vector<std::string> written;
   const bool have_map = fs::exists(dir / "linear_map.csv"), have_spectra = fs::exists(dir / "spectra.csv");
-  if (!have_map && !have_spectra && !fs::exists(dir / "adaptation_tf.csv") && !fs::exists(dir / "estimation_error.csv"))
+  if (!have_map && !have_spectra && !fs::exists(dir / "adaptation_tf.csv") && !fs::exists(dir / "estimation_error.csv") &&
+      !fs::exists(dir / "tolerance.csv"))
     return written;
   const ManifestFacts facts = read_manifest_facts(dir);
   plots::Renderer renderer;
@@ -301,6 +377,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   const std::string analysis = analysis_text(facts);
 
   for (const LinearFigure& f : linear_map_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
+  for (const LinearFigure& f : tolerance_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
 
   if (have_spectra) {
     const CsvTable t = read_csv_table(dir / "spectra.csv");

@@ -187,6 +187,21 @@ const BadInput kBadInputs[] = {
     {"gamma_p_nafo", "[observer]\nkind = \"nafo\"\ngamma_p = 0.5\n", {}, "observer.gamma_p", 3, nullptr, "algebraic"},
     {"flux_lost_below_bias", "[thresholds]\nflux_lost = 0.01\n", {}, "thresholds.flux_lost", 2, nullptr,
      "above flux_bias"},
+    // [tolerance] searches the study's own errors, scaled by their half-widths.
+    {"tolerance_without_errors", "[tolerance]\nreach = 2.0\n", {}, "tolerance.errors", 1, nullptr,
+     "no uncertain quantity"},
+    {"tolerance_unknown_error", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nerrors = [\"Rs\", \"Rq\"]\n", {},
+     "tolerance.errors", 4, nullptr, "'Rq' is not a key of [uncertainty]"},
+    {"tolerance_error_not_uncertain", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nerrors = [\"Rr\"]\n", {},
+     "tolerance.errors", 4, nullptr, "'Rr' has no distribution"},
+    {"tolerance_error_fixed_nominal", "[uncertainty]\nRs = 1.0\n[tolerance]\nerrors = [\"Rs\"]\n", {},
+     "tolerance.errors", 4, nullptr, "never leaves its nominal"},
+    {"tolerance_error_twice", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nerrors = [\"Rs\", \"Rs\"]\n", {},
+     "tolerance.errors", 4, nullptr, "listed twice"},
+    {"tolerance_bad_reach", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nreach = 0.0\n", {},
+     "tolerance.reach", 4, nullptr, "must be in (0, 1000]"},
+    {"tolerance_unknown_key", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nerror = [\"Rs\"]\n", {},
+     "tolerance.error", 4, nullptr, "did you mean 'tolerance.errors'"},
 };
 
 // A directory given as the study file is refused (it opened as an empty

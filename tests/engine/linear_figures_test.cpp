@@ -75,6 +75,70 @@ TEST(BaselinesLinearFigures, ThirteenPanelsTitledApartInRowsOfFiveWithoutOverlap
   }
 }
 
+
+// imrobust tolerance's maps of the default study: one figure per error,
+// observers side by side with the row below nominal over the row above,
+// each panel's values the CSV's |lower| or upper (grey where the drive is
+// not stable without error), one scale per error up to the farthest end
+// searched, and no text over another or over a panel.
+TEST(ToleranceFigures, DefaultStudyPanelsValuesAndLayout) {
+  const fs::path dir = scratch_dir();
+  const auto r = run_imrobust({"tolerance", std::string(IMROBUST_STUDIES) + "/default.toml", "--out",
+                               (dir / "o").string(), "--quiet", "--no-render"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::vector<imr::engine::LinearFigure> figures = imr::engine::tolerance_figures(dir / "o");
+  ASSERT_EQ(figures.size(), 3u);
+  EXPECT_EQ(figures[0].file, "tolerance_Rs.png");
+  EXPECT_EQ(figures[2].file, "tolerance_Lm.png");
+  const auto rows = imr::test::read_csv(dir / "o" / "tolerance.csv");
+  for (const auto& f : figures) {
+    ASSERT_EQ(f.figure.panels.size(), 6u) << f.file;
+    EXPECT_EQ(f.figure.columns, 3) << f.file;
+    EXPECT_EQ(f.figure.panels[0].title, "classical AFO: error below nominal");
+    EXPECT_EQ(f.figure.panels[5].title, "NAFO: error above nominal");
+    EXPECT_EQ(f.figure.color_scale.min, 0.0);
+    EXPECT_EQ(f.figure.color_scale.max, f.file == "tolerance_Lm.png" ? 0.15 : 0.5) << f.file;
+    EXPECT_EQ(f.figure.color_scale.missing, "not stable without error");
+  }
+  // Every row of the CSV is a cell of its panels.
+  const std::vector<std::string> errors = {"Rs", "Rr", "Lm"}, labels = {"afo_classical", "afo_robust", "nafo"};
+  int grey = 0;
+  for (const auto& row : rows) {
+    const std::size_t e = std::size_t(std::find(errors.begin(), errors.end(), row.at("error")) - errors.begin());
+    const std::size_t o = std::size_t(std::find(labels.begin(), labels.end(), row.at("observer")) - labels.begin());
+    ASSERT_LT(e, 3u);
+    ASSERT_LT(o, 3u);
+    for (int side = 0; side < 2; ++side) {
+      const auto& field = figures[e].figure.panels[std::size_t(side) * 3 + o].field;
+      const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(row.at("speed"))) - field.x.begin());
+      const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(row.at("torque"))) - field.y.begin());
+      ASSERT_LT(ix, field.x.size());
+      ASSERT_LT(iy, field.y.size());
+      const double v = field.values[iy * field.x.size() + ix];
+      const std::string& kind = row.at(side == 0 ? "lower_limit" : "upper_limit");
+      if (kind == "nominal") {
+        EXPECT_TRUE(std::isnan(v));
+        ++grey;
+      } else {
+        EXPECT_DOUBLE_EQ(v, std::fabs(std::stod(row.at(side == 0 ? "lower" : "upper"))));
+      }
+    }
+  }
+  EXPECT_GT(grey, 0);  // the classical AFO's band
+  imr::plots::Renderer renderer;
+  const imr::plots::RenderedFigure image = renderer.render(figures[0].figure, figures[0].options);
+  ASSERT_EQ(image.layout.plots.size(), 6u);
+  const auto& labels_drawn = image.layout.labels;
+  for (std::size_t i = 0; i < labels_drawn.size(); ++i) {
+    EXPECT_GE(labels_drawn[i].box.x0, 0) << labels_drawn[i].text;
+    EXPECT_LE(labels_drawn[i].box.x1, image.image.width) << labels_drawn[i].text;
+    for (const auto& area : image.layout.plots)
+      EXPECT_TRUE(labels_drawn[i].box.intersected(area.rect).empty()) << labels_drawn[i].text;
+    for (std::size_t j = i + 1; j < labels_drawn.size(); ++j)
+      EXPECT_TRUE(labels_drawn[i].box.intersected(labels_drawn[j].box).empty())
+          << labels_drawn[i].text << " / " << labels_drawn[j].text;
+  }
+}
 }  // namespace
 
 namespace {

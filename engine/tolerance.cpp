@@ -1,0 +1,146 @@
+#include "engine/tolerance.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/draws.h"
+#include "engine/map.h"
+
+namespace imr::engine {
+
+namespace {
+
+// A ratio, or the temperature's factor 1 + copper_alpha dT, stays at 0.05
+// of nominal or more: the machine stays a machine.
+constexpr double kSmallestFactor = 0.05;
+
+}  // namespace
+
+std::vector<ToleranceError> tolerance_errors(const Study& st) {
+  std::vector<ToleranceError> out;
+  for (int qi : st.tolerance.errors) {
+    const Quantity q = Quantity(qi);
+    const QuantityInfo& info = quantity_info(q);
+    const double nominal = nominal_value(st, q);
+    ToleranceError e{q, half_width(st, q), 0, 0, false};
+    const double reach = st.tolerance.reach * e.half_width;
+    e.lower_end = -reach, e.upper_end = reach;
+    switch (info.kind) {
+      case QuantityInfo::Kind::ratio:
+        e.lower_end = std::max(e.lower_end, kSmallestFactor - 1);
+        e.linearizable = true;
+        break;
+      case QuantityInfo::Kind::temperature:
+        if (st.copper_alpha > 0) e.lower_end = std::max(e.lower_end, (kSmallestFactor - 1) / st.copper_alpha);
+        e.linearizable = true;
+        break;
+      case QuantityInfo::Kind::additive:
+        e.lower_end = std::max(e.lower_end, info.lo - nominal);
+        e.upper_end = std::min(e.upper_end, info.hi - nominal);
+        break;
+    }
+    out.push_back(e);
+  }
+  return out;
+}
+
+InstanceSpec tolerance_instance(const Study& st, const Cell& cell, std::size_t cell_index, const ObserverChoice& obs,
+                                Quantity q, double e) {
+  SampleDraw d;
+  for (int k = 0; k < kQuantityCount; ++k) d.q[k] = nominal_value(st, Quantity(k));
+  d.q[int(q)] += e;
+  return make_instance(st, cell, cell_index, d, 0, obs);
+}
+
+LinearOptions tolerance_options(const Study& st) {
+  LinearOptions o;
+  o.analysis = st.tolerance.closed_loop ? Analysis::closed_loop : Analysis::estimator;
+  o.tol = st.linear.tolerance;
+  return o;
+}
+
+CellTolerance linear_tolerance(const Study& st, const Cell& cell, std::size_t cell_index, const ObserverChoice& obs,
+                               const DriveConfig& cfg, const std::vector<ToleranceError>& errors) {
+  const LinearOptions opt = tolerance_options(st);
+  const OperatingPoint op{cell.omega, cell.torque};
+  CellTolerance t;
+  // Every error's e = 0 is the same nominal drive.
+  t.nominal = linearize(tolerance_instance(st, cell, cell_index, obs, Quantity::Rs, 0.0), cfg, op, opt);
+  for (const ToleranceError& err : errors) {
+    std::array<StabilityLimit, 2> lim{};
+    double slope = std::numeric_limits<double>::quiet_NaN();
+    if (err.linearizable) {
+      const auto spec_at = [&](double e) { return tolerance_instance(st, cell, cell_index, obs, err.q, e); };
+      const double reach = st.tolerance.reach * err.half_width;
+      const double h = 1e-5 * err.half_width;
+      slope = max_real_slope(spec_at, 0.0, h, cfg, op, opt, t.nominal);
+      for (int side = 0; side < 2; ++side) {
+        LimitSearch s;
+        s.end = side == 0 ? err.lower_end : err.upper_end;
+        // The steps keep their length where an end is cut short.
+        s.steps = std::max(1, int(std::ceil(st.tolerance.steps * std::fabs(s.end) / reach - 1e-9)));
+        s.accuracy = st.tolerance.accuracy * err.half_width;
+        s.slope_step = h;
+        lim[std::size_t(side)] = stability_limit(spec_at, cfg, op, opt, t.nominal, s);
+      }
+    }
+    t.slope.push_back(slope);
+    t.limits.push_back(lim);
+  }
+  return t;
+}
+
+const std::vector<std::string>& tolerance_columns() {
+  static const std::vector<std::string> cols = {
+      "speed",       "torque",      "observer",     "omega",       "error",       "unit",
+      "half_width",  "nominal_class", "nominal_max_real", "slope",  "lower",       "lower_limit",
+      "lower_beyond", "lower_end",  "upper",        "upper_limit", "upper_beyond", "upper_end",
+      "linearizations", "analysis"};
+  return cols;
+}
+
+const char* deviation_unit(Quantity q) {
+  const QuantityInfo& i = quantity_info(q);
+  if (i.kind == QuantityInfo::Kind::ratio) return "relative";
+  if (i.kind == QuantityInfo::Kind::temperature) return "K";
+  const std::string key = i.key;
+  return key.find("gain") != std::string::npos || key.find("compensation") != std::string::npos ? "" : "p.u.";
+}
+
+std::vector<std::string> tolerance_rows(const Study& st, const Cell& cell, const ObserverChoice& obs,
+                                        const std::vector<ToleranceError>& errors, const CellTolerance& t) {
+  const auto n = number_text;
+  const auto maybe = [](bool have, double x) { return have && std::isfinite(x) ? number_text(x) : std::string(); };
+  std::vector<std::string> rows;
+  const bool eq = t.nominal.equilibrium && t.nominal.n_eig > 0;
+  for (std::size_t k = 0; k < errors.size(); ++k) {
+    const ToleranceError& err = errors[k];
+    std::string row = n(cell.speed_given) + "," + n(cell.torque) + "," + obs.label + "," + n(cell.omega) + "," +
+                      quantity_key(err.q) + "," + deviation_unit(err.q) + "," + n(err.half_width) + "," +
+                      linear_class_name(t.nominal.cls) + "," + maybe(eq, t.nominal.max_real) + "," +
+                      maybe(err.linearizable, t.slope[k]);
+    int solved = 0;
+    for (int side = 0; side < 2; ++side) {
+      const StabilityLimit& l = t.limits[k][std::size_t(side)];
+      const double end = side == 0 ? err.lower_end : err.upper_end;
+      solved += l.linearizations;
+      // The fields appended one by one: GCC 12 warns (-Wrestrict, a false
+      // positive) on "literal" + std::string&&.
+      const bool none = l.kind == LimitKind::nominal;
+      for (const std::string& f :
+           {err.linearizable ? maybe(!none, l.stable) : std::string(),
+            std::string(err.linearizable ? limit_kind_name(l.kind) : "not_linearizable"),
+            err.linearizable ? maybe(!none && l.kind != LimitKind::reach, l.beyond) : std::string(), n(end)}) {
+        row += ',';
+        row += f;
+      }
+    }
+    row += ',';
+    row += std::to_string(solved);
+    row += st.tolerance.closed_loop ? ",closed_loop\n" : ",estimator\n";
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+}  // namespace imr::engine
