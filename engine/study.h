@@ -125,6 +125,7 @@ struct ToleranceSpec {
   int steps = 20;           // continuation steps over the reach, each way
   double accuracy = 1e-3;   // the limit located to this fraction of the half-width
   bool closed_loop = true;  // tolerance.analysis
+  int curve_steps = 10;     // the min |omega_s| curve: deviations each way (0: no curve)
 };
 struct LinearStudy {
   LinearHeadlineSpec headline;

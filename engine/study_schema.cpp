@@ -476,6 +476,11 @@ void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
       "accuracy", Range{0, 0.1, true, false}, "",
       "the limit's accuracy, as a fraction of the half-width: `tolerance.csv`'s stable value and the nearest "
       "value found not stable are at most this apart"));
+  t.keys.push_back(integer<S, &S::tolerance, &T::curve_steps>(
+      "curve_steps", 0, 1000, "",
+      "the literature's curve (`tolerance_curve.csv`): the smallest |omega_s| at which `[linear.headline]`'s "
+      "torque is held stably, its speed scan, against each error at this many deviations each way to its ends "
+      "(and 0); 0: no curve"));
   t.keys.push_back(choice<S, &S::tolerance, &T::closed_loop>(
       "analysis", {"estimator", "closed_loop"},
       "`\"closed_loop\"` (the sensorless drive, whose equilibrium can be lost: the tolerance the simulation "

@@ -143,4 +143,57 @@ std::vector<std::string> tolerance_rows(const Study& st, const Cell& cell, const
   return rows;
 }
 
+CurvePoint min_stable_omega_s(const Study& st, const ObserverChoice& obs, const DriveConfig& cfg, Quantity q,
+                              double e, double torque, std::vector<double> speeds) {
+  const LinearOptions opt = tolerance_options(st);
+  // Deepest into regeneration first (speed * torque most negative).
+  const double side = torque < 0 ? 1.0 : -1.0;
+  std::sort(speeds.begin(), speeds.end(), [&](double a, double b) { return side * a > side * b; });
+  CurvePoint c;
+  for (double w : speeds) {
+    const Cell cell{w, w, torque};
+    const LinearResult r = linearize(tolerance_instance(st, cell, 0, obs, q, e), cfg, {w, torque}, opt);
+    if (r.cls != LinearClass::stable) {
+      c.first_failure = w;
+      c.failure = linear_class_name(r.cls);
+      break;
+    }
+    c.found = true;
+    c.speed = w;
+    c.omega_s = r.omega_s;
+  }
+  return c;
+}
+
+std::vector<double> curve_deviations(const Study& st, const ToleranceError& err) {
+  const int n = st.tolerance.curve_steps;
+  std::vector<double> v;
+  for (int k = n; k >= 1; --k) v.push_back(err.lower_end * k / n);
+  v.push_back(0.0);
+  for (int k = 1; k <= n; ++k) v.push_back(err.upper_end * k / n);
+  return v;
+}
+
+const std::vector<std::string>& tolerance_curve_columns() {
+  static const std::vector<std::string> cols = {"observer", "error",        "unit",          "deviation",
+                                                "torque",   "found",        "min_abs_omega_s", "speed",
+                                                "first_failure", "failure", "analysis"};
+  return cols;
+}
+
+std::string tolerance_curve_row(const Study& st, const ObserverChoice& obs, const ToleranceError& err, double e,
+                                const CurvePoint& c) {
+  const auto n = number_text;
+  std::string row = obs.label;
+  for (const std::string& f :
+       {std::string(quantity_key(err.q)), std::string(deviation_unit(err.q)), n(e), n(st.linear.headline.torque),
+        std::string(c.found ? "1" : "0"), c.found ? n(std::fabs(c.omega_s)) : std::string(),
+        c.found ? n(c.speed) : std::string(), c.failure.empty() ? std::string() : n(c.first_failure), c.failure,
+        std::string(st.tolerance.closed_loop ? "closed_loop" : "estimator")}) {
+    row += ',';
+    row += f;
+  }
+  return row + "\n";
+}
+
 }  // namespace imr::engine

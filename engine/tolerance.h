@@ -41,6 +41,27 @@ LinearOptions tolerance_options(const Study& st);
 CellTolerance linear_tolerance(const Study& st, const Cell& cell, std::size_t cell_index, const ObserverChoice& obs,
                                const DriveConfig& cfg, const std::vector<ToleranceError>& errors);
 
+// The literature's curve: the smallest |omega_s| at which `torque` is held
+// linearly stable with error q off by e (the others nominal), scanning the
+// speed from `speeds`' deepest regeneration towards and past zero as the
+// linearize headline does; every point a full linearize (exact start, then
+// the error), so a point is judged as linearize judges a cell.
+struct CurvePoint {
+  bool found = false;        // false: not stable at the scan's first speed
+  double speed = 0;          // the lowest stable speed of the scan
+  double omega_s = 0;        // its synchronous frequency
+  double first_failure = 0;  // the speed just below, the first not stable
+  std::string failure;       // its class
+};
+CurvePoint min_stable_omega_s(const Study& st, const ObserverChoice& obs, const DriveConfig& cfg, Quantity q,
+                              double e, double torque, std::vector<double> speeds);
+// The deviations of error `err` the curve is drawn at: tolerance.curve_steps
+// each way to its ends, and 0.
+std::vector<double> curve_deviations(const Study& st, const ToleranceError& err);
+const std::vector<std::string>& tolerance_curve_columns();
+std::string tolerance_curve_row(const Study& st, const ObserverChoice& obs, const ToleranceError& err, double e,
+                                const CurvePoint& c);
+
 // tolerance.csv: its columns and the rows of one (cell, observer), one per
 // error, each with its newline.
 const std::vector<std::string>& tolerance_columns();

@@ -250,9 +250,15 @@ namespace {
 // (observer-major, then torque, speed), the sweep points (sweep, observer,
 // value), the [[linear.tf]] points, the [[linear.mismatch]] points, then one
 // headline scan per observer. A task is one record of DIR/linear.jsonl.
-// imrobust tolerance has one kind of task, every (observer, cell)'s
-// tolerance (observer-major, as the map), recorded in DIR/tolerance.jsonl.
-enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance };
+// imrobust tolerance's tasks are every (observer, cell)'s tolerance
+// (observer-major, as the map), then the curve's points (observer, error,
+// deviation), recorded in DIR/tolerance.jsonl.
+enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance, curve };
+
+struct CurveTask {
+  std::size_t observer, error;  // error: index into tolerance_errors
+  double deviation;
+};
 
 struct LinearPlan {
   bool tolerance = false;  // imrobust tolerance's plan (only tolerance tasks)
@@ -261,9 +267,11 @@ struct LinearPlan {
   std::vector<SweepTask> sweeps;
   std::vector<TfTask> tfs;
   std::vector<MismatchTask> mms;
+  std::vector<CurveTask> curves;
+  std::size_t n_tol_end = 0;  // tolerance: the cells' tasks end here, the curve's follow
   std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_hl_end = 0, n_tasks = 0;
   TaskKind kind(std::size_t k) const {
-    if (tolerance) return TaskKind::tolerance;
+    if (tolerance) return k < n_tol_end ? TaskKind::tolerance : TaskKind::curve;
     return k < n_map ? TaskKind::map
            : k < n_sw_end ? TaskKind::sweep
            : k < n_tf_end ? TaskKind::tf
@@ -280,7 +288,14 @@ LinearPlan plan_tasks(const Study& st, bool tolerance) {
   p.n_obs = st.observers.size();
   p.n_cells = p.cells.size();
   if (tolerance) {
-    p.n_tasks = p.n_obs * p.n_cells;
+    p.n_tol_end = p.n_obs * p.n_cells;
+    const std::vector<ToleranceError> errors = tolerance_errors(st);
+    if (st.tolerance.curve_steps > 0)
+      for (std::size_t o = 0; o < p.n_obs; ++o)
+        for (std::size_t e = 0; e < errors.size(); ++e)
+          if (errors[e].linearizable)
+            for (double d : curve_deviations(st, errors[e])) p.curves.push_back({o, e, d});
+    p.n_tasks = p.n_tol_end + p.curves.size();
     return p;
   }
   // Sweep tasks: sweep-major, then observer, then value.
@@ -510,6 +525,16 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
       }
       break;
     }
+    case TaskKind::curve: {
+      const CurveTask& t = p.curves[k - p.n_tol_end];
+      if (r.rows.size() != 1) fail("not one tolerance_curve.csv row");
+      const auto f = checked_fields(r.rows[0], tolerance_curve_columns().size(), "tolerance_curve.csv", {0, 1, 2, 9, 10});
+      expect_field(f, 0, st.observers[t.observer].label, "tolerance_curve.csv", "observer");
+      expect_field(f, 1, quantity_key(Quantity(st.tolerance.errors[t.error])), "tolerance_curve.csv", "error");
+      expect_field(f, 3, n(t.deviation), "tolerance_curve.csv", "deviation");
+      expect_field(f, 9, r.cls == "stable" ? "" : r.cls, "tolerance_curve.csv", "failure");
+      break;
+    }
     case TaskKind::headline:
       break;
   }
@@ -549,7 +574,7 @@ RecordedCommand linear_records(const Study& st, const LinearPlan& p, const std::
   RecordedCommand c;
   c.command = command_of(p);
   c.records_file = records_file_of(p);
-  c.files = p.tolerance ? std::vector<std::string>{"tolerance.csv"} : linearize_files();
+  c.files = p.tolerance ? std::vector<std::string>{"tolerance.csv", "tolerance_curve.csv"} : linearize_files();
   c.key = linear_key(p, id);
   c.read = [&st, &p, id](const fs::path& file, std::uint64_t* keep) {
     LinearRecordSet set;
@@ -694,6 +719,16 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
       rows = tolerance_rows(st, p.cells[c], st.observers[o], su.tolerance, t);
       break;
     }
+    case TaskKind::curve: {
+      // The smallest stable |omega_s| at the headline's torque with one error off.
+      const CurveTask& t = p.curves[k - p.n_tol_end];
+      const ToleranceError& err = su.tolerance[t.error];
+      const CurvePoint c = min_stable_omega_s(st, st.observers[t.observer], su.cfgs[t.observer], err.q, t.deviation,
+                                              st.linear.headline.torque, su.scan);
+      j["class"] = c.failure.empty() ? "stable" : c.failure;
+      j["rows"] = {tolerance_curve_row(st, st.observers[t.observer], err, t.deviation, c)};
+      return sealed_line(j.dump());
+    }
     case TaskKind::headline: {
       // The headline number per observer (kernels/linear.h, [linear.headline]).
       const std::size_t o = k - p.n_mm_end;
@@ -727,7 +762,13 @@ std::string concat_rows(const LinearRecordSet& set, std::size_t from, std::size_
 // imrobust tolerance's files: tolerance.csv and the manifest (written last).
 nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, const LinearPlan& p,
                                        const LinearRecordSet& set, const nlohmann::json& run) {
-  write_atomically(dir / "tolerance.csv", concat_rows(set, 0, p.n_tasks, tolerance_columns()));
+  write_atomically(dir / "tolerance.csv", concat_rows(set, 0, p.n_tol_end, tolerance_columns()));
+  nlohmann::json files = {"tolerance.csv"};
+  if (!p.curves.empty()) {
+    write_atomically(dir / "tolerance_curve.csv", concat_rows(set, p.n_tol_end, p.n_tasks, tolerance_curve_columns()));
+    files.push_back("tolerance_curve.csv");
+  }
+  files.push_back("manifest.json");
   nlohmann::json j = manifest_head(st, "tolerance");
   nlohmann::json errs = nlohmann::json::array();
   for (const ToleranceError& e : tolerance_errors(st))
@@ -748,9 +789,22 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
       {"steps", st.tolerance.steps},
       {"accuracy", st.tolerance.accuracy},
       {"errors", errs}};
-  j["counts"] = {{"cells", p.n_cells}, {"observers", p.n_obs}, {"errors", st.tolerance.errors.size()}};
+  if (!p.curves.empty()) {
+    const LinearHeadlineSpec& hl = st.linear.headline;
+    j["tolerance"]["curve"] = {
+        {"what", "per observer and linearizable error, at each deviation alone: the smallest |omega_s| (rad per "
+                 "p.u. time) at which T = " + number_text(hl.torque) + " p.u. is held linearly stable, speeds "
+                 "scanned from " + number_text(hl.speed_from) + " down to " + number_text(hl.speed_to) +
+                 " p.u., step " + number_text(hl.speed_step) + " ([linear.headline]); 'speed' is the lowest "
+                 "stable speed, 'first_failure' the one below it and 'failure' its class"},
+        {"torque", hl.torque},
+        {"steps", st.tolerance.curve_steps}};
+    j["tolerance_curve_columns"] = tolerance_curve_columns();
+  }
+  j["counts"] = {{"cells", p.n_cells}, {"observers", p.n_obs}, {"errors", st.tolerance.errors.size()},
+                 {"curve_points", p.curves.size()}};
   j["build"] = build_info(st);
-  j["files"] = {"tolerance.csv", "manifest.json"};
+  j["files"] = files;
   j["tolerance_columns"] = tolerance_columns();
   j["complete"] = set.count == p.n_tasks;
   j["run"] = run;
@@ -954,7 +1008,8 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
                 << " (nothing left to compute)\n";
     else if (!a.quiet && p.tolerance)
       std::cerr << "imrobust: wrote " << main_file.string() << " (" << p.n_cells << " cells x " << p.n_obs
-                << " observers x " << st.tolerance.errors.size() << " errors, " << finished.load()
+                << " observers x " << st.tolerance.errors.size() << " errors, " << p.curves.size()
+                << " points of the |omega_s| curve, " << finished.load()
                 << " tasks computed, " << wall << " s, " << threads << " threads)\n";
     else if (!a.quiet)
       std::cerr << "imrobust: wrote " << main_file.string() << " (" << p.n_map << " cells, "

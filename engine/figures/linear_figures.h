@@ -31,4 +31,7 @@ struct LinearTraceFigure {
 };
 std::vector<LinearTraceFigure> estimation_error_figures(const std::filesystem::path& dir);
 
+// tolerance_curve_ERROR.png of imrobust tolerance; empty without tolerance_curve.csv.
+std::vector<LinearTraceFigure> tolerance_curve_figures(const std::filesystem::path& dir);
+
 }  // namespace imr::engine

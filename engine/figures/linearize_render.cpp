@@ -362,6 +362,49 @@ std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
   return figures;
 }
 
+// tolerance_curve_<error>.png: the smallest stable |omega_s| at the
+// headline's torque against each error's deviation, one curve per
+// observer; a gap where the scan's first speed is already not stable.
+std::vector<LinearTraceFigure> tolerance_curve_figures(const fs::path& dir) {
+  std::vector<LinearTraceFigure> figures;
+  if (!fs::exists(dir / "tolerance_curve.csv")) return figures;
+  const ManifestFacts facts = read_manifest_facts(dir);
+  const CsvTable t = read_csv_table(dir / "tolerance_curve.csv");
+  const int ce = t.column("error"), co = t.column("observer"), cd = t.column("deviation"), cw = t.column("min_abs_omega_s"),
+            cu = t.column("unit"), ctq = t.column("torque"), ca = t.column("analysis");
+  auto [keys, rows] = group_rows(t, ce, -1);
+  for (const auto& key : keys) {
+    const auto& rs = rows[key];
+    const auto& first = *rs.front();
+    plots::TraceFigure f;
+    f.title = "Smallest |\\omega_s| held linearly stable against the " + escaped_markup(key.first) + " error";
+    f.subtitle = escaped_markup(facts.study) + " · T_L = " + first[std::size_t(ctq)] + " p.u. · " +
+                 (first[std::size_t(ca)] == "estimator" ? "estimator (sampled)" : "closed loop (sampled)") +
+                 " · the other errors nominal; gaps: not stable at the scan's first speed";
+    const std::string unit = first[std::size_t(cu)];
+    f.time_axis.label = escaped_markup(key.first) + " error" +
+                        (unit == "relative" ? " (relative)" : unit.empty() ? "" : " (" + unit + ")");
+    plots::TracePanel panel;
+    panel.y_axis.label = "min |\\omega_s| (rad per p.u. time)";
+    std::map<std::string, std::size_t> curve;
+    for (const auto* r : rs) {
+      const std::string lab = (*r)[std::size_t(co)];
+      if (!curve.count(lab)) {
+        curve[lab] = panel.curves.size();
+        panel.curves.push_back({observer_title(lab), {}, {}, {}, 1.8, plots::Dash::solid});
+      }
+      auto& c = panel.curves[curve[lab]];
+      c.time.push_back(cell_number(*r, cd));
+      c.values.push_back(cell_number(*r, cw));  // empty (NaN) where nothing was stable
+    }
+    f.panels = {panel};
+    std::string file = "tolerance_curve_" + key.first;
+    std::replace(file.begin(), file.end(), '.', '_');
+    figures.push_back({file + ".png", std::move(f)});
+  }
+  return figures;
+}
+
 std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet) {
   std::vector<std::string> written;
   const bool have_map = fs::exists(dir / "linear_map.csv"), have_spectra = fs::exists(dir / "spectra.csv");
@@ -378,6 +421,8 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
 
   for (const LinearFigure& f : linear_map_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
   for (const LinearFigure& f : tolerance_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
+  for (LinearTraceFigure& f : tolerance_curve_figures(dir))
+    save(renderer.render(f.figure, {.width = 900, .height = 640, .scale = 1}), f.file);
 
   if (have_spectra) {
     const CsvTable t = read_csv_table(dir / "spectra.csv");

@@ -84,7 +84,7 @@ TEST(BaselinesLinearFigures, ThirteenPanelsTitledApartInRowsOfFiveWithoutOverlap
 TEST(ToleranceFigures, DefaultStudyPanelsValuesAndLayout) {
   const fs::path dir = scratch_dir();
   const auto r = run_imrobust({"tolerance", std::string(IMROBUST_STUDIES) + "/default.toml", "--out",
-                               (dir / "o").string(), "--quiet", "--no-render"});
+                               (dir / "o").string(), "--quiet", "--no-render", "--set", "tolerance.curve_steps=3"});
   ASSERT_EQ(r.status, 0) << r.err;
   const std::vector<imr::engine::LinearFigure> figures = imr::engine::tolerance_figures(dir / "o");
   ASSERT_EQ(figures.size(), 3u);
@@ -125,6 +125,14 @@ TEST(ToleranceFigures, DefaultStudyPanelsValuesAndLayout) {
     }
   }
   EXPECT_GT(grey, 0);  // the classical AFO's band
+  const auto curves = imr::engine::tolerance_curve_figures(dir / "o");
+  ASSERT_EQ(curves.size(), 3u);
+  EXPECT_EQ(curves[0].file, "tolerance_curve_Rs.png");
+  for (const auto& c : curves) {
+    ASSERT_EQ(c.figure.panels.size(), 1u);
+    ASSERT_EQ(c.figure.panels[0].curves.size(), 3u) << c.file;
+    for (const auto& k : c.figure.panels[0].curves) EXPECT_EQ(k.time.size(), 7u) << c.file;
+  }
   imr::plots::Renderer renderer;
   const imr::plots::RenderedFigure image = renderer.render(figures[0].figure, figures[0].options);
   ASSERT_EQ(image.layout.plots.size(), 6u);

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "cli_support.h"
+#include "engine/linear_scans.h"
 #include "engine/samples.h"
 #include "engine/study.h"
 #include "engine/tolerance.h"
@@ -157,6 +158,35 @@ TEST(Tolerance, ReachAndNominalLimits) {
 }
 
 
+// The curve's points against the linearize headline's scan
+// (engine/linear_scans.h: its own model-error path, apply_model_error) with
+// the one model error as its tolerance set: the same lowest stable speed
+// and |omega_s|, at three Rs errors and both analyses.
+TEST(ToleranceCurve, EqualsTheHeadlineScanWithThatOneModelError) {
+  for (const char* analysis : {"closed_loop", "estimator"}) {
+    const Study st = study({std::string("tolerance.analysis=\"") + analysis + "\""});
+    const ObserverChoice& obs = st.observers[0];
+    const DriveConfig cfg = block_config(st, obs);
+    std::vector<double> speeds;
+    for (int k = 0; k <= 40; ++k) speeds.push_back(0.3 - 0.01 * k);
+    InstanceSpec spec = base_instance(st);
+    spec.observer = obs.observer;
+    spec.observer_keys = obs.keys;
+    spec.p.sensored = 0;
+    for (double e : {-0.1, 0.0, 0.2}) {
+      const CurvePoint c = min_stable_omega_s(st, obs, cfg, Quantity::Rs, e, -0.74, speeds);
+      ModelError m;
+      m.Rs = 1 + e;
+      const Headline h = headline_min_omega_s(spec, cfg, -0.74, speeds, {m}, tolerance_options(st));
+      EXPECT_EQ(c.found, h.found) << analysis << " " << e;
+      EXPECT_DOUBLE_EQ(c.speed, h.speed) << analysis << " " << e;
+      EXPECT_NEAR(c.omega_s, h.omega_s, 1e-12) << analysis << " " << e;
+      EXPECT_DOUBLE_EQ(c.first_failure, h.first_failure) << analysis << " " << e;
+      EXPECT_GT(c.speed, 0) << analysis << " " << e;  // regeneration holds down to some positive speed
+    }
+  }
+}
+
 // imrobust tolerance through the command line: one row per (observer,
 // cell, error) in map order; the same bytes for any thread count, after a
 // resume of an interrupted run (here: with half the records taken away)
@@ -167,7 +197,9 @@ TEST(ToleranceCommand, SameFilesOverThreadsResumeAndShards) {
   test::write_file(dir / "t.toml", std::string("[study]\nname = \"tol\"\n") + kStudy);
   const std::string study = (dir / "t.toml").string();
   const auto tol = [&](std::vector<std::string> args) {
-    args.insert(args.begin(), {"tolerance", study, "--quiet", "--no-render"});
+    // A curve of two deviations each way on a coarser scan: the files, not the numbers, are compared.
+    args.insert(args.begin(), {"tolerance", study, "--quiet", "--no-render", "--set", "tolerance.curve_steps=2",
+                               "--set", "linear.headline.speed_step=0.01"});
     return test::run_imrobust(args);
   };
   ASSERT_EQ(tol({"--out", (dir / "one").string(), "--threads", "1"}).status, 0);
@@ -176,6 +208,13 @@ TEST(ToleranceCommand, SameFilesOverThreadsResumeAndShards) {
   EXPECT_EQ(csv, test::read_file(dir / "two" / "tolerance.csv"));
   const std::vector<test::CsvRow> rows = test::read_csv(dir / "one" / "tolerance.csv");
   ASSERT_EQ(rows.size(), 2u * 2u * 4u);  // observers x cells x errors
+  // The curve: observers x errors x (2 x 2 + 1) deviations, 0 in the middle.
+  const std::vector<test::CsvRow> curve = test::read_csv(dir / "one" / "tolerance_curve.csv");
+  ASSERT_EQ(curve.size(), 2u * 4u * 5u);
+  EXPECT_EQ(curve[0].at("deviation"), "-0.5");
+  EXPECT_EQ(curve[1].at("deviation"), "-0.25");
+  EXPECT_EQ(curve[2].at("deviation"), "0");
+  EXPECT_EQ(test::read_file(dir / "one" / "tolerance_curve.csv"), test::read_file(dir / "two" / "tolerance_curve.csv"));
   EXPECT_EQ(rows[0].at("observer"), "afo_robust");
   EXPECT_EQ(rows[0].at("speed"), "0.05");
   EXPECT_EQ(rows[0].at("error"), "Rs");
@@ -205,6 +244,7 @@ TEST(ToleranceCommand, SameFilesOverThreadsResumeAndShards) {
                                           (dir / "merged").string(), "--quiet", "--no-render"});
   ASSERT_EQ(merged.status, 0) << merged.err;
   EXPECT_EQ(csv, test::read_file(dir / "merged" / "tolerance.csv"));
+  EXPECT_EQ(test::read_file(dir / "one" / "tolerance_curve.csv"), test::read_file(dir / "merged" / "tolerance_curve.csv"));
 }
 
 // A study without uncertain quantities has nothing to search: refused
