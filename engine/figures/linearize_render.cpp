@@ -99,8 +99,16 @@ RowGroups group_rows(const CsvTable& t, int a, int b) {
   return g;
 }
 
-std::string analysis_text(const ManifestFacts& facts) {
-  return facts.analysis == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)";
+std::string analysis_text(const std::string& analysis) {
+  return analysis == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)";
+}
+std::string analysis_text(const ManifestFacts& facts) { return analysis_text(facts.analysis); }
+
+// tolerance's image of one error: PREFIX_ERROR.png, the error's key with
+// its dot (inverter.dead_voltage) as an underscore.
+std::string error_image(const std::string& prefix, std::string error) {
+  std::replace(error.begin(), error.end(), '.', '_');
+  return prefix + "_" + error + ".png";
 }
 
 }  // namespace
@@ -277,7 +285,7 @@ std::vector<LinearTraceFigure> estimation_error_figures(const fs::path& dir) {
     }
     // The mismatch's own analysis (its key, closed loop by default).
     const std::string own = ca >= 0 && std::size_t(ca) < first.size()
-                                ? (first[std::size_t(ca)] == "closed_loop" ? "closed loop (sampled)" : "estimator (sampled)")
+                                ? analysis_text(first[std::size_t(ca)])
                                 : analysis;
     f.subtitle = escaped_markup(facts.study) + " · \\omega_r = " + first[cs] + ", T_L = " + first[ctq] + " p.u. · " +
                  own + (missing ? " · gaps: no equilibrium (" + std::to_string(missing) + " points)" : "");
@@ -333,7 +341,7 @@ std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
     plots::MapFigure f;
     f.title = escaped_markup(error) + ": the largest error kept linearly stable, the other errors nominal";
     f.subtitle = escaped_markup(facts.study) + " · " +
-                 (analysis == "estimator" ? "estimator (sampled)" : "closed loop (sampled)") +
+                 analysis_text(analysis) +
                  " · the top of the scale: stable to the end searched (" + number_text_short(top) + ")";
     f.x_axis.label = facts.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
     f.y_axis.label = "torque T_L (p.u.)";
@@ -354,10 +362,7 @@ std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
         f.panels.push_back(std::move(p));
       }
     f.columns = int(labels.size());
-    std::string file = "tolerance_" + error + ".png";
-    std::replace(file.begin(), file.end(), '.', '_');
-    file.replace(file.size() - 4, 4, ".png");
-    figures.push_back({file, std::move(f), panels_image(int(labels.size()), 2)});
+    figures.push_back({error_image("tolerance", error), std::move(f), panels_image(int(labels.size()), 2)});
   }
   return figures;
 }
@@ -379,7 +384,7 @@ std::vector<LinearTraceFigure> tolerance_curve_figures(const fs::path& dir) {
     plots::TraceFigure f;
     f.title = "Smallest |\\omega_s| held linearly stable against the " + escaped_markup(key.first) + " error";
     f.subtitle = escaped_markup(facts.study) + " · T_L = " + first[std::size_t(ctq)] + " p.u. · " +
-                 (first[std::size_t(ca)] == "estimator" ? "estimator (sampled)" : "closed loop (sampled)") +
+                 analysis_text(first[std::size_t(ca)]) +
                  " · the other errors nominal; gaps: not stable at the scan's first speed";
     const std::string unit = first[std::size_t(cu)];
     f.time_axis.label = escaped_markup(key.first) + " error" +
@@ -398,9 +403,7 @@ std::vector<LinearTraceFigure> tolerance_curve_figures(const fs::path& dir) {
       c.values.push_back(cell_number(*r, cw));  // empty (NaN) where nothing was stable
     }
     f.panels = {panel};
-    std::string file = "tolerance_curve_" + key.first;
-    std::replace(file.begin(), file.end(), '.', '_');
-    figures.push_back({file + ".png", std::move(f)});
+    figures.push_back({error_image("tolerance_curve", key.first), std::move(f)});
   }
   return figures;
 }
