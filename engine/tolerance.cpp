@@ -59,6 +59,21 @@ LinearOptions tolerance_options(const Study& st) {
   return o;
 }
 
+std::string linearization_obstacle(const Study& st) {
+  std::string why;
+  const auto add = [&](bool bad, const char* what) {
+    if (bad) why += (why.empty() ? "" : ", ") + std::string(what);
+  };
+  add(st.inverter.dead_voltage * (1 - st.inverter.compensation) != 0, "an uncompensated dead time");
+  add(st.inverter.threshold != 0, "a device threshold");
+  add(st.sensors.offset_a != 0 || st.sensors.offset_b != 0, "current-sensor offsets");
+  add(st.sensors.gain_a != st.sensors.gain_b, "unequal sensor gains");
+  add(st.sensors.noise != 0, "sensor noise");
+  add(st.sensors.quantum != 0, "quantization");
+  if (const std::size_t last = why.rfind(", "); last != std::string::npos) why.replace(last, 2, " and ");
+  return why;
+}
+
 CellTolerance linear_tolerance(const Study& st, const Cell& cell, std::size_t cell_index, const ObserverChoice& obs,
                                const DriveConfig& cfg, const std::vector<ToleranceError>& errors) {
   const LinearOptions opt = tolerance_options(st);

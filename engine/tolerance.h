@@ -38,6 +38,10 @@ struct CellTolerance {
   std::vector<std::array<StabilityLimit, 2>> limits;  // [lower, upper]
 };
 LinearOptions tolerance_options(const Study& st);
+// Why the study's nominal drive has no equilibrium to linearize about (a
+// residual dead time, a threshold, current offsets, unequal sensor gains,
+// noise or quantization break rotational invariance), or empty.
+std::string linearization_obstacle(const Study& st);
 CellTolerance linear_tolerance(const Study& st, const Cell& cell, std::size_t cell_index, const ObserverChoice& obs,
                                const DriveConfig& cfg, const std::vector<ToleranceError>& errors);
 

@@ -785,6 +785,7 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
                "rule's surface; reach: stable to the end searched; nominal: not stable without error); beyond: "
                "the nearest deviation found not stable; slope: d max Re(s) / d deviation at nominal"},
       {"analysis", st.tolerance.closed_loop ? "closed_loop" : "estimator"},
+      {"linearization_obstacle", linearization_obstacle(st)},
       {"reach", st.tolerance.reach},
       {"steps", st.tolerance.steps},
       {"accuracy", st.tolerance.accuracy},
@@ -930,6 +931,12 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
     // Beside a run's results of the same study, not over them.
     const fs::path dir = default_dir(a.out, fs::path("out") / st.name / (a.tolerance ? "tolerance" : "linear"));
     const LinearPlan p = plan_tasks(st, a.tolerance);
+    if (a.tolerance && !a.quiet) {
+      if (const std::string why = linearization_obstacle(st); !why.empty())
+        std::cerr << "imrobust: note: the nominal drive of " << a.study << " has " << why
+                  << ", which break rotational invariance: it has no equilibrium to linearize about, and its "
+                     "linear tolerance rows say so (nominal_class no_equilibrium or marginal)\n";
+    }
     if (a.tolerance && st.tolerance.errors.empty()) {
       std::cerr << "imrobust: " << a.study << ": [tolerance] searches the errors of [uncertainty], and this study has "
                    "none: give [uncertainty] a distribution for each error to search (its half-width sets the scale)\n";

@@ -276,6 +276,14 @@ TEST(ToleranceCommand, NothingToSearchIsRefusedAndInverterErrorsAreNotLinearizab
   EXPECT_EQ(rows[1].at("lower"), "");
   EXPECT_EQ(rows[1].at("lower_end"), "-0.05");  // 5 half-widths each way
   EXPECT_EQ(rows[1].at("upper_end"), "0.05");
+  EXPECT_EQ(nlohmann::json::parse(test::read_file(dir / "i" / "manifest.json")).at("tolerance").at("linearization_obstacle"), "");
+  // A nominal drive without an equilibrium (sensor noise, an offset) is named as such.
+  const auto noisy = test::run_imrobust({"tolerance", (dir / "inv.toml").string(), "--out", (dir / "n").string(),
+                                         "--no-render", "--set", "sensors.noise=0.002", "--set", "sensors.offset_b=0.01"});
+  ASSERT_EQ(noisy.status, 0) << noisy.err;
+  EXPECT_NE(noisy.err.find("has current-sensor offsets and sensor noise, which break rotational invariance"),
+            std::string::npos) << noisy.err;
+  EXPECT_EQ(test::read_csv(dir / "n" / "tolerance.csv")[0].at("lower_limit"), "nominal");
 }
 
 }  // namespace
