@@ -49,7 +49,14 @@ InstanceSpec tolerance_instance(const Study& st, const Cell& cell, std::size_t c
   SampleDraw d;
   for (int k = 0; k < kQuantityCount; ++k) d.q[k] = nominal_value(st, Quantity(k));
   d.q[int(q)] += e;
-  return make_instance(st, cell, cell_index, d, 0, obs);
+  InstanceSpec spec = make_instance(st, cell, cell_index, d, 0, obs);
+  // uncertainty.step_at steps the plant to the drawn one during a run; the
+  // linearization is of the drive that has the error.
+  if (spec.plant_step_at >= 0) {
+    spec.plant_machine = spec.plant_after;
+    spec.plant_step_at = -1;
+  }
+  return spec;
 }
 
 LinearOptions tolerance_options(const Study& st) {

@@ -26,7 +26,8 @@ struct ToleranceError {
 };
 std::vector<ToleranceError> tolerance_errors(const Study& st);
 
-// The drive of observer `obs` at `cell` with error q off its nominal by `e`.
+// The drive of observer `obs` at `cell` with error q off its nominal by `e`
+// (a plant error present from the start, also under uncertainty.step_at).
 InstanceSpec tolerance_instance(const Study& st, const Cell& cell, std::size_t cell_index, const ObserverChoice& obs,
                                 Quantity q, double e);
 

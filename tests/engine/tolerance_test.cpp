@@ -158,6 +158,31 @@ TEST(Tolerance, ReachAndNominalLimits) {
 }
 
 
+// A plant-side error is the plant's, and with uncertainty.step_at (which
+// steps it in during a run) the linearized drive has it all the same.
+TEST(Tolerance, PlantSideErrorsAndTheirStepAreTheSameDrive) {
+  const Study plant = study({"uncertainty.side=\"plant\"", "grid.speed=[0.05]"});
+  const Study stepped = study({"uncertainty.side=\"plant\"", "uncertainty.step_at=0.5", "grid.speed=[0.05]"});
+  const std::vector<ToleranceError> errors = tolerance_errors(plant);
+  const auto limits = [&](const Study& st) {
+    return linear_tolerance(st, make_cells(st)[0], 0, st.observers[0], block_config(st, st.observers[0]), errors);
+  };
+  const CellTolerance a = limits(plant), b = limits(stepped);
+  const CellTolerance m = limits(study({"grid.speed=[0.05]"}));
+  for (std::size_t k = 0; k < errors.size(); ++k)
+    for (int side = 0; side < 2; ++side) {
+      EXPECT_EQ(a.limits[k][std::size_t(side)].stable, b.limits[k][std::size_t(side)].stable) << k << " " << side;
+      EXPECT_EQ(a.limits[k][std::size_t(side)].kind, b.limits[k][std::size_t(side)].kind) << k << " " << side;
+    }
+  // The plant's Rs 7 % high is not the model's 7 % low (the drive's own
+  // operating point moves with its plant): a different limit, but a limit.
+  EXPECT_EQ(m.limits[0][0].kind, LimitKind::no_equilibrium);
+  EXPECT_NE(a.limits[0][0].stable, m.limits[0][0].stable);
+  bool some_limit = false;  // so the stepped drive's equal limits are not all `reach` by default
+  for (const auto& l : a.limits) some_limit = some_limit || l[0].kind != LimitKind::reach || l[1].kind != LimitKind::reach;
+  EXPECT_TRUE(some_limit);
+}
+
 // The curve's points against the linearize headline's scan
 // (engine/linear_scans.h: its own model-error path, apply_model_error) with
 // the one model error as its tolerance set: the same lowest stable speed
