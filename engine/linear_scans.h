@@ -110,36 +110,52 @@ struct Headline {
   double speed = 0;          // the lowest stable speed of the scan
   double omega_s = 0;        // its synchronous frequency
   double first_failure = 0;  // the speed just below, where some error fails
+  LinearClass failure = LinearClass::stable;  // the class there (stable: the scan never failed)
   int cells = 0;
 };
-inline Headline headline_min_omega_s(const InstanceSpec& spec, const DriveConfig& cfg, double torque_pu,
-                                     std::vector<double> speeds, const std::vector<ModelError>& errors,
-                                     const LinearOptions& opt = {}) {
+// The scan itself, for the headline and for imrobust tolerance's curve:
+// `judge(w, cells, on_stable)` linearizes the drives of speed w (counting
+// them in `cells`, handing each stable one to `on_stable`) and returns the
+// first that is not stable, or the last one. Each stable drive sets
+// omega_s, also those before the failing one at the failing speed (as the
+// headline always did: its omega_s can be a step below `speed`'s).
+template <class Judge>
+Headline scan_min_omega_s(double torque_pu, std::vector<double> speeds, Judge&& judge) {
   // Deepest into regeneration first (speed * torque most negative).
   const double side = torque_pu < 0 ? 1.0 : -1.0;
   std::sort(speeds.begin(), speeds.end(), [&](double a, double b) { return side * a > side * b; });
   Headline h;
   for (double w : speeds) {
-    bool all_stable = true;
-    for (const ModelError& e : errors) {
-      InstanceSpec s = spec;
-      apply_model_error(s, e);
-      const LinearResult r = linearize(s, cfg, {w, torque_pu}, opt);
-      ++h.cells;
-      if (r.cls != LinearClass::stable) {
-        all_stable = false;
-        break;
-      }
+    const auto on_stable = [&](const LinearResult& r) {
       if (!h.found || std::fabs(w) <= std::fabs(h.speed)) h.omega_s = r.omega_s;
-    }
-    if (!all_stable) {
+    };
+    const LinearResult r = judge(w, h.cells, on_stable);
+    if (r.cls != LinearClass::stable) {
       h.first_failure = w;
+      h.failure = r.cls;
       break;
     }
     h.found = true;
     h.speed = w;
   }
   return h;
+}
+inline Headline headline_min_omega_s(const InstanceSpec& spec, const DriveConfig& cfg, double torque_pu,
+                                     std::vector<double> speeds, const std::vector<ModelError>& errors,
+                                     const LinearOptions& opt = {}) {
+  return scan_min_omega_s(torque_pu, std::move(speeds), [&](double w, int& cells, const auto& on_stable) {
+    LinearResult r;
+    r.cls = LinearClass::stable;  // no error at all: nothing fails
+    for (const ModelError& e : errors) {
+      InstanceSpec s = spec;
+      apply_model_error(s, e);
+      r = linearize(s, cfg, {w, torque_pu}, opt);
+      ++cells;
+      if (r.cls != LinearClass::stable) break;
+      on_stable(r);
+    }
+    return r;
+  });
 }
 
 }  // namespace imr::engine

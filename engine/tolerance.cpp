@@ -165,26 +165,16 @@ std::vector<std::string> tolerance_rows(const Study& st, const Cell& cell, const
   return rows;
 }
 
-CurvePoint min_stable_omega_s(const Study& st, const ObserverChoice& obs, const DriveConfig& cfg, Quantity q,
-                              double e, double torque, std::vector<double> speeds) {
+Headline min_stable_omega_s(const Study& st, const ObserverChoice& obs, const DriveConfig& cfg, Quantity q, double e,
+                            double torque, std::vector<double> speeds) {
   const LinearOptions opt = tolerance_options(st);
-  // Deepest into regeneration first (speed * torque most negative).
-  const double side = torque < 0 ? 1.0 : -1.0;
-  std::sort(speeds.begin(), speeds.end(), [&](double a, double b) { return side * a > side * b; });
-  CurvePoint c;
-  for (double w : speeds) {
+  return scan_min_omega_s(torque, std::move(speeds), [&](double w, int& cells, const auto& on_stable) {
+    ++cells;
     const Cell cell{w, w, torque};
     const LinearResult r = linearize(tolerance_instance(st, cell, 0, obs, q, e), cfg, {w, torque}, opt);
-    if (r.cls != LinearClass::stable) {
-      c.first_failure = w;
-      c.failure = linear_class_name(r.cls);
-      break;
-    }
-    c.found = true;
-    c.speed = w;
-    c.omega_s = r.omega_s;
-  }
-  return c;
+    if (r.cls == LinearClass::stable) on_stable(r);
+    return r;
+  });
 }
 
 std::vector<double> curve_deviations(const Study& st, const ToleranceError& err) {
@@ -204,13 +194,15 @@ const std::vector<std::string>& tolerance_curve_columns() {
 }
 
 std::string tolerance_curve_row(const Study& st, const ObserverChoice& obs, const ToleranceError& err, double e,
-                                const CurvePoint& c) {
+                                const Headline& c) {
+  const bool failed = c.failure != LinearClass::stable;
   const auto n = number_text;
   std::string row = obs.label;
   for (const std::string& f :
        {std::string(quantity_key(err.q)), std::string(deviation_unit(err.q)), n(e), n(st.linear.headline.torque),
         std::string(c.found ? "1" : "0"), c.found ? n(std::fabs(c.omega_s)) : std::string(),
-        c.found ? n(c.speed) : std::string(), c.failure.empty() ? std::string() : n(c.first_failure), c.failure,
+        c.found ? n(c.speed) : std::string(), failed ? n(c.first_failure) : std::string(),
+        failed ? std::string(linear_class_name(c.failure)) : std::string(),
         std::string(st.tolerance.closed_loop ? "closed_loop" : "estimator")}) {
     row += ',';
     row += f;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/linear_scans.h"
 #include "engine/samples.h"
 #include "kernels/linear_path.h"
 
@@ -47,25 +48,18 @@ CellTolerance linear_tolerance(const Study& st, const Cell& cell, std::size_t ce
                                const DriveConfig& cfg, const std::vector<ToleranceError>& errors);
 
 // The literature's curve: the smallest |omega_s| at which `torque` is held
-// linearly stable with error q off by e (the others nominal), scanning the
-// speed from `speeds`' deepest regeneration towards and past zero as the
-// linearize headline does; every point a full linearize (exact start, then
-// the error), so a point is judged as linearize judges a cell.
-struct CurvePoint {
-  bool found = false;        // false: not stable at the scan's first speed
-  double speed = 0;          // the lowest stable speed of the scan
-  double omega_s = 0;        // its synchronous frequency
-  double first_failure = 0;  // the speed just below, the first not stable
-  std::string failure;       // its class
-};
-CurvePoint min_stable_omega_s(const Study& st, const ObserverChoice& obs, const DriveConfig& cfg, Quantity q,
-                              double e, double torque, std::vector<double> speeds);
+// linearly stable with error q off by e (the others nominal), by the
+// linearize headline's scan (engine/linear_scans.h), every point a full
+// linearize (exact start, then the error), so a point is judged as
+// linearize judges a cell.
+Headline min_stable_omega_s(const Study& st, const ObserverChoice& obs, const DriveConfig& cfg, Quantity q, double e,
+                            double torque, std::vector<double> speeds);
 // The deviations of error `err` the curve is drawn at: tolerance.curve_steps
 // each way to its ends, and 0.
 std::vector<double> curve_deviations(const Study& st, const ToleranceError& err);
 const std::vector<std::string>& tolerance_curve_columns();
 std::string tolerance_curve_row(const Study& st, const ObserverChoice& obs, const ToleranceError& err, double e,
-                                const CurvePoint& c);
+                                const Headline& c);
 
 // tolerance.csv: its columns and the rows of one (cell, observer), one per
 // error, each with its newline.

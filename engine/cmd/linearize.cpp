@@ -256,7 +256,7 @@ namespace {
 enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance, curve };
 
 struct CurveTask {
-  std::size_t observer, error;  // error: index into tolerance_errors
+  std::size_t observer, error;  // error: index into LinearPlan::errors
   double deviation;
 };
 
@@ -268,6 +268,7 @@ struct LinearPlan {
   std::vector<TfTask> tfs;
   std::vector<MismatchTask> mms;
   std::vector<CurveTask> curves;
+  std::vector<ToleranceError> errors;  // tolerance: [tolerance]'s errors
   std::size_t n_tol_end = 0;  // tolerance: the cells' tasks end here, the curve's follow
   std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_hl_end = 0, n_tasks = 0;
   TaskKind kind(std::size_t k) const {
@@ -289,12 +290,12 @@ LinearPlan plan_tasks(const Study& st, bool tolerance) {
   p.n_cells = p.cells.size();
   if (tolerance) {
     p.n_tol_end = p.n_obs * p.n_cells;
-    const std::vector<ToleranceError> errors = tolerance_errors(st);
+    p.errors = tolerance_errors(st);
     if (st.tolerance.curve_steps > 0)
       for (std::size_t o = 0; o < p.n_obs; ++o)
-        for (std::size_t e = 0; e < errors.size(); ++e)
-          if (errors[e].linearizable)
-            for (double d : curve_deviations(st, errors[e])) p.curves.push_back({o, e, d});
+        for (std::size_t e = 0; e < p.errors.size(); ++e)
+          if (p.errors[e].linearizable)
+            for (double d : curve_deviations(st, p.errors[e])) p.curves.push_back({o, e, d});
     p.n_tasks = p.n_tol_end + p.curves.size();
     return p;
   }
@@ -605,7 +606,6 @@ struct LinearSetup {
   std::vector<SampleDraw> draws;  // with linear.monte_carlo
   std::vector<double> scan;       // the headline's speeds
   std::vector<ModelError> box;    // the headline's model errors
-  std::vector<ToleranceError> tolerance;  // [tolerance]'s errors
 };
 
 LinearSetup setup_of(const Study& st) {
@@ -618,7 +618,6 @@ LinearSetup setup_of(const Study& st) {
   if (st.linear.monte_carlo) s.draws = draw_samples(st);
   const LinearHeadlineSpec& hl = st.linear.headline;
   s.box = tolerance_box(hl.Rs, hl.Rr, hl.Lm, hl.Lsigma);
-  s.tolerance = tolerance_errors(st);
   const long n_scan = std::lround((hl.speed_from - hl.speed_to) / hl.speed_step);
   for (long k = 0; k <= n_scan; ++k) s.scan.push_back(hl.speed_from - hl.speed_step * double(k));
   return s;
@@ -714,18 +713,18 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
     case TaskKind::tolerance: {
       // Every error alone, each way, from the nominal equilibrium (engine/tolerance.h).
       const std::size_t o = k / p.n_cells, c = k % p.n_cells;
-      const CellTolerance t = linear_tolerance(st, p.cells[c], c, st.observers[o], su.cfgs[o], su.tolerance);
+      const CellTolerance t = linear_tolerance(st, p.cells[c], c, st.observers[o], su.cfgs[o], p.errors);
       res = t.nominal;
-      rows = tolerance_rows(st, p.cells[c], st.observers[o], su.tolerance, t);
+      rows = tolerance_rows(st, p.cells[c], st.observers[o], p.errors, t);
       break;
     }
     case TaskKind::curve: {
       // The smallest stable |omega_s| at the headline's torque with one error off.
       const CurveTask& t = p.curves[k - p.n_tol_end];
-      const ToleranceError& err = su.tolerance[t.error];
-      const CurvePoint c = min_stable_omega_s(st, st.observers[t.observer], su.cfgs[t.observer], err.q, t.deviation,
+      const ToleranceError& err = p.errors[t.error];
+      const Headline c = min_stable_omega_s(st, st.observers[t.observer], su.cfgs[t.observer], err.q, t.deviation,
                                               st.linear.headline.torque, su.scan);
-      j["class"] = c.failure.empty() ? "stable" : c.failure;
+      j["class"] = linear_class_name(c.failure);
       j["rows"] = {tolerance_curve_row(st, st.observers[t.observer], err, t.deviation, c)};
       return sealed_line(j.dump());
     }
@@ -771,7 +770,7 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
   files.push_back("manifest.json");
   nlohmann::json j = manifest_head(st, "tolerance");
   nlohmann::json errs = nlohmann::json::array();
-  for (const ToleranceError& e : tolerance_errors(st))
+  for (const ToleranceError& e : p.errors)
     errs.push_back({{"error", quantity_key(e.q)},
                     {"unit", deviation_unit(e.q)},
                     {"half_width", e.half_width},

@@ -199,7 +199,7 @@ TEST(ToleranceCurve, EqualsTheHeadlineScanWithThatOneModelError) {
     spec.observer_keys = obs.keys;
     spec.p.sensored = 0;
     for (double e : {-0.1, 0.0, 0.2}) {
-      const CurvePoint c = min_stable_omega_s(st, obs, cfg, Quantity::Rs, e, -0.74, speeds);
+      const Headline c = min_stable_omega_s(st, obs, cfg, Quantity::Rs, e, -0.74, speeds);
       ModelError m;
       m.Rs = 1 + e;
       const Headline h = headline_min_omega_s(spec, cfg, -0.74, speeds, {m}, tolerance_options(st));
@@ -207,6 +207,7 @@ TEST(ToleranceCurve, EqualsTheHeadlineScanWithThatOneModelError) {
       EXPECT_DOUBLE_EQ(c.speed, h.speed) << analysis << " " << e;
       EXPECT_NEAR(c.omega_s, h.omega_s, 1e-12) << analysis << " " << e;
       EXPECT_DOUBLE_EQ(c.first_failure, h.first_failure) << analysis << " " << e;
+      EXPECT_EQ(c.failure, h.failure) << analysis << " " << e;
       EXPECT_GT(c.speed, 0) << analysis << " " << e;  // regeneration holds down to some positive speed
     }
   }
