@@ -270,15 +270,14 @@ struct LinearPlan {
   std::vector<CurveTask> curves;
   std::vector<ToleranceError> errors;  // tolerance: [tolerance]'s errors
   std::size_t n_tol_end = 0;  // tolerance: the cells' tasks end here, the curve's follow
-  std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_hl_end = 0, n_tasks = 0;
+  std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_tasks = 0;
   TaskKind kind(std::size_t k) const {
     if (tolerance) return k < n_tol_end ? TaskKind::tolerance : TaskKind::curve;
     return k < n_map ? TaskKind::map
            : k < n_sw_end ? TaskKind::sweep
            : k < n_tf_end ? TaskKind::tf
            : k < n_mm_end ? TaskKind::mismatch
-           : k < n_hl_end ? TaskKind::headline
-                          : TaskKind::tolerance;
+                          : TaskKind::headline;
   }
 };
 
@@ -322,8 +321,7 @@ LinearPlan plan_tasks(const Study& st, bool tolerance) {
   p.n_sw_end = p.n_map + p.sweeps.size();
   p.n_tf_end = p.n_sw_end + p.tfs.size();
   p.n_mm_end = p.n_tf_end + p.mms.size();
-  p.n_hl_end = p.n_mm_end + p.n_obs;
-  p.n_tasks = p.n_hl_end;
+  p.n_tasks = p.n_mm_end + p.n_obs;
   return p;
 }
 
@@ -545,6 +543,10 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
 
 const char* command_of(const LinearPlan& p) { return p.tolerance ? "tolerance" : "linearize"; }
 const char* records_file_of(const LinearPlan& p) { return p.tolerance ? kToleranceRecordsFile : kLinearRecordsFile; }
+// The default output directory, beside a run's results of the same study.
+fs::path default_dir_of(const Study& st, const LinearPlan& p) {
+  return fs::path("out") / st.name / (p.tolerance ? "tolerance" : "linear");
+}
 
 RecordKey linear_key(const LinearPlan& p, const std::string& id) { return {command_of(p), id, p.n_tasks, "tasks"}; }
 
@@ -745,9 +747,6 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
   return sealed_line(j.dump());
 }
 
-// The final files from the records, in task order (tasks without a record
-// are left out, and the manifest says complete = false); returns the
-// manifest, written last.
 // The rows of tasks [from, to) that have a record, under the header.
 std::string concat_rows(const LinearRecordSet& set, std::size_t from, std::size_t to,
                         const std::vector<std::string>& cols) {
@@ -812,6 +811,9 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
   return j;
 }
 
+// The final files from the records, in task order (tasks without a record
+// are left out, and the manifest says complete = false); returns the
+// manifest, written last.
 nlohmann::json write_linear_results(const fs::path& dir, const Study& st, const LinearPlan& p,
                                     const LinearRecordSet& set, const nlohmann::json& run, double mc_wall) {
   if (p.tolerance) return write_tolerance_results(dir, st, p, set, run);
@@ -927,19 +929,18 @@ int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop) {
   }
   const Shard shard = *parsed;
   try {
-    // Beside a run's results of the same study, not over them.
-    const fs::path dir = default_dir(a.out, fs::path("out") / st.name / (a.tolerance ? "tolerance" : "linear"));
     const LinearPlan p = plan_tasks(st, a.tolerance);
+    const fs::path dir = default_dir(a.out, default_dir_of(st, p));
+    if (a.tolerance && st.tolerance.errors.empty()) {
+      std::cerr << "imrobust: " << a.study << ": [tolerance] searches the errors of [uncertainty], and this study has "
+                   "none: give [uncertainty] a distribution for each error to search (its half-width sets the scale)\n";
+      return kExitBadInput;
+    }
     if (a.tolerance && !a.quiet) {
       if (const std::string why = linearization_obstacle(st); !why.empty())
         std::cerr << "imrobust: note: the nominal drive of " << a.study << " has " << why
                   << ", which break rotational invariance: it has no equilibrium to linearize about, and its "
                      "linear tolerance rows say so (nominal_class no_equilibrium or marginal)\n";
-    }
-    if (a.tolerance && st.tolerance.errors.empty()) {
-      std::cerr << "imrobust: " << a.study << ": [tolerance] searches the errors of [uncertainty], and this study has "
-                   "none: give [uncertainty] a distribution for each error to search (its half-width sets the scale)\n";
-      return kExitBadInput;
     }
     const std::string id = study_id(st);
     const RecordedCommand recorded = linear_records(st, p, id);
@@ -1058,8 +1059,7 @@ int merge_linearize(const MergeArgs& a, const std::vector<RecordHeader>& headers
                     std::to_string(set.count - before) + " of " + std::to_string(owned) +
                     " tasks); finish it with imrobust " + command_of(p) + " ... --shard " + headers[i].shard.text() + " --resume");
   }
-  const fs::path dir = claim_merge_dir(a, fs::path("out") / st.name / (p.tolerance ? "tolerance" : "linear"),
-                                       linear_records(st, p, id), st.resolved);
+  const fs::path dir = claim_merge_dir(a, default_dir_of(st, p), linear_records(st, p, id), st.resolved);
   if (stop && stop->load()) throw Interrupted("interrupted before " + (dir / "manifest.json").string() + " was written");
   const auto t0 = std::chrono::steady_clock::now();
   const nlohmann::json run = {{"merged_shards", h0.shard.n}, {"wall_time_s", 0.0}};
