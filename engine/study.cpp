@@ -1481,7 +1481,7 @@ struct StudyReader {
   std::vector<int> uncertain_errors() const {
     std::vector<int> uncertain;
     for (int q = 0; q < kQuantityCount; ++q)
-      if (st.uncertainty[q].kind != Distribution::Kind::none && half_width(st, Quantity(q)) > 0) uncertain.push_back(q);
+      if (half_width(st, Quantity(q)) > 0) uncertain.push_back(q);  // 0 also for no distribution
     return uncertain;
   }
   std::vector<int> read_tolerance_errors(Section& s) {
