@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -35,7 +36,7 @@ const std::string kLong = std::string(R"(
 name = "reliability_long"
 [grid]
 speed = [-0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3]
-torque = [-0.75, -0.25, 0.25, 0.75]
+torque = [-0.75, -0.5, -0.25, -0.1, 0.1, 0.25, 0.5, 0.75]
 [mc]
 samples = 32
 seed = 3
@@ -45,6 +46,9 @@ Rr = { uniform = 0.1 }
 [run]
 duration = 6.0
 )") + imr::test::kTwoObservers;
+// A record lands about every 1/64 of the run: the signals below arrive one
+// or two records in, far from its end on a fast or a loaded machine.
+constexpr std::size_t kLongCells = 64;
 
 std::vector<std::string> run_args(const fs::path& study, const fs::path& out, std::vector<std::string> extra = {}) {
   std::vector<std::string> a = {"run", study.string(), "--out", out.string(), "--quiet", "--no-render"};
@@ -309,7 +313,7 @@ TEST_P(Interrupt, StopsKeepsTheFinishedCellsAndTellsHowToResume) {
   ASSERT_EQ(status, 130) << err;
   const std::size_t kept = record_count(out);
   EXPECT_GE(kept, 1u);
-  EXPECT_LT(kept, 32u) << "the run finished before the signal; the study is too short";
+  EXPECT_LT(kept, kLongCells) << "the run finished before the signal; the study is too short";
   // The finished cells are in map.csv too, and the manifest says incomplete.
   EXPECT_FALSE(nlohmann::json::parse(read_file(out / "manifest.json"))["complete"].get<bool>());
   const std::size_t hint = err.find("to finish them run\n  ");
@@ -324,7 +328,7 @@ TEST_P(Interrupt, StopsKeepsTheFinishedCellsAndTellsHowToResume) {
   ASSERT_EQ(ref.status, 0) << ref.err;
   expect_same_files(dir / "ref", out);
   EXPECT_EQ(nlohmann::json::parse(read_file(out / "manifest.json"))["run"]["cells_computed"].get<std::size_t>(),
-            32 - kept);
+            kLongCells - kept);
 }
 
 INSTANTIATE_TEST_SUITE_P(Signals, Interrupt, ::testing::Values(SIGINT, SIGTERM),
@@ -340,7 +344,7 @@ TEST_F(LongRun, KillNineLosesNoFinishedCell) {
   const auto r = run_imrobust(run_args(study, out, {"--resume"}));
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(read_file(out / "manifest.json"))["run"]["cells_computed"].get<std::size_t>(),
-            32 - kept);
+            kLongCells - kept);
   const auto ref = run_imrobust(run_args(study, dir / "ref"));
   ASSERT_EQ(ref.status, 0) << ref.err;
   expect_same_files(dir / "ref", out);
@@ -458,10 +462,19 @@ TEST(RenderInput, DamagedCsvOrManifestIsExitTwoWithFileAndLine) {
 // One writer per output directory (issue 15, item 2): while a run writes
 // DIR, a second run (--resume or --force), render, merge or linearize into
 // DIR is refused at once with exit 2, naming the writer's PID, and the
-// first run's records are untouched; the lock goes with the process.
+// first run's records are untouched; the lock goes with the process. The
+// writer runs a study of minutes, so it is still writing whatever the
+// refusals cost on a loaded machine, and is interrupted, not finished.
 TEST_F(LongRun, SecondWriterIsRefusedNamingTheFirst) {
+  std::string speeds;
+  for (int i = 0; i < 32; ++i) speeds.append(i ? ", " : "").append(std::to_string(-0.3 + 0.6 * i / 31.0));
+  std::string minutes = kLong;
+  minutes.replace(minutes.find("[-0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3]"), 46, "[" + speeds + "]");
+  minutes.replace(minutes.find("duration = 6.0"), 14, "duration = 60.0");
+  write_file(study, minutes);
   const fs::path out = dir / "out";
   const int pid = start(out, 1);
+  const std::string before = read_file(out / "cells.jsonl");
   for (const std::vector<std::string>& extra : {std::vector<std::string>{"--resume"}, std::vector<std::string>{"--force"}}) {
     const auto r = run_imrobust(run_args(study, out, extra));
     EXPECT_EQ(r.status, 2) << r.err;
@@ -474,10 +487,22 @@ TEST_F(LongRun, SecondWriterIsRefusedNamingTheFirst) {
   const auto lin = run_imrobust({"linearize", study.string(), "--out", out.string(), "--quiet", "--no-render"});
   EXPECT_EQ(lin.status, 2) << lin.err;
   ASSERT_EQ(::kill(pid, SIGINT), 0);
-  EXPECT_EQ(imr::test::wait_imrobust(pid), 130);
-  // The first run's records are whole: its resume finishes them.
-  const auto resumed = run_imrobust(run_args(study, out, {"--resume"}));
-  EXPECT_EQ(resumed.status, 0) << resumed.err;
+  ASSERT_EQ(imr::test::wait_imrobust(pid), 130) << "the run finished before the signal; the study is too short";
+  // The first run's records are whole and kept: what was durable before the
+  // refusals begins the file, every line (the header and each record) is
+  // whole JSON, and the lock is gone.
+  const std::string after = read_file(out / "cells.jsonl");
+  EXPECT_EQ(after.substr(0, before.size()), before);
+  ASSERT_EQ(after.back(), '\n');
+  std::istringstream lines(after);
+  std::size_t count = 0;
+  for (std::string line; std::getline(lines, line); ++count)
+    EXPECT_TRUE(nlohmann::json::accept(line)) << "line " << count + 1 << ": " << line;
+  EXPECT_EQ(count, record_count(out) + 1);
+  EXPECT_GE(record_count(out), 1u);
+  EXPECT_FALSE(nlohmann::json::parse(read_file(out / "manifest.json"))["complete"].get<bool>());
+  const auto forced = run_imrobust(run_args(study, out, {"--force", "--set", "grid.speed=[0.1]", "--set", "run.duration=0.1"}));
+  EXPECT_EQ(forced.status, 0) << forced.err;
 }
 
 // One output-directory contract for every command (issue 15, item 5):
