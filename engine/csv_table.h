@@ -98,6 +98,7 @@ inline const std::vector<RenderedCsv>& rendered_csvs() {
       {"estimation_error.csv", {"ratio", "speed", "torque"}},
       {"adaptation_tf.csv", {"w", "speed", "torque"}},
       {"tolerance.csv", {"speed", "torque", "lower_end", "upper_end"}, "speed", "torque"},
+      {"tolerance_mc.csv", {"speed", "torque", "upper_end"}, "speed", "torque"},
       {"tolerance_curve.csv", {"deviation", "torque"}},
   };
   return files;

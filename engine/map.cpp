@@ -55,6 +55,8 @@ double plant_Rr(const Study& st, const SampleDraw& d) {
   return st.machine.Rr * d.q[int(Quantity::Rr)] * (1 + st.copper_alpha * d.q[int(Quantity::temperature)]);
 }
 
+}  // namespace
+
 bool feasible(const Study& st, const Cell& cell, const InstanceResult& r) {
   if (!r.done) return false;
   if (std::isfinite(r.m.decided_at) && r.m.outcome == Outcome::diverged && r.m.decided_at < double(st.steps) * st.base_config.Ts)
@@ -64,8 +66,6 @@ bool feasible(const Study& st, const Cell& cell, const InstanceResult& r) {
     return std::fabs(r.te - cell.torque * final_value(st.torque_shape)) <= st.feasible_torque;
   return std::fabs(r.speed_true - cell.omega * final_value(st.speed_shape)) <= st.feasible_speed;
 }
-
-}  // namespace
 
 int samples_used(const Study& st, const CellResults& r, std::size_t o) {
   if (!r.used.empty()) return r.used[o];

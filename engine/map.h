@@ -33,6 +33,10 @@ struct CellSummary {
 // traces) what adaptive.sequential would have used of them.
 int samples_used(const Study& st, const CellResults& r, std::size_t o);
 
+// The cell's sensored reference run reached it: the plant stayed finite and
+// off its limits, and the torque (or speed) reached the reference.
+bool feasible(const Study& st, const Cell& cell, const InstanceResult& sensored);
+
 // A finished cell's summaries, one per observer in study order.
 std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
                                         const CellResults& r);

@@ -126,6 +126,10 @@ struct ToleranceSpec {
   double accuracy = 1e-3;   // the limit located to this fraction of the half-width
   bool closed_loop = true;  // tolerance.analysis
   int curve_steps = 10;     // the min |omega_s| curve: deviations each way (0: no curve)
+  bool monte_carlo = false;  // also by simulation: tolerance_mc.csv (engine/mc_tolerance.h)
+  double level = 0.5;        // Monte Carlo: the largest p_unstable still tolerated
+  bool others_sampled = false;  // Monte Carlo: the other errors drawn from [uncertainty] (else nominal)
+  bool box = true;              // Monte Carlo: also the largest scale of the whole [uncertainty] box
 };
 struct LinearStudy {
   LinearHeadlineSpec headline;

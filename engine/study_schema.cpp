@@ -455,7 +455,7 @@ void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
   SectionSchema<S> t{"tolerance", "",
                      "Per cell and observer, for each error of `errors` alone (the others nominal), the farthest "
                      "value each way at which the linearized drive is still stable, into `tolerance.csv` by "
-                     "`imrobust linearize` (engine/README.md, \"Tolerance\"). The equilibrium is followed from the "
+                     "`imrobust tolerance` (studies/README.md, \"Tolerance\"). The equilibrium is followed from the "
                      "nominal one by continuation; a step that turns the class brackets the limit, then located by "
                      "Newton on max Re(s) with its derivative (kernels/LINEAR.md).",
                      "", {}};
@@ -485,6 +485,25 @@ void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
       "analysis", {"estimator", "closed_loop"},
       "`\"closed_loop\"` (the sensorless drive, whose equilibrium can be lost: the tolerance the simulation "
       "sees) or `\"estimator\"` (the observer alone on the true plant)"));
+  t.keys.push_back(boolean<S, &S::tolerance, &T::monte_carlo>(
+      "monte_carlo",
+      "also by simulation, into `tolerance_mc.csv`: per error the farthest deviation each way at which at most "
+      "`level` of the cell's drives are unstable in `imrobust run`'s sense (the same steps, then bisection to "
+      "`accuracy`), with the p_unstable there and its exact interval; and the largest scale of the whole "
+      "`[uncertainty]` box (row `box`). Inverter and sensor errors too"));
+  t.keys.push_back(number<S, &S::tolerance, &T::level>(
+      "level", Range{0, 1, true, false}, "",
+      "Monte Carlo: the largest p_unstable a tolerated deviation may have"));
+  t.keys.push_back(choice<S, &S::tolerance, &T::others_sampled>(
+      "others", {"nominal", "sampled"},
+      "Monte Carlo: the other errors `\"nominal\"` (as the linear limits; the drives then differ only by sensor "
+      "noise, and without noise one drive stands for all) or `\"sampled\"` from `[uncertainty]` (the `[mc]` "
+      "samples, the same at every deviation): the deviation tolerated by the study's population"));
+  t.keys.push_back(boolean<S, &S::tolerance, &T::box>(
+      "box",
+      "Monte Carlo: also the largest scale of the whole `[uncertainty]` box (every sampled deviation from nominal "
+      "times the scale, up to `reach`) at which at most `level` of the `[mc]` samples are unstable: the row "
+      "`box` of `tolerance_mc.csv`, `mc.samples` drives per scale"));
   all.push_back(std::move(t));
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "engine/draws.h"
 #include "engine/map.h"
@@ -16,29 +17,28 @@ constexpr double kSmallestFactor = 0.05;
 
 }  // namespace
 
+DeviationBounds deviation_bounds(const Study& st, Quantity q) {
+  const QuantityInfo& info = quantity_info(q);
+  const double inf = std::numeric_limits<double>::infinity();
+  switch (info.kind) {
+    case QuantityInfo::Kind::ratio: return {kSmallestFactor - 1, inf};
+    case QuantityInfo::Kind::temperature:
+      return {st.copper_alpha > 0 ? (kSmallestFactor - 1) / st.copper_alpha : -inf, inf};
+    case QuantityInfo::Kind::additive: break;
+  }
+  const double nominal = nominal_value(st, q);
+  return {info.lo - nominal, info.hi - nominal};
+}
+
 std::vector<ToleranceError> tolerance_errors(const Study& st) {
   std::vector<ToleranceError> out;
   for (int qi : st.tolerance.errors) {
     const Quantity q = Quantity(qi);
-    const QuantityInfo& info = quantity_info(q);
-    const double nominal = nominal_value(st, q);
-    ToleranceError e{q, half_width(st, q), 0, 0, false};
+    ToleranceError e{q, half_width(st, q), 0, 0, quantity_info(q).kind != QuantityInfo::Kind::additive};
     const double reach = st.tolerance.reach * e.half_width;
-    e.lower_end = -reach, e.upper_end = reach;
-    switch (info.kind) {
-      case QuantityInfo::Kind::ratio:
-        e.lower_end = std::max(e.lower_end, kSmallestFactor - 1);
-        e.linearizable = true;
-        break;
-      case QuantityInfo::Kind::temperature:
-        if (st.copper_alpha > 0) e.lower_end = std::max(e.lower_end, (kSmallestFactor - 1) / st.copper_alpha);
-        e.linearizable = true;
-        break;
-      case QuantityInfo::Kind::additive:
-        e.lower_end = std::max(e.lower_end, info.lo - nominal);
-        e.upper_end = std::min(e.upper_end, info.hi - nominal);
-        break;
-    }
+    const DeviationBounds b = deviation_bounds(st, q);
+    e.lower_end = std::max(-reach, b.lo);
+    e.upper_end = std::min(reach, b.hi);
     out.push_back(e);
   }
   return out;

@@ -26,6 +26,13 @@ struct ToleranceError {
   bool linearizable;            // a machine parameter (the inverter's and sensors' break rotational invariance)
 };
 std::vector<ToleranceError> tolerance_errors(const Study& st);
+// The deviations of q that keep a machine a machine (a ratio, or the
+// temperature's factor 1 + copper_alpha dT, at 0.05 of nominal or more) and
+// an inverter's or sensor's value in its key's range.
+struct DeviationBounds {
+  double lo, hi;
+};
+DeviationBounds deviation_bounds(const Study& st, Quantity q);
 
 // The drive of observer `obs` at `cell` with error q off its nominal by `e`
 // (a plant error present from the start, also under uncertainty.step_at).

@@ -29,6 +29,7 @@
 #include "engine/csv_table.h"
 #include "engine/linear_scans.h"
 #include "engine/map.h"
+#include "engine/mc_tolerance.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/pipeline.h"
@@ -252,8 +253,9 @@ namespace {
 // headline scan per observer. A task is one record of DIR/linear.jsonl.
 // imrobust tolerance's tasks are every (observer, cell)'s tolerance
 // (observer-major, as the map), then the curve's points (observer, error,
-// deviation), recorded in DIR/tolerance.jsonl.
-enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance, curve };
+// deviation), then with tolerance.monte_carlo every (observer, cell)'s
+// simulated tolerance, recorded in DIR/tolerance.jsonl.
+enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance, curve, mc };
 
 struct CurveTask {
   std::size_t observer, error;  // error: index into LinearPlan::errors
@@ -269,10 +271,10 @@ struct LinearPlan {
   std::vector<MismatchTask> mms;
   std::vector<CurveTask> curves;
   std::vector<ToleranceError> errors;  // tolerance: [tolerance]'s errors
-  std::size_t n_tol_end = 0;  // tolerance: the cells' tasks end here, the curve's follow
+  std::size_t n_tol_end = 0, n_curve_end = 0;  // tolerance: the cells' tasks, the curve's, then the simulated
   std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_tasks = 0;
   TaskKind kind(std::size_t k) const {
-    if (tolerance) return k < n_tol_end ? TaskKind::tolerance : TaskKind::curve;
+    if (tolerance) return k < n_tol_end ? TaskKind::tolerance : k < n_curve_end ? TaskKind::curve : TaskKind::mc;
     return k < n_map ? TaskKind::map
            : k < n_sw_end ? TaskKind::sweep
            : k < n_tf_end ? TaskKind::tf
@@ -295,7 +297,8 @@ LinearPlan plan_tasks(const Study& st, bool tolerance) {
         for (std::size_t e = 0; e < p.errors.size(); ++e)
           if (p.errors[e].linearizable)
             for (double d : curve_deviations(st, p.errors[e])) p.curves.push_back({o, e, d});
-    p.n_tasks = p.n_tol_end + p.curves.size();
+    p.n_curve_end = p.n_tol_end + p.curves.size();
+    p.n_tasks = p.n_curve_end + (st.tolerance.monte_carlo ? p.n_obs * p.n_cells : 0);
     return p;
   }
   // Sweep tasks: sweep-major, then observer, then value.
@@ -431,9 +434,12 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
     out = std::move(r);
     return k;
   }
-  const auto cls = j.find("class");
-  if (cls == j.end() || !cls->is_string() || !is_class_name(cls->get<std::string>())) fail("no linear class");
-  r.cls = cls->get<std::string>();
+  // A simulated tolerance has no linear class.
+  if (kind != TaskKind::mc) {
+    const auto cls = j.find("class");
+    if (cls == j.end() || !cls->is_string() || !is_class_name(cls->get<std::string>())) fail("no linear class");
+    r.cls = cls->get<std::string>();
+  }
   const auto rows = j.find("rows");
   if (rows == j.end() || !rows->is_array()) fail("no rows");
   for (const nlohmann::json& x : *rows) {
@@ -534,6 +540,28 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
       expect_field(f, 9, r.cls == "stable" ? "" : r.cls, "tolerance_curve.csv", "failure");
       break;
     }
+    case TaskKind::mc: {
+      const std::size_t o = (k - p.n_curve_end) / p.n_cells, c = (k - p.n_curve_end) % p.n_cells;
+      const std::vector<int>& errors = st.tolerance.errors;
+      const std::size_t want = errors.size() + (st.tolerance.box ? 1 : 0);
+      if (r.rows.size() != want)
+        fail("tolerance_mc.csv rows: " + std::to_string(r.rows.size()) + ", not one per error and the box's (" +
+             std::to_string(want) + ")");
+      for (std::size_t e = 0; e < r.rows.size(); ++e) {
+        const auto f = checked_fields(r.rows[e], tolerance_mc_columns().size(), "tolerance_mc.csv", {2, 4, 5, 7, 12, 20});
+        expect_field(f, 0, n(p.cells[c].speed_given), "tolerance_mc.csv", "speed");
+        expect_field(f, 1, n(p.cells[c].torque), "tolerance_mc.csv", "torque");
+        expect_field(f, 2, st.observers[o].label, "tolerance_mc.csv", "observer");
+        expect_field(f, 4, e < errors.size() ? quantity_key(Quantity(errors[e])) : "box", "tolerance_mc.csv", "error");
+        for (const std::size_t lk : {std::size_t(12), std::size_t(20)}) {
+          bool known = f[lk].empty() && e == errors.size() && lk == 12;  // the box has no lower side
+          for (McLimitKind m : {McLimitKind::reach, McLimitKind::unstable, McLimitKind::nominal, McLimitKind::infeasible})
+            known = known || f[lk] == mc_limit_name(m);
+          if (!known) fail("tolerance_mc.csv row with limit '" + f[lk] + "'");
+        }
+      }
+      break;
+    }
     case TaskKind::headline:
       break;
   }
@@ -577,7 +605,7 @@ RecordedCommand linear_records(const Study& st, const LinearPlan& p, const std::
   RecordedCommand c;
   c.command = command_of(p);
   c.records_file = records_file_of(p);
-  c.files = p.tolerance ? std::vector<std::string>{"tolerance.csv", "tolerance_curve.csv"} : linearize_files();
+  c.files = p.tolerance ? std::vector<std::string>{"tolerance.csv", "tolerance_curve.csv", "tolerance_mc.csv"} : linearize_files();
   c.key = linear_key(p, id);
   c.read = [&st, &p, id](const fs::path& file, std::uint64_t* keep) {
     LinearRecordSet set;
@@ -617,7 +645,7 @@ LinearSetup setup_of(const Study& st) {
     s.specs.push_back(nominal_instance(st, o));
     s.cfgs.push_back(block_config(st, o));
   }
-  if (st.linear.monte_carlo) s.draws = draw_samples(st);
+  if (st.linear.monte_carlo || st.tolerance.monte_carlo) s.draws = draw_samples(st);
   const LinearHeadlineSpec& hl = st.linear.headline;
   s.box = tolerance_box(hl.Rs, hl.Rr, hl.Lm, hl.Lsigma);
   const long n_scan = std::lround((hl.speed_from - hl.speed_to) / hl.speed_step);
@@ -720,6 +748,14 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
       rows = tolerance_rows(st, p.cells[c], st.observers[o], p.errors, t);
       break;
     }
+    case TaskKind::mc: {
+      // Every error alone by simulation, and the whole box (engine/mc_tolerance.h).
+      const std::size_t o = (k - p.n_curve_end) / p.n_cells, c = (k - p.n_curve_end) % p.n_cells;
+      const std::optional<McCellTolerance> t = mc_tolerance(st, p.cells[c], c, st.observers[o], p.errors, su.draws, stop);
+      if (!t) return std::nullopt;
+      j["rows"] = tolerance_mc_rows(st, p.cells[c], st.observers[o], p.errors, *t);
+      return sealed_line(j.dump());
+    }
     case TaskKind::curve: {
       // The smallest stable |omega_s| at the headline's torque with one error off.
       const CurveTask& t = p.curves[k - p.n_tol_end];
@@ -763,8 +799,12 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
   write_atomically(dir / "tolerance.csv", concat_rows(set, 0, p.n_tol_end, tolerance_columns()));
   nlohmann::json files = {"tolerance.csv"};
   if (!p.curves.empty()) {
-    write_atomically(dir / "tolerance_curve.csv", concat_rows(set, p.n_tol_end, p.n_tasks, tolerance_curve_columns()));
+    write_atomically(dir / "tolerance_curve.csv", concat_rows(set, p.n_tol_end, p.n_curve_end, tolerance_curve_columns()));
     files.push_back("tolerance_curve.csv");
+  }
+  if (st.tolerance.monte_carlo) {
+    write_atomically(dir / "tolerance_mc.csv", concat_rows(set, p.n_curve_end, p.n_tasks, tolerance_mc_columns()));
+    files.push_back("tolerance_mc.csv");
   }
   files.push_back("manifest.json");
   nlohmann::json j = manifest_head(st, "tolerance");
@@ -799,6 +839,20 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
         {"torque", hl.torque},
         {"steps", st.tolerance.curve_steps}};
     j["tolerance_curve_columns"] = tolerance_curve_columns();
+  }
+  if (st.tolerance.monte_carlo) {
+    j["tolerance"]["monte_carlo"] = {
+        {"what", "per cell and observer, each error alone by simulation (imrobust run's drives and outcomes): the "
+                 "farthest deviation each way at which at most 'level' of the drives are unstable (diverged or "
+                 "oscillating), p_unstable there with its exact 95 % interval, what ends it (unstable; reach; "
+                 "nominal: more than 'level' unstable without error; infeasible: the sensored reference does not "
+                 "reach the cell), the nearest deviation found beyond and its p_unstable; the others nominal or "
+                 "drawn ('others'); row 'box': the largest scale of every [uncertainty] deviation at once"},
+        {"level", st.tolerance.level},
+        {"others", st.tolerance.others_sampled ? "sampled" : "nominal"},
+        {"samples", mc_tolerance_samples(st)},
+        {"box_samples", st.samples}};
+    j["tolerance_mc_columns"] = tolerance_mc_columns();
   }
   j["counts"] = {{"cells", p.n_cells}, {"observers", p.n_obs}, {"errors", st.tolerance.errors.size()},
                  {"curve_points", p.curves.size()}};

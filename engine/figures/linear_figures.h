@@ -20,8 +20,9 @@ struct LinearFigure {
 // Empty without linear_map.csv (or with fewer than two speeds or torques).
 std::vector<LinearFigure> linear_map_figures(const std::filesystem::path& dir);
 
-// tolerance_ERROR.png of imrobust tolerance, one per linearizable error;
-// empty without tolerance.csv (or with fewer than two speeds or torques).
+// tolerance_ERROR.png of imrobust tolerance, one per linearizable error,
+// and tolerance_mc_ERROR.png (tolerance.monte_carlo, every error and the
+// box); none without the CSVs (or with fewer than two speeds or torques).
 std::vector<LinearFigure> tolerance_figures(const std::filesystem::path& dir);
 
 // estimation_error_MISMATCH_LABEL.png of each [linear.mismatch]; empty without estimation_error.csv.

@@ -296,18 +296,29 @@ std::vector<LinearTraceFigure> estimation_error_figures(const fs::path& dir) {
   return figures;
 }
 
-// tolerance_<error>.png: per error of [tolerance], the largest deviation
-// from nominal each way kept linearly stable, observers side by side, the
-// row below nominal over the row above; one colour scale per error across
-// observers (up to the farthest end searched), grey where the drive is not
-// stable without error.
-std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
+namespace {
+
+// The two tolerance files' maps differ in their words and in what a cell
+// without a tolerance is called.
+struct ToleranceSource {
+  const char* file;
+  const char* image_prefix;
+  const char* kept;                // "kept linearly stable"
+  std::vector<std::string> blank;  // limits drawn grey
+  const char* blank_label;
+};
+
+// PREFIX_<error>.png: per error, the largest deviation from nominal each
+// way, observers side by side, the row below nominal over the row above
+// (the box's scale: one row); one colour scale per error across observers
+// (up to the farthest end searched), grey where there is no tolerance.
+std::vector<LinearFigure> tolerance_maps(const fs::path& dir, const ToleranceSource& src) {
   std::vector<LinearFigure> figures;
-  if (!fs::exists(dir / "tolerance.csv")) return figures;
+  if (!fs::exists(dir / src.file)) return figures;
   const ManifestFacts facts = read_manifest_facts(dir);
-  const CsvTable t = read_csv_table(dir / "tolerance.csv");
+  const CsvTable t = read_csv_table(dir / src.file);
   const int cs = t.column("speed"), ct = t.column("torque"), co = t.column("observer"), ce = t.column("error"),
-            cu = t.column("unit"), ca = t.column("analysis");
+            cu = t.column("unit"), ca = t.column("analysis"), clev = t.column("level"), coth = t.column("others");
   const int cl[2] = {t.column("lower"), t.column("upper")}, ck[2] = {t.column("lower_limit"), t.column("upper_limit")},
             cend[2] = {t.column("lower_end"), t.column("upper_end")};
   const auto at = [](const std::vector<std::string>& row, int c) {
@@ -321,7 +332,7 @@ std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
     std::set<double> xs_set, ys_set;
     std::map<std::string, std::map<std::pair<double, double>, double>> value[2];
     double top = 0;
-    bool linearizable = false;
+    bool drawn = false, two_sides = false;
     for (const auto* r : rs) {
       const std::string lab = at(*r, co);
       if (std::find(labels.begin(), labels.end(), lab) == labels.end()) labels.push_back(lab);
@@ -329,29 +340,38 @@ std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
       xs_set.insert(x), ys_set.insert(y);
       for (int side = 0; side < 2; ++side) {
         const std::string kind = at(*r, ck[side]);
-        linearizable = linearizable || kind != "not_linearizable";
+        if (kind.empty()) continue;  // the box has no lower side
+        two_sides = two_sides || side == 0;
+        drawn = drawn || kind != "not_linearizable";
         top = std::max(top, std::fabs(cell_number(*r, cend[side])));
-        // Not stable without error (or no equilibrium to linearize about): grey.
-        value[side][lab][{y, x}] = kind == "nominal" || kind == "not_linearizable" ? kNaN : std::fabs(cell_number(*r, cl[side]));
+        const bool blank = std::find(src.blank.begin(), src.blank.end(), kind) != src.blank.end();
+        value[side][lab][{y, x}] = blank ? kNaN : std::fabs(cell_number(*r, cl[side]));
       }
     }
     const std::vector<double> xs(xs_set.begin(), xs_set.end()), ys(ys_set.begin(), ys_set.end());
-    if (!linearizable || xs.size() < 2 || ys.size() < 2) continue;
-    const std::string unit = at(*rs.front(), cu), analysis = at(*rs.front(), ca);
+    if (!drawn || xs.size() < 2 || ys.size() < 2) continue;
+    const std::string unit = at(*rs.front(), cu);
+    const bool box = error == "box";
     plots::MapFigure f;
-    f.title = escaped_markup(error) + ": the largest error kept linearly stable, the other errors nominal";
-    f.subtitle = escaped_markup(facts.study) + " · " +
-                 analysis_text(analysis) +
-                 " · the top of the scale: stable to the end searched (" + number_text_short(top) + ")";
+    // The linear limits have no "others": theirs are nominal.
+    const std::string others = at(*rs.front(), coth) == "sampled" ? "the other errors as sampled" : "the other errors nominal";
+    f.title = box ? std::string("the largest scale of the whole error box ") + src.kept
+                  : escaped_markup(error) + ": the largest error " + src.kept + ", " + others;
+    const std::string how = ca >= 0 ? analysis_text(at(*rs.front(), ca))
+                                    : "Monte Carlo, p_{unstable} at most " + at(*rs.front(), clev);
+    f.subtitle = escaped_markup(facts.study) + " · " + how + " · the top of the scale: to the end searched (" +
+                 number_text_short(top) + ")";
     f.x_axis.label = facts.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
     f.y_axis.label = "torque T_L (p.u.)";
-    const std::string what = unit == "relative" ? "tolerable relative error" : "tolerable error" + (unit.empty() ? "" : " (" + unit + ")");
-    f.color_scale = {plots::ColormapKind::viridis, what, 0.0, top > 0 ? top : 1.0, {}, "not stable without error"};
-    for (int side = 0; side < 2; ++side)
+    const std::string what = box ? "tolerable scale of the box"
+                             : unit == "relative" ? "tolerable relative error"
+                                                  : "tolerable error" + (unit.empty() ? "" : " (" + unit + ")");
+    f.color_scale = {plots::ColormapKind::viridis, what, 0.0, top > 0 ? top : 1.0, {}, src.blank_label};
+    for (int side = two_sides ? 0 : 1; side < 2; ++side)
       for (const std::string& lab : labels) {
         plots::MapPanel p;
         // The gains are in the run's and linearize's titles; here the row's direction.
-        p.title = observer_title(lab) + (side == 0 ? ": error below nominal" : ": error above nominal");
+        p.title = observer_title(lab) + (box ? "" : side == 0 ? ": error below nominal" : ": error above nominal");
         p.field = plots::GridField{xs, ys, std::vector<double>(xs.size() * ys.size(), kNaN)};
         for (std::size_t iy = 0; iy < ys.size(); ++iy)
           for (std::size_t ix = 0; ix < xs.size(); ++ix) {
@@ -362,8 +382,20 @@ std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
         f.panels.push_back(std::move(p));
       }
     f.columns = int(labels.size());
-    figures.push_back({error_image("tolerance", error), std::move(f), panels_image(int(labels.size()), 2)});
+    figures.push_back({error_image(src.image_prefix, error), std::move(f), panels_image(int(labels.size()), two_sides ? 2 : 1)});
   }
+  return figures;
+}
+
+}  // namespace
+
+std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
+  std::vector<LinearFigure> figures = tolerance_maps(
+      dir, {"tolerance.csv", "tolerance", "kept linearly stable", {"nominal", "not_linearizable"}, "not stable without error"});
+  for (LinearFigure& f :
+       tolerance_maps(dir, {"tolerance_mc.csv", "tolerance_mc", "tolerated in simulation", {"nominal", "infeasible"},
+                            "not tolerated without error, or not reached"}))
+    figures.push_back(std::move(f));
   return figures;
 }
 

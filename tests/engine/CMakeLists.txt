@@ -13,6 +13,7 @@ add_executable(engine_test
   linear_records_test.cpp
   paper_test.cpp
   tolerance_test.cpp
+  mc_tolerance_test.cpp
 )
 target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)
 # The tests run the real command line, as a user would.
