@@ -492,7 +492,7 @@ void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
       "`accuracy`), with the p_unstable there and its exact interval; and the largest scale of the whole "
       "`[uncertainty]` box (row `box`). Inverter and sensor errors too"));
   t.keys.push_back(number<S, &S::tolerance, &T::level>(
-      "level", Range{0, 1, true, false}, "",
+      "level", Range{0, 1, false, true}, "",
       "Monte Carlo: the largest p_unstable a tolerated deviation may have"));
   t.keys.push_back(choice<S, &S::tolerance, &T::others_sampled>(
       "others", {"nominal", "sampled"},

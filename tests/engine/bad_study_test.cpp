@@ -202,6 +202,10 @@ const BadInput kBadInputs[] = {
      "tolerance.reach", 4, nullptr, "must be in (0, 1000]"},
     {"tolerance_unknown_key", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nerror = [\"Rs\"]\n", {},
      "tolerance.error", 4, nullptr, "did you mean 'tolerance.errors'"},
+    {"tolerance_level_one", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nlevel = 1.0\n", {},
+     "tolerance.level", 4, nullptr, "must be in [0, 1)"},
+    {"tolerance_others_unknown", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nothers = \"drawn\"\n", {},
+     "tolerance.others", 4, nullptr, "\"nominal\", \"sampled\""},
 };
 
 // A directory given as the study file is refused (it opened as an empty

@@ -198,4 +198,51 @@ filter = "s_omega"
       << figs[0].figure.subtitle;
 }
 
+
+// The simulated tolerance's maps: one per error (below nominal over above)
+// and the box's scale in one row; each cell the |deviation| of its row,
+// grey where nothing is tolerated or the cell is not reached.
+TEST(ToleranceFigures, MonteCarloMapsAndTheBoxRow) {
+  const fs::path dir = scratch_dir();
+  imr::test::write_file(dir / "t.toml",
+                        "[grid]\nspeed = [0.05, 0.3]\ntorque = [-0.74, 0.5]\n[mc]\nsamples = 4\n[run]\nduration = 2.0\n"
+                        "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nmonte_carlo = true\nsteps = 3\n"
+                        "accuracy = 0.1\ncurve_steps = 0\n[[observers]]\nlabel = \"afo_classical\"\nkind = \"afo\"\nk_c = 0.0\n");
+  const auto r = run_imrobust({"tolerance", (dir / "t.toml").string(), "--out", (dir / "o").string(), "--quiet", "--no-render"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::vector<imr::engine::LinearFigure> figures = imr::engine::tolerance_figures(dir / "o");
+  ASSERT_EQ(figures.size(), 3u);
+  EXPECT_EQ(figures[0].file, "tolerance_Rs.png");
+  EXPECT_EQ(figures[1].file, "tolerance_mc_Rs.png");
+  EXPECT_EQ(figures[2].file, "tolerance_mc_box.png");
+  ASSERT_EQ(figures[1].figure.panels.size(), 2u);
+  ASSERT_EQ(figures[2].figure.panels.size(), 1u);
+  EXPECT_EQ(figures[2].figure.panels[0].title, "classical AFO");
+  EXPECT_EQ(figures[1].figure.color_scale.missing, "not tolerated without error, or not reached");
+  EXPECT_EQ(figures[2].figure.color_scale.max, 5.0);
+  const auto rows = imr::test::read_csv(dir / "o" / "tolerance_mc.csv");
+  ASSERT_EQ(rows.size(), 8u);
+  int grey = 0;
+  for (const auto& row : rows) {
+    const bool box = row.at("error") == "box";
+    for (int side = box ? 1 : 0; side < 2; ++side) {
+      const auto& field = figures[box ? 2 : 1].figure.panels[box ? 0 : std::size_t(side)].field;
+      const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(row.at("speed"))) - field.x.begin());
+      const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(row.at("torque"))) - field.y.begin());
+      ASSERT_LT(ix, field.x.size());
+      ASSERT_LT(iy, field.y.size());
+      const double v = field.values[iy * field.x.size() + ix];
+      const std::string& kind = row.at(side == 0 ? "lower_limit" : "upper_limit");
+      if (kind == "nominal" || kind == "infeasible") {
+        EXPECT_TRUE(std::isnan(v));
+        ++grey;
+      } else {
+        EXPECT_DOUBLE_EQ(v, std::fabs(std::stod(row.at(side == 0 ? "lower" : "upper"))));
+      }
+    }
+  }
+  EXPECT_GT(grey, 0);  // the classical AFO regenerating at 0.05 p.u.
+  imr::plots::Renderer renderer;
+  EXPECT_EQ(renderer.render(figures[2].figure, figures[2].options).layout.plots.size(), 1u);
+}
 }  // namespace

@@ -273,6 +273,47 @@ TEST(ToleranceCommand, SameFilesOverThreadsResumeAndShards) {
   EXPECT_EQ(test::read_file(dir / "one" / "tolerance_curve.csv"), test::read_file(dir / "merged" / "tolerance_curve.csv"));
 }
 
+// The Monte Carlo tolerance through the command line: tolerance_mc.csv is
+// the same bytes for one or two threads, one lane or the default width,
+// and after a resume with records taken away; a sensor error, which has
+// no linear limit, has a simulated one.
+TEST(ToleranceCommand, MonteCarloSameFilesOverThreadsLanesAndResume) {
+  namespace fs = std::filesystem;
+  const fs::path dir = test::scratch_dir();
+  test::write_file(dir / "t.toml",
+                   "[study]\nname = \"tolmc\"\n[grid]\nspeed = [0.05, 0.3]\ntorque = [-0.74]\n[mc]\nsamples = 6\n"
+                   "[run]\nduration = 1.0\n[uncertainty]\nRs = { uniform = 0.1 }\nsensors.offset_a = { uniform = 0.01 }\n"
+                   "[tolerance]\nmonte_carlo = true\nothers = \"sampled\"\nsteps = 4\naccuracy = 0.05\ncurve_steps = 0\n"
+                   "[[observers]]\nlabel = \"afo_robust\"\nkind = \"afo\"\nk_c = 6.0\nk_f = \"sign_hat\"\n");
+  const auto tol = [&](const std::string& out, std::vector<std::string> args) {
+    args.insert(args.begin(), {"tolerance", (dir / "t.toml").string(), "--quiet", "--no-render", "--out", (dir / out).string()});
+    return test::run_imrobust(args);
+  };
+  ASSERT_EQ(tol("one", {"--threads", "1"}).status, 0);
+  ASSERT_EQ(tol("two", {"--threads", "2"}).status, 0);
+  ASSERT_EQ(tol("lane", {"--set", "run.lanes=1"}).status, 0);
+  const std::string csv = test::read_file(dir / "one" / "tolerance_mc.csv");
+  EXPECT_EQ(csv, test::read_file(dir / "two" / "tolerance_mc.csv"));
+  EXPECT_EQ(csv, test::read_file(dir / "lane" / "tolerance_mc.csv"));
+  const std::vector<test::CsvRow> rows = test::read_csv(dir / "one" / "tolerance_mc.csv");
+  ASSERT_EQ(rows.size(), 2u * 3u);  // cells x (errors + box)
+  EXPECT_EQ(rows[1].at("error"), "sensors.offset_a");
+  EXPECT_EQ(rows[1].at("samples"), "6");
+  EXPECT_NE(rows[1].at("upper_limit"), "");
+  EXPECT_NE(rows[1].at("upper"), "");
+  EXPECT_EQ(rows[2].at("error"), "box");
+  EXPECT_EQ(rows[2].at("lower_limit"), "");
+  const nlohmann::json m = nlohmann::json::parse(test::read_file(dir / "one" / "manifest.json"));
+  EXPECT_EQ(m.at("tolerance").at("monte_carlo").at("others"), "sampled");
+  const fs::path rec = dir / "two" / "tolerance.jsonl";
+  std::string text = test::read_file(rec);
+  std::size_t cut = 0;
+  for (int k = 0; k < 4; ++k) cut = text.find('\n', cut) + 1;  // the header and three records of four
+  test::write_file(rec, text.substr(0, cut));
+  ASSERT_EQ(tol("two", {"--resume"}).status, 0);
+  EXPECT_EQ(csv, test::read_file(dir / "two" / "tolerance_mc.csv"));
+}
+
 // A study without uncertain quantities has nothing to search: refused
 // with exit 2, naming the file. Inverter and sensor errors are listed as
 // not linearizable (they break rotational invariance), with their ends.
