@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "engine/draws.h"
 #include "engine/sequential.h"
 
 namespace imr::engine {
@@ -242,6 +243,12 @@ std::string samples_csv(const Study& st, const std::vector<SampleDraw>& samples)
     std::replace(k.begin(), k.end(), '.', '_');
     cols.push_back(is_ratio_quantity(Quantity(q)) ? k + "_ratio" : k);
   }
+  // What reaches the drive's model: the temperature's factor on Rs and Rr,
+  // and each parameter of the model over the plant's, every draw applied
+  // (Ls and Lr move with Lm and their leakages).
+  for (const char* c : {"temperature_factor", "model_plant_Rs", "model_plant_Rr", "model_plant_Lm", "model_plant_Ls",
+                        "model_plant_Lr", "model_plant_J"})
+    cols.push_back(c);
   std::string s = header(cols);
   for (std::size_t k = 0; k < samples.size(); ++k) {
     s += std::to_string(k);
@@ -251,6 +258,13 @@ std::string samples_csv(const Study& st, const std::vector<SampleDraw>& samples)
       if (is_ratio_quantity(Quantity(q)) && !st.perturb_model) v = 1 / v;
       s.append(",").append(number_text(v));
     }
+    const MachineParams<double> drawn = drawn_machine(st, samples[k]), &nominal = st.machine;
+    const MachineParams<double>& model = st.perturb_model ? drawn : nominal;
+    const MachineParams<double>& plant = st.perturb_model ? nominal : drawn;
+    for (double v : {1 + st.copper_alpha * samples[k].q[int(Quantity::temperature)], model.Rs / plant.Rs,
+                     model.Rr / plant.Rr, model.Lm / plant.Lm, model.Ls / plant.Ls, model.Lr / plant.Lr,
+                     model.J / plant.J})
+      s.append(",").append(number_text(v));
     s += "\n";
   }
   return s;
@@ -277,12 +291,17 @@ std::string instance_row(const Study& st, const std::string& label, const Cell& 
   // (the feasibility of map.csv).
   const bool watch = label == "sensored";
   const char* outcome = watch ? (feasible(st, cell, x) ? "reached" : "not_reached") : outcome_name(m.outcome);
-  return label + "," + std::to_string(cell_index) + "," + n(cell.speed_given) + "," + n(cell.torque) + "," + sample +
-         "," + outcome + "," + n(m.decided_at / st.omega_base) + "," + n(m.speed_err_mean) + "," +
-         n(m.speed_err_max) + "," + n(m.speed_err_pp) + "," + n(m.growth_rate) + "," + n(m.torque_err_mean) + "," +
-         n(m.flux_angle_err) + "," + n(m.te_mean) + "," + n(m.te_ripple) + "," + n(m.limit_fraction) + "," +
-         n(m.final_error) + "," + n(frozen ? std::numeric_limits<double>::quiet_NaN() : x.speed_true) + "," +
-         n(m.flux_mag_err) + "\n";
+  std::string row = label + "," + std::to_string(cell_index) + "," + n(cell.speed_given) + "," + n(cell.torque) + "," +
+                    sample + "," + outcome + "," + n(m.decided_at / st.omega_base);
+  // A lane frozen before its window ends has no window to measure: its
+  // metrics are missing (empty), not 0.
+  for (double v : {m.speed_err_mean, m.speed_err_max, m.speed_err_pp, m.growth_rate, m.torque_err_mean,
+                   m.flux_angle_err, m.te_mean, m.te_ripple, m.limit_fraction, m.final_error, x.speed_true,
+                   m.flux_mag_err}) {
+    row += ',';
+    if (!frozen) row += n(v);
+  }
+  return row + "\n";
 }
 
 bool drive_fails_everywhere(const CsvTable& map) {

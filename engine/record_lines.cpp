@@ -149,8 +149,13 @@ void check_instance_row(const std::string& row, const RecordShape& shape, std::s
   const auto it = std::find(outcomes.begin(), outcomes.end(), f[5]);
   if (it == outcomes.end() || (it - outcomes.begin() >= kOutcomeCount) != sensored)
     fail("instance row with outcome '" + f[5] + "'");
+  // A lane frozen as diverged before its window ends has every metric after
+  // decided_at empty; every other row has them all.
+  const bool frozen = f[5] == "diverged" && f[7].empty();
   for (std::size_t k = 6; k < f.size(); ++k)
-    if (!is_number(f[k])) fail("instance row with a field " + std::to_string(k + 1) + " = '" + f[k] + "' (not a number)");
+    if (frozen && k > 6 ? !f[k].empty() : !is_number(f[k]))
+      fail("instance row with a field " + std::to_string(k + 1) + " = '" + f[k] + "' (" +
+           (frozen && k > 6 ? "a frozen lane's metrics are empty" : "not a number") + ")");
 }
 
 CheckedRecord check_record(const std::string& line, const RecordShape& shape) {
