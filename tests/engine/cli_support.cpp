@@ -111,11 +111,13 @@ std::vector<CsvRow> read_csv(const std::filesystem::path& p) {
   std::string line;
   std::vector<std::string> cols;
   std::vector<Row> rows;
+  // Every field, the empty ones at the end of a row too.
   auto split = [](const std::string& s) {
     std::vector<std::string> v;
-    std::string cell;
-    std::istringstream ss(s);
-    while (std::getline(ss, cell, ',')) v.push_back(cell);
+    std::size_t from = 0;
+    for (std::size_t comma; (comma = s.find(',', from)) != std::string::npos; from = comma + 1)
+      v.push_back(s.substr(from, comma - from));
+    v.push_back(s.substr(from));
     return v;
   };
   if (std::getline(in, line)) cols = split(line);

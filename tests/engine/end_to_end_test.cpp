@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
+#include "kernels/machine.h"
 #include "engine/figures/render.h"
 
 namespace {
@@ -236,6 +237,53 @@ filter = "s_omega"
   for (const char* obs : {"afo_robust_filt", "nafo_filt"}) {
     EXPECT_EQ(noisy.at(obs).at("converged"), "4") << obs;
     EXPECT_LT(std::stod(noisy.at(obs).at("err_ss_max")), 0.025) << obs;
+  }
+}
+
+// samples.csv carries what reaches the model: Rs and Rr times the
+// temperature's factor, Ls and Lr from Lm and the leakages, as model/plant
+// on either side; instances.csv leaves a frozen lane's metrics empty.
+TEST(RunFiles, SamplesCarryTheModelsRatiosAndFrozenLanesHaveNoMetrics) {
+  const fs::path dir = imr::test::scratch_dir();
+  const imr::MachineParams<double> m = imr::table1_pu();
+  const double ls = m.Ls - m.Lm, lr = m.Lr - m.Lm, alpha = 0.00393;
+  for (const char* side : {"model", "plant"}) {
+    imr::test::write_file(dir / "s.toml",
+                          std::string("[grid]\nspeed = [0.15]\ntorque = [-0.35]\n[mc]\nsamples = 6\n[run]\nduration = 1.0\n"
+                                      "[uncertainty]\nside = \"") + side +
+                              "\"\nRs = { list = [0.6, 1.0, 1.1, 0.9, 0.65, 1.05] }\nLm = { uniform = 0.1 }\n"
+                              "Lsigma_s = { uniform = 0.2 }\ntemperature = { uniform = 40.0 }\n"
+                              "[[observers]]\nlabel = \"afo_classical\"\nkind = \"afo\"\nk_c = 0.0\n");
+    const fs::path out = dir / side;
+    const auto r = run_imrobust({"run", (dir / "s.toml").string(), "--out", out.string(), "--quiet", "--no-render",
+                                 "--set", "output.instances=true"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const bool model = std::string(side) == "model";
+    for (const Row& row : read_csv(out / "samples.csv")) {
+      const double heat = 1 + alpha * std::stod(row.at("temperature"));
+      EXPECT_NEAR(std::stod(row.at("temperature_factor")), heat, 1e-15);
+      // The ratio columns are model/plant already; the factor is on the drawn side.
+      const double rs = std::stod(row.at("Rs_ratio")), lm = std::stod(row.at("Lm_ratio")),
+                   sig = std::stod(row.at("Lsigma_s_ratio"));
+      EXPECT_NEAR(std::stod(row.at("model_plant_Rs")), model ? rs * heat : rs / heat, 1e-12) << side;
+      EXPECT_NEAR(std::stod(row.at("model_plant_Rr")), model ? heat : 1 / heat, 1e-12) << side;
+      // On the plant side the drawn inductances divide: (Lm + ls) / (Lm / lm' + ls / sig').
+      const double ls_ratio = model ? (m.Lm * lm + ls * sig) / (m.Lm + ls) : (m.Lm + ls) / (m.Lm / lm + ls / sig);
+      EXPECT_NEAR(std::stod(row.at("model_plant_Ls")), ls_ratio, 1e-12) << side;
+      EXPECT_NEAR(std::stod(row.at("model_plant_Lr")), model ? (m.Lm * lm + lr) / (m.Lm + lr) : (m.Lm + lr) / (m.Lm / lm + lr),
+                  1e-12)
+          << side;
+      EXPECT_EQ(row.at("model_plant_J"), "1");
+    }
+    int frozen = 0;
+    for (const Row& row : read_csv(out / "instances.csv")) {
+      if (row.at("observer") == "sensored") continue;
+      const bool early = row.at("outcome") == "diverged" && std::stod(row.at("decided_at")) < 1.0;
+      frozen += early;
+      for (const char* c : {"speed_err_mean", "growth_rate", "final_error", "speed_true", "flux_mag_err"})
+        EXPECT_EQ(row.at(c).empty(), early) << side << " sample " << row.at("sample") << " " << c;
+    }
+    if (model) EXPECT_GT(frozen, 0);  // the model's Rs 40 % low at 0.15 p.u. regenerating
   }
 }
 
