@@ -130,6 +130,8 @@ struct ToleranceSpec {
   double level = 0.5;        // Monte Carlo: the largest p_unstable still tolerated
   bool others_sampled = false;  // Monte Carlo: the other errors drawn from [uncertainty] (else nominal)
   bool box = true;              // Monte Carlo: also the largest scale of the whole [uncertainty] box
+  int sobol_samples = 0;        // Sobol indices: N base samples (0: none), engine/sensitivity.h
+  int bootstrap = 300;          // Sobol indices: bootstrap resamples for the intervals
 };
 struct LinearStudy {
   LinearHeadlineSpec headline;

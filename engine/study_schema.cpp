@@ -504,6 +504,16 @@ void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
       "Monte Carlo: also the largest scale of the whole `[uncertainty]` box (every sampled deviation from nominal "
       "times the scale, up to `reach`) at which at most `level` of the `[mc]` samples are unstable: the row "
       "`box` of `tolerance_mc.csv`, `mc.samples` drives per scale"));
+  t.keys.push_back(integer<S, &S::tolerance, &T::sobol_samples>(
+      "sobol_samples", 0, 1 << 20, "",
+      "N > 0: also the Sobol indices of every uncertain quantity per cell and observer, into `sensitivity.csv`: "
+      "first-order (Saltelli 2010) and total (Jansen 1999) indices of the failure indicator (run's unstable) and of "
+      "the closed-loop growth rate max Re(s), over N (d + 2) drives for d uncertain quantities (the samples "
+      "0..2N-1 run draws, split into A and B, and A with each quantity from B)"));
+  t.keys.push_back(integer<S, &S::tolerance, &T::bootstrap>(
+      "bootstrap", 0, 100000, "",
+      "Sobol indices: resamples of the N rows for the 95 % intervals (percentile bootstrap); an index is "
+      "significant where its total index's interval lies above 0"));
   all.push_back(std::move(t));
 }
 

@@ -30,6 +30,7 @@
 #include "engine/linear_scans.h"
 #include "engine/map.h"
 #include "engine/mc_tolerance.h"
+#include "engine/sensitivity.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
 #include "engine/pipeline.h"
@@ -254,8 +255,9 @@ namespace {
 // imrobust tolerance's tasks are every (observer, cell)'s tolerance
 // (observer-major, as the map), then the curve's points (observer, error,
 // deviation), then with tolerance.monte_carlo every (observer, cell)'s
-// simulated tolerance, recorded in DIR/tolerance.jsonl.
-enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance, curve, mc };
+// simulated tolerance and with tolerance.sobol_samples its Sobol indices,
+// recorded in DIR/tolerance.jsonl.
+enum class TaskKind { map, sweep, tf, mismatch, headline, tolerance, curve, mc, sobol };
 
 struct CurveTask {
   std::size_t observer, error;  // error: index into LinearPlan::errors
@@ -271,10 +273,14 @@ struct LinearPlan {
   std::vector<MismatchTask> mms;
   std::vector<CurveTask> curves;
   std::vector<ToleranceError> errors;  // tolerance: [tolerance]'s errors
-  std::size_t n_tol_end = 0, n_curve_end = 0;  // tolerance: the cells' tasks, the curve's, then the simulated
+  std::size_t n_tol_end = 0, n_curve_end = 0, n_mc_end = 0;  // tolerance: cells, curve, simulated, then Sobol
   std::size_t n_map = 0, n_sw_end = 0, n_tf_end = 0, n_mm_end = 0, n_tasks = 0;
   TaskKind kind(std::size_t k) const {
-    if (tolerance) return k < n_tol_end ? TaskKind::tolerance : k < n_curve_end ? TaskKind::curve : TaskKind::mc;
+    if (tolerance)
+      return k < n_tol_end     ? TaskKind::tolerance
+             : k < n_curve_end ? TaskKind::curve
+             : k < n_mc_end    ? TaskKind::mc
+                               : TaskKind::sobol;
     return k < n_map ? TaskKind::map
            : k < n_sw_end ? TaskKind::sweep
            : k < n_tf_end ? TaskKind::tf
@@ -298,7 +304,8 @@ LinearPlan plan_tasks(const Study& st, bool tolerance) {
           if (p.errors[e].linearizable)
             for (double d : curve_deviations(st, p.errors[e])) p.curves.push_back({o, e, d});
     p.n_curve_end = p.n_tol_end + p.curves.size();
-    p.n_tasks = p.n_curve_end + (st.tolerance.monte_carlo ? p.n_obs * p.n_cells : 0);
+    p.n_mc_end = p.n_curve_end + (st.tolerance.monte_carlo ? p.n_obs * p.n_cells : 0);
+    p.n_tasks = p.n_mc_end + (st.tolerance.sobol_samples > 0 ? p.n_obs * p.n_cells : 0);
     return p;
   }
   // Sweep tasks: sweep-major, then observer, then value.
@@ -435,7 +442,7 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
     return k;
   }
   // A simulated tolerance has no linear class.
-  if (kind != TaskKind::mc) {
+  if (kind != TaskKind::mc && kind != TaskKind::sobol) {
     const auto cls = j.find("class");
     if (cls == j.end() || !cls->is_string() || !is_class_name(cls->get<std::string>())) fail("no linear class");
     r.cls = cls->get<std::string>();
@@ -562,6 +569,24 @@ std::size_t check_linear_record(const std::string& line, const Study& st, const 
       }
       break;
     }
+    case TaskKind::sobol: {
+      const std::size_t o = (k - p.n_mc_end) / p.n_cells, c = (k - p.n_mc_end) % p.n_cells;
+      const std::vector<Quantity> inputs = sobol_inputs(st);
+      if (r.rows.size() != 2 * inputs.size())
+        fail("sensitivity.csv rows: " + std::to_string(r.rows.size()) + ", not two per uncertain quantity (" +
+             std::to_string(2 * inputs.size()) + ")");
+      for (std::size_t e = 0; e < r.rows.size(); ++e) {
+        const auto f = checked_fields(r.rows[e], sensitivity_columns().size(), "sensitivity.csv", {2, 4, 5, 6, 18});
+        expect_field(f, 0, n(p.cells[c].speed_given), "sensitivity.csv", "speed");
+        expect_field(f, 1, n(p.cells[c].torque), "sensitivity.csv", "torque");
+        expect_field(f, 2, st.observers[o].label, "sensitivity.csv", "observer");
+        expect_field(f, 4, e < inputs.size() ? "failure" : "growth", "sensitivity.csv", "output");
+        expect_field(f, 5, quantity_key(inputs[e % inputs.size()]), "sensitivity.csv", "error");
+        expect_field(f, 7, std::to_string(st.tolerance.sobol_samples), "sensitivity.csv", "samples");
+        if (f[16] != "0" && f[16] != "1") fail("sensitivity.csv row with significant '" + f[16] + "'");
+      }
+      break;
+    }
     case TaskKind::headline:
       break;
   }
@@ -605,7 +630,7 @@ RecordedCommand linear_records(const Study& st, const LinearPlan& p, const std::
   RecordedCommand c;
   c.command = command_of(p);
   c.records_file = records_file_of(p);
-  c.files = p.tolerance ? std::vector<std::string>{"tolerance.csv", "tolerance_curve.csv", "tolerance_mc.csv"} : linearize_files();
+  c.files = p.tolerance ? std::vector<std::string>{"tolerance.csv", "tolerance_curve.csv", "tolerance_mc.csv", "sensitivity.csv"} : linearize_files();
   c.key = linear_key(p, id);
   c.read = [&st, &p, id](const fs::path& file, std::uint64_t* keep) {
     LinearRecordSet set;
@@ -633,7 +658,8 @@ struct LinearSetup {
   LinearOptions opt;
   std::vector<InstanceSpec> specs;
   std::vector<DriveConfig> cfgs;
-  std::vector<SampleDraw> draws;  // with linear.monte_carlo
+  std::vector<SampleDraw> draws;  // with linear.monte_carlo or tolerance.monte_carlo
+  SobolDesign sobol;              // with tolerance.sobol_samples
   std::vector<double> scan;       // the headline's speeds
   std::vector<ModelError> box;    // the headline's model errors
 };
@@ -646,6 +672,7 @@ LinearSetup setup_of(const Study& st) {
     s.cfgs.push_back(block_config(st, o));
   }
   if (st.linear.monte_carlo || st.tolerance.monte_carlo) s.draws = draw_samples(st);
+  if (st.tolerance.sobol_samples > 0) s.sobol = sobol_design(st);
   const LinearHeadlineSpec& hl = st.linear.headline;
   s.box = tolerance_box(hl.Rs, hl.Rr, hl.Lm, hl.Lsigma);
   const long n_scan = std::lround((hl.speed_from - hl.speed_to) / hl.speed_step);
@@ -756,6 +783,14 @@ std::optional<std::string> compute_task(const Study& st, const LinearPlan& p, co
       j["rows"] = tolerance_mc_rows(st, p.cells[c], st.observers[o], p.errors, *t);
       return sealed_line(j.dump());
     }
+    case TaskKind::sobol: {
+      // Which error drives the failures (engine/sensitivity.h).
+      const std::size_t o = (k - p.n_mc_end) / p.n_cells, c = (k - p.n_mc_end) % p.n_cells;
+      const std::optional<CellSensitivity> t = cell_sensitivity(st, p.cells[c], c, o, su.sobol, stop);
+      if (!t) return std::nullopt;
+      j["rows"] = sensitivity_rows(p.cells[c], st.observers[o], su.sobol, *t);
+      return sealed_line(j.dump());
+    }
     case TaskKind::curve: {
       // The smallest stable |omega_s| at the headline's torque with one error off.
       const CurveTask& t = p.curves[k - p.n_tol_end];
@@ -803,8 +838,12 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
     files.push_back("tolerance_curve.csv");
   }
   if (st.tolerance.monte_carlo) {
-    write_atomically(dir / "tolerance_mc.csv", concat_rows(set, p.n_curve_end, p.n_tasks, tolerance_mc_columns()));
+    write_atomically(dir / "tolerance_mc.csv", concat_rows(set, p.n_curve_end, p.n_mc_end, tolerance_mc_columns()));
     files.push_back("tolerance_mc.csv");
+  }
+  if (st.tolerance.sobol_samples > 0) {
+    write_atomically(dir / "sensitivity.csv", concat_rows(set, p.n_mc_end, p.n_tasks, sensitivity_columns()));
+    files.push_back("sensitivity.csv");
   }
   files.push_back("manifest.json");
   nlohmann::json j = manifest_head(st, "tolerance");
@@ -853,6 +892,21 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
         {"samples", mc_tolerance_samples(st)},
         {"box_samples", st.samples}};
     j["tolerance_mc_columns"] = tolerance_mc_columns();
+  }
+  if (st.tolerance.sobol_samples > 0) {
+    nlohmann::json inputs = nlohmann::json::array();
+    for (Quantity q : sobol_inputs(st)) inputs.push_back(quantity_key(q));
+    j["tolerance"]["sensitivity"] = {
+        {"what", "per cell and observer, Sobol indices of every uncertain quantity over [uncertainty]: first order "
+                 "(Saltelli 2010) and total (Jansen 1999) of the failure indicator (run's unstable) and of the "
+                 "closed-loop growth rate max Re(s), pick-freeze over run's samples 0..2N-1 (A, B) and A with each "
+                 "quantity from B; 95 % percentile-bootstrap intervals over the N rows; significant: the total "
+                 "index's interval above 0; absent: why an output has no indices"},
+        {"samples", st.tolerance.sobol_samples},
+        {"drives", st.tolerance.sobol_samples * (inputs.size() + 2)},
+        {"bootstrap", st.tolerance.bootstrap},
+        {"inputs", inputs}};
+    j["sensitivity_columns"] = sensitivity_columns();
   }
   j["counts"] = {{"cells", p.n_cells}, {"observers", p.n_obs}, {"errors", st.tolerance.errors.size()},
                  {"curve_points", p.curves.size()}};

@@ -14,6 +14,7 @@ add_executable(engine_test
   paper_test.cpp
   tolerance_test.cpp
   mc_tolerance_test.cpp
+  sensitivity_test.cpp
 )
 target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)
 # The tests run the real command line, as a user would.
