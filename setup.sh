@@ -3,8 +3,9 @@
 #   ./setup.sh        what the imrobust command needs: compiler, CMake, the
 #                     libraries it links, the renderer's GL, fonts and PNG
 #   ./setup.sh --all  also the tests, benchmarks and CI: GoogleTest, Google
-#                     Benchmark, Open MPI, numpy (the peers), LLVM (llvm-mca),
-#                     clang and libFuzzer (tests/fuzz)
+#                     Benchmark, Open MPI, numpy (the peers), OpenTURNS (the
+#                     Sobol indices' cross-check), LLVM (llvm-mca), clang and
+#                     libFuzzer (tests/fuzz)
 # Idempotent; needs root (or sudo) only when something is missing.
 set -euo pipefail
 
@@ -20,7 +21,7 @@ case "${1:-}" in
     packages+=(
       libgtest-dev libgmock-dev libbenchmark-dev
       libopenmpi-dev openmpi-bin
-      python3 python3-numpy
+      python3 python3-numpy python3-openturns
       llvm
       clang-14 libclang-rt-14-dev
     )

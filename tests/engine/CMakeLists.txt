@@ -65,3 +65,11 @@ endif()
 add_test(NAME engine.Install.RunsOutsideTheSourceTree
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_BINARY_DIR} ${IMROBUST_INSTALL_IMAGES})
 set_tests_properties(engine.Install.RunsOutsideTheSourceTree PROPERTIES TIMEOUT 120)
+
+# The Sobol indices of imrobust tolerance against OpenTURNS, from run's own
+# files (tests/engine/sobol_openturns.py; skipped without python3-openturns,
+# which ./setup.sh --all installs). Debian's interpreter: OpenTURNS is a
+# Debian package.
+add_test(NAME engine.SobolOpenTurns.AgreesWithinTheIntervals
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sobol_openturns.py $<TARGET_FILE:imrobust>)
+set_tests_properties(engine.SobolOpenTurns.AgreesWithinTheIntervals PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

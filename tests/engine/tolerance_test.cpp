@@ -273,10 +273,11 @@ TEST(ToleranceCommand, SameFilesOverThreadsResumeAndShards) {
   EXPECT_EQ(test::read_file(dir / "one" / "tolerance_curve.csv"), test::read_file(dir / "merged" / "tolerance_curve.csv"));
 }
 
-// The Monte Carlo tolerance through the command line: tolerance_mc.csv is
-// the same bytes for one or two threads, one lane or the default width,
-// and after a resume with records taken away; a sensor error, which has
-// no linear limit, has a simulated one.
+// The Monte Carlo tolerance and the Sobol indices through the command
+// line: tolerance_mc.csv and sensitivity.csv are the same bytes for one or
+// two threads, one lane or the default width, and after a resume with
+// records taken away; a sensor error, which has no linear limit, has a
+// simulated one, and no growth-rate indices.
 TEST(ToleranceCommand, MonteCarloSameFilesOverThreadsLanesAndResume) {
   namespace fs = std::filesystem;
   const fs::path dir = test::scratch_dir();
@@ -284,6 +285,7 @@ TEST(ToleranceCommand, MonteCarloSameFilesOverThreadsLanesAndResume) {
                    "[study]\nname = \"tolmc\"\n[grid]\nspeed = [0.05, 0.3]\ntorque = [-0.74]\n[mc]\nsamples = 6\n"
                    "[run]\nduration = 1.0\n[uncertainty]\nRs = { uniform = 0.1 }\nsensors.offset_a = { uniform = 0.01 }\n"
                    "[tolerance]\nmonte_carlo = true\nothers = \"sampled\"\nsteps = 4\naccuracy = 0.05\ncurve_steps = 0\n"
+                   "sobol_samples = 16\nbootstrap = 50\n"
                    "[[observers]]\nlabel = \"afo_robust\"\nkind = \"afo\"\nk_c = 6.0\nk_f = \"sign_hat\"\n");
   const auto tol = [&](const std::string& out, std::vector<std::string> args) {
     args.insert(args.begin(), {"tolerance", (dir / "t.toml").string(), "--quiet", "--no-render", "--out", (dir / out).string()});
@@ -295,6 +297,13 @@ TEST(ToleranceCommand, MonteCarloSameFilesOverThreadsLanesAndResume) {
   const std::string csv = test::read_file(dir / "one" / "tolerance_mc.csv");
   EXPECT_EQ(csv, test::read_file(dir / "two" / "tolerance_mc.csv"));
   EXPECT_EQ(csv, test::read_file(dir / "lane" / "tolerance_mc.csv"));
+  const std::string sens = test::read_file(dir / "one" / "sensitivity.csv");
+  EXPECT_EQ(sens, test::read_file(dir / "two" / "sensitivity.csv"));
+  EXPECT_EQ(sens, test::read_file(dir / "lane" / "sensitivity.csv"));
+  const std::vector<test::CsvRow> sobol = test::read_csv(dir / "one" / "sensitivity.csv");
+  ASSERT_EQ(sobol.size(), 2u * 2u * 2u);  // cells x outputs x inputs
+  EXPECT_EQ(sobol[2].at("output"), "growth");
+  EXPECT_EQ(sobol[2].at("absent"), "not_linearizable");
   const std::vector<test::CsvRow> rows = test::read_csv(dir / "one" / "tolerance_mc.csv");
   ASSERT_EQ(rows.size(), 2u * 3u);  // cells x (errors + box)
   EXPECT_EQ(rows[1].at("error"), "sensors.offset_a");
@@ -308,10 +317,11 @@ TEST(ToleranceCommand, MonteCarloSameFilesOverThreadsLanesAndResume) {
   const fs::path rec = dir / "two" / "tolerance.jsonl";
   std::string text = test::read_file(rec);
   std::size_t cut = 0;
-  for (int k = 0; k < 4; ++k) cut = text.find('\n', cut) + 1;  // the header and three records of four
+  for (int k = 0; k < 4; ++k) cut = text.find('\n', cut) + 1;  // the header and three records of six
   test::write_file(rec, text.substr(0, cut));
   ASSERT_EQ(tol("two", {"--resume"}).status, 0);
   EXPECT_EQ(csv, test::read_file(dir / "two" / "tolerance_mc.csv"));
+  EXPECT_EQ(sens, test::read_file(dir / "two" / "sensitivity.csv"));
 }
 
 // A study without uncertain quantities has nothing to search: refused
