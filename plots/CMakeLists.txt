@@ -19,6 +19,7 @@ add_library(imrobust_plots STATIC
   figure_map.cpp
   figure_spectrum.cpp
   figure_traces.cpp
+  figure_bars.cpp
   gl_context.cpp
   gl_context_egl.cpp
   gl_context_osmesa.cpp

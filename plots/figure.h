@@ -141,6 +141,24 @@ struct TraceFigure {
   std::vector<TracePanel> panels;
 };
 
+// Horizontal bars, one row per category (labelled on the left), each row a
+// bar per series side by side, each bar with an optional interval drawn as
+// a whisker: a tornado chart of sensitivity indices, say.
+struct BarSeries {
+  std::string label;  // legend entry
+  std::vector<double> values;            // one per row; NaN: no bar
+  std::vector<double> low, high;         // the interval per row (empty: none)
+  std::optional<Color> color;            // empty: the categorical palette, in series order
+};
+
+struct BarFigure {
+  std::string title;
+  std::string subtitle;  // '\n' starts another line
+  std::vector<std::string> rows;  // category labels, top to bottom
+  std::vector<BarSeries> series;
+  Axis value_axis;  // horizontal
+};
+
 struct ImageOptions {
   int width = 0;   // logical pixels; 0: the figure's default
   int height = 0;

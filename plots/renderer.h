@@ -40,6 +40,7 @@ class Renderer {
   RenderedFigure render(const MapFigure& figure, const ImageOptions& options = {});
   RenderedFigure render(const SpectrumFigure& figure, const ImageOptions& options = {});
   RenderedFigure render(const TraceFigure& figure, const ImageOptions& options = {});
+  RenderedFigure render(const BarFigure& figure, const ImageOptions& options = {});
 
   // A blank frame for drawing by hand; only one canvas may be in use at a time.
   Canvas canvas(int width, int height, Color background = colors::white);

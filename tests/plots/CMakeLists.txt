@@ -6,6 +6,7 @@ add_executable(plots_test
   map_test.cpp
   spectrum_test.cpp
   traces_test.cpp
+  bars_test.cpp
   png_io_test.cpp
   text_test.cpp
   ticks_test.cpp
