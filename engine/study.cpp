@@ -1472,6 +1472,7 @@ struct StudyReader {
     Section s = top.sub("tolerance");
     read_keys(s, schema::study_section("tolerance"), st, [&](const std::string& key) {
       if (key == "errors") t.errors = read_tolerance_errors(s);
+      if (key == "tornado") t.tornado = read_tornado(s);
     });
     s.finish();
   }
@@ -1519,6 +1520,29 @@ struct StudyReader {
     json names = json::array();
     for (int q : v) names.push_back(quantity_key(Quantity(q)));
     s.out()["errors"] = names;
+    return v;
+  }
+
+  // tolerance.tornado: [speed, torque], a cell of the grid.
+  std::vector<double> read_tornado(Section& s) {
+    const toml::node* n = s.node("tornado");
+    std::vector<double> v;
+    if (n) {
+      const toml::array* a = n->as_array();
+      if (a && a->size() == 2)
+        for (const toml::node& e : *a)
+          if (const std::optional<double> x = e.value<double>(); x && std::isfinite(*x)) v.push_back(*x);
+      if (v.size() != 2) {
+        s.issue("tornado", "expected [speed, torque], two numbers, got " + type_name(*n));
+        v.clear();
+      } else if (std::find(st.grid_speed.begin(), st.grid_speed.end(), v[0]) == st.grid_speed.end() ||
+                 std::find(st.grid_torque.begin(), st.grid_torque.end(), v[1]) == st.grid_torque.end()) {
+        s.issue("tornado", "(" + format_number(v[0]) + ", " + format_number(v[1]) +
+                               ") is not a cell of [grid]: its speed and torque must be grid values");
+        v.clear();
+      }
+    }
+    s.out()["tornado"] = v;
     return v;
   }
 

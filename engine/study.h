@@ -132,6 +132,7 @@ struct ToleranceSpec {
   bool box = true;              // Monte Carlo: also the largest scale of the whole [uncertainty] box
   int sobol_samples = 0;        // Sobol indices: N base samples (0: none), engine/sensitivity.h
   int bootstrap = 300;          // Sobol indices: bootstrap resamples for the intervals
+  std::vector<double> tornado;  // [speed, torque]: the cell whose tornado chart is drawn (empty: none)
 };
 struct LinearStudy {
   LinearHeadlineSpec headline;

@@ -510,6 +510,12 @@ void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
       "first-order (Saltelli 2010) and total (Jansen 1999) indices of the failure indicator (run's unstable) and of "
       "the closed-loop growth rate max Re(s), over N (d + 2) drives for d uncertain quantities (the samples "
       "0..2N-1 run draws, split into A and B, and A with each quantity from B)"));
+  t.keys.push_back(with_default(
+      with_range(listed<S>("tornado", Type::other, nullptr, "",
+                           "the cell whose Sobol indices are drawn as a tornado chart, `tornado_<speed>_<torque>.png` "
+                           "(a grid of at most 4 cells draws every cell's)"),
+                 "[speed, torque], values of `[grid]`"),
+      "none"));
   t.keys.push_back(integer<S, &S::tolerance, &T::bootstrap>(
       "bootstrap", 0, 100000, "",
       "Sobol indices: resamples of the N rows for the 95 % intervals (percentile bootstrap); an index is "

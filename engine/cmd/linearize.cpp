@@ -906,6 +906,13 @@ nlohmann::json write_tolerance_results(const fs::path& dir, const Study& st, con
         {"drives", st.tolerance.sobol_samples * (inputs.size() + 2)},
         {"bootstrap", st.tolerance.bootstrap},
         {"inputs", inputs}};
+    // The cells drawn as tornado charts: tolerance.tornado's, or a small grid's every cell.
+    nlohmann::json tornado = nlohmann::json::array();
+    if (!st.tolerance.tornado.empty())
+      tornado.push_back({st.tolerance.tornado[0], st.tolerance.tornado[1]});
+    else if (p.n_cells <= 4)
+      for (const Cell& c : p.cells) tornado.push_back({c.speed_given, c.torque});
+    j["tolerance"]["sensitivity"]["tornado"] = tornado;
     j["sensitivity_columns"] = sensitivity_columns();
   }
   j["counts"] = {{"cells", p.n_cells}, {"observers", p.n_obs}, {"errors", st.tolerance.errors.size()},

@@ -32,6 +32,20 @@ struct LinearTraceFigure {
 };
 std::vector<LinearTraceFigure> estimation_error_figures(const std::filesystem::path& dir);
 
+// dominant_error_failure.png and dominant_error_growth.png from
+// sensitivity.csv: per cell the error with the largest total Sobol index
+// among the significant ones (blank where none is); none without the CSV
+// (or with fewer than two speeds or torques).
+std::vector<LinearFigure> dominant_error_figures(const std::filesystem::path& dir);
+// tornado_<observer>_<speed>_<torque>.png: a cell's first-order and total
+// indices of both outputs with their intervals, for the cells the
+// manifest's tolerance.sensitivity.tornado lists.
+struct LinearBarFigure {
+  std::string file;
+  imr::plots::BarFigure figure;
+};
+std::vector<LinearBarFigure> tornado_figures(const std::filesystem::path& dir);
+
 // tolerance_curve_ERROR.png of imrobust tolerance; empty without tolerance_curve.csv.
 std::vector<LinearTraceFigure> tolerance_curve_figures(const std::filesystem::path& dir);
 

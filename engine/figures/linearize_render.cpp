@@ -399,6 +399,160 @@ std::vector<LinearFigure> tolerance_figures(const fs::path& dir) {
   return figures;
 }
 
+namespace {
+
+// sensitivity.csv's `absent`, in words.
+std::string absent_text(const std::string& why) {
+  if (why == "infeasible") return "the sensored reference does not reach the cell";
+  if (why == "not_linearizable") return "the drives cannot be linearized";
+  if (why == "no_equilibrium") return "some drives have no equilibrium";
+  if (why == "no_variance") return "every drive alike";
+  return escaped_markup(why);
+}
+
+}  // namespace
+
+std::vector<LinearFigure> dominant_error_figures(const fs::path& dir) {
+  std::vector<LinearFigure> figures;
+  if (!fs::exists(dir / "sensitivity.csv")) return figures;
+  const ManifestFacts facts = read_manifest_facts(dir);
+  const CsvTable t = read_csv_table(dir / "sensitivity.csv");
+  const int cs = t.column("speed"), ct = t.column("torque"), co = t.column("observer"), cout_ = t.column("output"),
+            ce = t.column("error"), ctot = t.column("total"), csig = t.column("significant"), cn = t.column("samples");
+  const auto at = [](const std::vector<std::string>& row, int c) {
+    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
+  };
+  for (const char* output : {"failure", "growth"}) {
+    std::vector<std::string> labels, errors;
+    std::set<double> xs_set, ys_set;
+    // Per (observer, cell): the largest significant total index and its error.
+    std::map<std::string, std::map<std::pair<double, double>, std::pair<double, std::string>>> best;
+    std::string samples;
+    for (const std::vector<std::string>& r : t.rows) {
+      if (at(r, cout_) != output) continue;
+      const std::string lab = at(r, co), err = at(r, ce);
+      if (std::find(labels.begin(), labels.end(), lab) == labels.end()) labels.push_back(lab);
+      if (std::find(errors.begin(), errors.end(), err) == errors.end()) errors.push_back(err);
+      const double x = cell_number(r, cs), y = cell_number(r, ct);
+      xs_set.insert(x), ys_set.insert(y);
+      samples = at(r, cn);
+      auto& b = best[lab][{y, x}];
+      if (at(r, csig) == "1" && (b.second.empty() || cell_number(r, ctot) > b.first)) b = {cell_number(r, ctot), err};
+    }
+    const std::vector<double> xs(xs_set.begin(), xs_set.end()), ys(ys_set.begin(), ys_set.end());
+    if (labels.empty() || xs.size() < 2 || ys.size() < 2) continue;
+    plots::MapFigure f;
+    const bool failure = std::string(output) == "failure";
+    f.title = std::string("the error that drives ") + (failure ? "the failures" : "the growth rate") +
+              ": the largest total Sobol index";
+    f.subtitle = escaped_markup(facts.study) + " \u00b7 " +
+                 (failure ? "failure indicator (p_{unstable})" : "closed-loop max Re(s)") + " \u00b7 N = " + samples +
+                 " \u00b7 blank: no significant index (its interval above 0)";
+    f.x_axis.label = facts.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
+    f.y_axis.label = "torque T_L (p.u.)";
+    std::vector<plots::Category> cats;
+    for (const std::string& e : errors) cats.push_back({escaped_markup(e), std::nullopt, false});
+    f.color_scale = {plots::ColormapKind::categorical, "dominant error", kNaN, kNaN, cats,
+                     "no significant index, or none computed"};
+    for (const std::string& lab : labels) {
+      plots::MapPanel p;
+      p.title = observer_title(lab);
+      p.field = plots::GridField{xs, ys, std::vector<double>(xs.size() * ys.size(), kNaN)};
+      for (const auto& [cell, b] : best[lab])
+        if (!b.second.empty()) {
+          const std::size_t ix = std::size_t(std::find(xs.begin(), xs.end(), cell.second) - xs.begin());
+          const std::size_t iy = std::size_t(std::find(ys.begin(), ys.end(), cell.first) - ys.begin());
+          p.field.values[iy * xs.size() + ix] =
+              double(std::find(errors.begin(), errors.end(), b.second) - errors.begin());
+        }
+      add_overlays(p, facts, xs, ys);
+      f.panels.push_back(std::move(p));
+    }
+    f.columns = int(labels.size());
+    figures.push_back({std::string("dominant_error_") + output + ".png", std::move(f), panels_image(int(labels.size()), 1)});
+  }
+  return figures;
+}
+
+std::vector<LinearBarFigure> tornado_figures(const fs::path& dir) {
+  std::vector<LinearBarFigure> figures;
+  if (!fs::exists(dir / "sensitivity.csv")) return figures;
+  std::ifstream in(dir / "manifest.json");
+  const nlohmann::json m = nlohmann::json::parse(in, nullptr, false);
+  const nlohmann::json* cells = nullptr;
+  if (m.is_object() && m.contains("tolerance") && m["tolerance"].is_object() && m["tolerance"].contains("sensitivity") &&
+      m["tolerance"]["sensitivity"].is_object() && m["tolerance"]["sensitivity"].contains("tornado"))
+    cells = &m["tolerance"]["sensitivity"]["tornado"];
+  if (!cells || !cells->is_array()) return figures;
+  const ManifestFacts facts = read_manifest_facts(dir);
+  const CsvTable t = read_csv_table(dir / "sensitivity.csv");
+  const int cs = t.column("speed"), ct = t.column("torque"), co = t.column("observer"), cout_ = t.column("output"),
+            ce = t.column("error"), cn = t.column("samples"), cabs = t.column("absent");
+  const auto at = [](const std::vector<std::string>& row, int c) {
+    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
+  };
+  for (const nlohmann::json& c : *cells) {
+    if (!c.is_array() || c.size() != 2 || !c[0].is_number() || !c[1].is_number()) continue;
+    const double speed = c[0].get<double>(), torque = c[1].get<double>();
+    std::vector<std::string> labels;
+    for (const std::vector<std::string>& r : t.rows)
+      if (cell_number(r, cs) == speed && cell_number(r, ct) == torque &&
+          std::find(labels.begin(), labels.end(), at(r, co)) == labels.end())
+        labels.push_back(at(r, co));
+    for (const std::string& lab : labels) {
+      // Per error: the four indices and their intervals.
+      std::vector<std::string> errors;
+      std::map<std::string, std::map<std::string, const std::vector<std::string>*>> row_of;  // output -> error -> row
+      std::string samples, absent[2];
+      for (const std::vector<std::string>& r : t.rows) {
+        if (cell_number(r, cs) != speed || cell_number(r, ct) != torque || at(r, co) != lab) continue;
+        const std::string err = at(r, ce), out = at(r, cout_);
+        if (std::find(errors.begin(), errors.end(), err) == errors.end()) errors.push_back(err);
+        row_of[out][err] = &r;
+        samples = at(r, cn);
+        absent[out == "failure" ? 0 : 1] = at(r, cabs);
+      }
+      // Largest failure total first (a missing one last).
+      const auto total_of = [&](const std::string& e) {
+        const auto* r = row_of["failure"][e];
+        const double v = r ? cell_number(*r, t.column("total")) : kNaN;
+        return std::isfinite(v) ? v : -1e300;
+      };
+      std::stable_sort(errors.begin(), errors.end(), [&](const std::string& a, const std::string& b) {
+        return total_of(a) > total_of(b);
+      });
+      plots::BarFigure f;
+      f.title = "Sobol indices at (" + number_text_short(speed) + ", " + number_text_short(torque) + "): " +
+                observer_title(lab);
+      std::string sub = escaped_markup(facts.study) + " \u00b7 N = " + samples + " \u00b7 95 % bootstrap intervals";
+      for (int k = 0; k < 2; ++k)
+        if (!absent[k].empty())
+          sub += std::string("\n") + (k == 0 ? "failure" : "growth rate") + ": no indices (" + absent_text(absent[k]) + ")";
+      f.subtitle = sub;
+      for (const std::string& e : errors) f.rows.push_back(escaped_markup(e));
+      const std::pair<const char*, const char*> series[4] = {
+          {"failure", "first"}, {"failure", "total"}, {"growth", "first"}, {"growth", "total"}};
+      for (const auto& [out, which] : series) {
+        plots::BarSeries b;
+        b.label = std::string(out == std::string("failure") ? "failure" : "growth rate") +
+                  (which == std::string("first") ? ", first order" : ", total");
+        const int cv = t.column(which), clo = t.column(std::string(which) + "_lo"), chi = t.column(std::string(which) + "_hi");
+        for (const std::string& e : errors) {
+          const auto* r = row_of[out][e];
+          b.values.push_back(r ? cell_number(*r, cv) : kNaN);
+          b.low.push_back(r ? cell_number(*r, clo) : kNaN);
+          b.high.push_back(r ? cell_number(*r, chi) : kNaN);
+        }
+        f.series.push_back(std::move(b));
+      }
+      f.value_axis.label = "Sobol index";
+      std::string file = "tornado_" + lab + "_" + number_text_short(speed) + "_" + number_text_short(torque) + ".png";
+      figures.push_back({std::move(file), std::move(f)});
+    }
+  }
+  return figures;
+}
+
 // tolerance_curve_<error>.png: the smallest stable |omega_s| at the
 // headline's torque against each error's deviation, one curve per
 // observer; a gap where the scan's first speed is already not stable.
@@ -458,6 +612,8 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   for (const LinearFigure& f : tolerance_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
   for (LinearTraceFigure& f : tolerance_curve_figures(dir))
     save(renderer.render(f.figure, {.width = 900, .height = 640, .scale = 1}), f.file);
+  for (const LinearFigure& f : dominant_error_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
+  for (const LinearBarFigure& f : tornado_figures(dir)) save(renderer.render(f.figure), f.file);
 
   if (have_spectra) {
     const CsvTable t = read_csv_table(dir / "spectra.csv");

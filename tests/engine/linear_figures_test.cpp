@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <filesystem>
 #include <set>
 #include <string>
@@ -244,5 +245,63 @@ TEST(ToleranceFigures, MonteCarloMapsAndTheBoxRow) {
   EXPECT_GT(grey, 0);  // the classical AFO regenerating at 0.05 p.u.
   imr::plots::Renderer renderer;
   EXPECT_EQ(renderer.render(figures[2].figure, figures[2].options).layout.plots.size(), 1u);
+}
+
+// The Sobol figures: the dominant-error map holds, per cell, the error with
+// the largest significant total index of the CSV (blank where none is), and
+// a grid of at most four cells draws each cell's tornado, its rows sorted
+// by the failure's total index.
+TEST(SensitivityFigures, DominantErrorMapAndTornadoCharts) {
+  const fs::path dir = scratch_dir();
+  imr::test::write_file(dir / "t.toml",
+                        "[grid]\nspeed = [0.0, 0.05]\ntorque = [-0.75, -0.55]\n[mc]\nsamples = 4\n[run]\nduration = 2.0\n"
+                        "[uncertainty]\nRs = { uniform = 0.1 }\nRr = { uniform = 0.1 }\n[tolerance]\nsobol_samples = 32\n"
+                        "bootstrap = 50\ncurve_steps = 0\n[[observers]]\nlabel = \"afo_robust\"\nkind = \"afo\"\nk_c = 6.0\n"
+                        "k_f = \"sign_hat\"\nfilter = \"s_omega\"\n");
+  const auto r = run_imrobust({"tolerance", (dir / "t.toml").string(), "--out", (dir / "o").string(), "--quiet", "--no-render"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto maps = imr::engine::dominant_error_figures(dir / "o");
+  ASSERT_EQ(maps.size(), 2u);
+  EXPECT_EQ(maps[0].file, "dominant_error_failure.png");
+  ASSERT_EQ(maps[0].figure.panels.size(), 1u);
+  ASSERT_EQ(maps[0].figure.color_scale.categories.size(), 2u);
+  EXPECT_EQ(maps[0].figure.color_scale.categories[0].label, "Rs");
+  const auto& field = maps[0].figure.panels[0].field;
+  std::map<std::pair<std::string, std::string>, std::pair<double, int>> want;  // cell -> (total, error index)
+  int coloured = 0;
+  for (const auto& row : imr::test::read_csv(dir / "o" / "sensitivity.csv")) {
+    if (row.at("output") != "failure") continue;
+    auto& w = want.try_emplace({row.at("speed"), row.at("torque")}, -1.0, -1).first->second;
+    if (row.at("significant") == "1" && std::stod(row.at("total")) > w.first)
+      w = {std::stod(row.at("total")), row.at("error") == "Rs" ? 0 : 1};
+  }
+  ASSERT_EQ(want.size(), 4u);
+  for (const auto& [cell, w] : want) {
+    const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(cell.first)) - field.x.begin());
+    const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(cell.second)) - field.y.begin());
+    ASSERT_LT(ix, 2u);
+    ASSERT_LT(iy, 2u);
+    const double v = field.values[iy * 2 + ix];
+    if (w.second < 0) {
+      EXPECT_TRUE(std::isnan(v)) << cell.first << ", " << cell.second;
+    } else {
+      EXPECT_EQ(v, double(w.second)) << cell.first << ", " << cell.second;
+      ++coloured;
+    }
+  }
+  EXPECT_GT(coloured, 0);
+  const auto tornados = imr::engine::tornado_figures(dir / "o");
+  ASSERT_EQ(tornados.size(), 4u);
+  EXPECT_EQ(tornados[0].file, "tornado_afo_robust_0_-0.75.png");
+  for (const auto& t : tornados) {
+    ASSERT_EQ(t.figure.rows.size(), 2u) << t.file;
+    ASSERT_EQ(t.figure.series.size(), 4u) << t.file;
+    const auto& total = t.figure.series[1].values;  // the failure's total
+    if (std::isfinite(total[0]) && std::isfinite(total[1])) {
+      EXPECT_GE(total[0], total[1]) << t.file;
+    }
+  }
+  imr::plots::Renderer renderer;
+  EXPECT_EQ(renderer.render(tornados[0].figure).layout.plots.size(), 1u);
 }
 }  // namespace
