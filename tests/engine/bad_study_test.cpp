@@ -204,6 +204,10 @@ const BadInput kBadInputs[] = {
      "tolerance.error", 4, nullptr, "did you mean 'tolerance.errors'"},
     {"tolerance_level_one", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nlevel = 1.0\n", {},
      "tolerance.level", 4, nullptr, "must be in [0, 1)"},
+    {"tolerance_tornado_not_a_cell", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\ntornado = [0.123, 0.5]\n", {},
+     "tolerance.tornado", 4, nullptr, "(0.123, 0.5) is not a cell of [grid]"},
+    {"tolerance_tornado_one_number", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\ntornado = [0.1]\n", {},
+     "tolerance.tornado", 4, nullptr, "expected [speed, torque]"},
     {"tolerance_others_unknown", "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nothers = \"drawn\"\n", {},
      "tolerance.others", 4, nullptr, "\"nominal\", \"sampled\""},
 };
