@@ -77,6 +77,10 @@ inline double to_number(const std::string& s) {
 inline double cell_number(const std::vector<std::string>& row, int c) {
   return c < 0 || std::size_t(c) >= row.size() ? std::numeric_limits<double>::quiet_NaN() : to_number(row[std::size_t(c)]);
 }
+// The field of column c, empty where the row (or the table) has none.
+inline std::string cell_text(const std::vector<std::string>& row, int c) {
+  return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
+}
 
 // The result files the renderers read, each with the columns they key on
 // (grid axes, time, sweep values): every row must hold finite numbers

@@ -119,49 +119,25 @@ std::optional<McCellTolerance> mc_tolerance(const Study& st, const Cell& cell, s
     McPoint* point;
     const Axis* axis;
   };
-  const DriveConfig cfg = block_config(st, obs);
   InstanceResult sensored;
   const auto simulate = [&](const std::vector<Ask>& asks, bool with_sensored) {
-    struct Slot {
-      std::size_t ask, sample;
+    // Ask a's sample s is drive (a's first) + s.
+    std::vector<std::size_t> first(asks.size() + 1, 0);
+    for (std::size_t a = 0; a < asks.size(); ++a) first[a + 1] = first[a] + std::size_t(asks[a].axis->samples);
+    const auto spec_of = [&](std::size_t k) {
+      const std::size_t a = std::size_t(std::upper_bound(first.begin(), first.end(), k) - first.begin()) - 1;
+      return asks[a].axis->spec(k - first[a], asks[a].point->x);
     };
-    std::vector<Slot> slots;
-    WorkPlan plan;
-    if (with_sensored) {
-      plan.groups.push_back({sensored_config(st), sensored_observer(), {0}});
-      slots.push_back({asks.size(), 0});
-    }
-    WorkGroup g{cfg, obs.observer, {}};
+    const std::optional<CellDrives> sim =
+        simulate_drives(st, cell, cell_index, obs, first.back(), spec_of, with_sensored, stop);
+    if (!sim) return false;
+    t.simulations += (long long)(first.back()) + (with_sensored ? 1 : 0);
+    if (with_sensored) sensored = sim->sensored;
     for (std::size_t a = 0; a < asks.size(); ++a)
-      for (int s = 0; s < asks[a].axis->samples; ++s) {
-        g.slots.push_back(slots.size());
-        slots.push_back({a, std::size_t(s)});
+      for (std::size_t k = first[a]; k < first[a + 1]; ++k) {
+        ++asks[a].point->n;
+        asks[a].point->unstable += is_unstable(sim->drives[k].m.outcome);
       }
-    plan.groups.push_back(std::move(g));
-    std::vector<InstanceResult> results(slots.size());
-    plan.spec_of = [&](std::size_t slot) {
-      const Slot& x = slots[slot];
-      if (x.ask == asks.size()) return make_sensored_instance(st, cell, cell_index);
-      return asks[x.ask].axis->spec(x.sample, asks[x.ask].point->x);
-    };
-    plan.steps = st.steps;
-    plan.thresholds = st.thresholds;
-    plan.results = &results;
-    plan.stop = stop;
-    execute_plan(plan, st.precision, st.lanes);
-    for (const InstanceResult& r : results)
-      if (!r.done) return false;
-    t.simulations += (long long)(slots.size());
-    for (std::size_t k = 0; k < slots.size(); ++k) {
-      const Slot& x = slots[k];
-      if (x.ask == asks.size()) {
-        sensored = results[k];
-        continue;
-      }
-      McPoint& p = *asks[x.ask].point;
-      ++p.n;
-      p.unstable += is_unstable(results[k].m.outcome);
-    }
     return true;
   };
 

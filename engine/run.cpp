@@ -197,4 +197,32 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
   return stats;
 }
 
+std::optional<CellDrives> simulate_drives(const Study& st, const Cell& cell, std::size_t cell_index,
+                                          const ObserverChoice& obs, std::size_t count,
+                                          const std::function<InstanceSpec(std::size_t)>& spec_of,
+                                          bool with_sensored, const std::atomic<bool>* stop) {
+  // Slot 0 is the sensored run (when asked), then the drives in order.
+  const std::size_t first = with_sensored ? 1 : 0;
+  WorkPlan plan;
+  if (with_sensored) plan.groups.push_back({sensored_config(st), sensored_observer(), {0}});
+  WorkGroup g{block_config(st, obs), obs.observer, {}};
+  for (std::size_t k = 0; k < count; ++k) g.slots.push_back(first + k);
+  plan.groups.push_back(std::move(g));
+  std::vector<InstanceResult> results(first + count);
+  plan.spec_of = [&](std::size_t slot) {
+    return slot < first ? make_sensored_instance(st, cell, cell_index) : spec_of(slot - first);
+  };
+  plan.steps = st.steps;
+  plan.thresholds = st.thresholds;
+  plan.results = &results;
+  plan.stop = stop;
+  execute_plan(plan, st.precision, st.lanes);
+  for (const InstanceResult& r : results)
+    if (!r.done) return std::nullopt;
+  CellDrives out;
+  if (with_sensored) out.sensored = results[0];
+  out.drives.assign(results.begin() + std::ptrdiff_t(first), results.end());
+  return out;
+}
+
 }  // namespace imr::engine

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstddef>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -86,6 +87,19 @@ struct RunStats {
   std::size_t cells_done = 0;  // handed to on_cell
   bool interrupted = false;    // stopped before every listed cell was done
 };
+
+// The drives spec_of(0..count-1) of one observer at one cell, simulated as
+// run's blocks simulate them, after the cell's sensored reference when
+// asked; nullopt when `stop` came first. The tolerance's deviations and the
+// sensitivity's design points.
+struct CellDrives {
+  InstanceResult sensored;
+  std::vector<InstanceResult> drives;
+};
+std::optional<CellDrives> simulate_drives(const Study& st, const Cell& cell, std::size_t cell_index,
+                                          const ObserverChoice& obs, std::size_t count,
+                                          const std::function<InstanceSpec(std::size_t)>& spec_of,
+                                          bool with_sensored, const std::atomic<bool>* stop);
 
 // Sums a part's stats into a total (wall times add: the parts ran one after the other).
 void add_run_stats(RunStats& total, const RunStats& part);

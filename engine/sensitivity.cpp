@@ -144,26 +144,10 @@ std::optional<CellSensitivity> cell_sensitivity(const Study& st, const Cell& cel
   };
   CellSensitivity s;
   // The simulations, the cell's sensored reference first.
-  {
-    WorkPlan plan;
-    plan.groups.push_back({sensored_config(st), sensored_observer(), {0}});
-    WorkGroup g{block_config(st, obs), obs.observer, {}};
-    for (std::size_t k = 0; k < points; ++k) g.slots.push_back(k + 1);
-    plan.groups.push_back(std::move(g));
-    std::vector<InstanceResult> results(points + 1);
-    plan.spec_of = [&](std::size_t slot) {
-      return slot == 0 ? make_sensored_instance(st, cell, cell_index) : spec_of(slot - 1);
-    };
-    plan.steps = st.steps;
-    plan.thresholds = st.thresholds;
-    plan.results = &results;
-    plan.stop = stop;
-    execute_plan(plan, st.precision, st.lanes);
-    for (const InstanceResult& r : results)
-      if (!r.done) return std::nullopt;
-    s.feasible = feasible(st, cell, results[0]);
-    for (std::size_t k = 0; k < points; ++k) s.failure.push_back(is_unstable(results[k + 1].m.outcome) ? 1.0 : 0.0);
-  }
+  const std::optional<CellDrives> sim = simulate_drives(st, cell, cell_index, obs, points, spec_of, true, stop);
+  if (!sim) return std::nullopt;
+  s.feasible = feasible(st, cell, sim->sensored);
+  for (const InstanceResult& r : sim->drives) s.failure.push_back(is_unstable(r.m.outcome) ? 1.0 : 0.0);
   // The growth rates, where the drives can be linearized.
   const std::string obstacle = linearization_obstacle(st);
   bool machine_only = true;

@@ -87,12 +87,9 @@ struct RowGroups {
   std::map<std::pair<std::string, std::string>, std::vector<const std::vector<std::string>*>> rows;
 };
 RowGroups group_rows(const CsvTable& t, int a, int b) {
-  const auto at = [](const std::vector<std::string>& row, int c) {
-    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
-  };
   RowGroups g;
   for (const auto& row : t.rows) {
-    const auto key = std::make_pair(at(row, a), at(row, b));
+    const auto key = std::make_pair(cell_text(row, a), cell_text(row, b));
     if (!g.rows.count(key)) g.keys.push_back(key);
     g.rows[key].push_back(&row);
   }
@@ -321,9 +318,6 @@ std::vector<LinearFigure> tolerance_maps(const fs::path& dir, const ToleranceSou
             cu = t.column("unit"), ca = t.column("analysis"), clev = t.column("level"), coth = t.column("others");
   const int cl[2] = {t.column("lower"), t.column("upper")}, ck[2] = {t.column("lower_limit"), t.column("upper_limit")},
             cend[2] = {t.column("lower_end"), t.column("upper_end")};
-  const auto at = [](const std::vector<std::string>& row, int c) {
-    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
-  };
   auto [keys, rows] = group_rows(t, ce, -1);
   for (const auto& key : keys) {
     const std::string& error = key.first;
@@ -334,12 +328,12 @@ std::vector<LinearFigure> tolerance_maps(const fs::path& dir, const ToleranceSou
     double top = 0;
     bool drawn = false, two_sides = false;
     for (const auto* r : rs) {
-      const std::string lab = at(*r, co);
+      const std::string lab = cell_text(*r, co);
       if (std::find(labels.begin(), labels.end(), lab) == labels.end()) labels.push_back(lab);
       const double x = cell_number(*r, cs), y = cell_number(*r, ct);
       xs_set.insert(x), ys_set.insert(y);
       for (int side = 0; side < 2; ++side) {
-        const std::string kind = at(*r, ck[side]);
+        const std::string kind = cell_text(*r, ck[side]);
         if (kind.empty()) continue;  // the box has no lower side
         two_sides = two_sides || side == 0;
         drawn = drawn || kind != "not_linearizable";
@@ -350,15 +344,15 @@ std::vector<LinearFigure> tolerance_maps(const fs::path& dir, const ToleranceSou
     }
     const std::vector<double> xs(xs_set.begin(), xs_set.end()), ys(ys_set.begin(), ys_set.end());
     if (!drawn || xs.size() < 2 || ys.size() < 2) continue;
-    const std::string unit = at(*rs.front(), cu);
+    const std::string unit = cell_text(*rs.front(), cu);
     const bool box = error == "box";
     plots::MapFigure f;
     // The linear limits have no "others": theirs are nominal.
-    const std::string others = at(*rs.front(), coth) == "sampled" ? "the other errors as sampled" : "the other errors nominal";
+    const std::string others = cell_text(*rs.front(), coth) == "sampled" ? "the other errors as sampled" : "the other errors nominal";
     f.title = box ? std::string("the largest scale of the whole error box ") + src.kept
                   : escaped_markup(error) + ": the largest error " + src.kept + ", " + others;
-    const std::string how = ca >= 0 ? analysis_text(at(*rs.front(), ca))
-                                    : "Monte Carlo, p_{unstable} at most " + at(*rs.front(), clev);
+    const std::string how = ca >= 0 ? analysis_text(cell_text(*rs.front(), ca))
+                                    : "Monte Carlo, p_{unstable} at most " + cell_text(*rs.front(), clev);
     f.subtitle = escaped_markup(facts.study) + " · " + how + " · the top of the scale: to the end searched (" +
                  number_text_short(top) + ")";
     f.x_axis.label = facts.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
@@ -419,9 +413,6 @@ std::vector<LinearFigure> dominant_error_figures(const fs::path& dir) {
   const CsvTable t = read_csv_table(dir / "sensitivity.csv");
   const int cs = t.column("speed"), ct = t.column("torque"), co = t.column("observer"), cout_ = t.column("output"),
             ce = t.column("error"), ctot = t.column("total"), csig = t.column("significant"), cn = t.column("samples");
-  const auto at = [](const std::vector<std::string>& row, int c) {
-    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
-  };
   for (const char* output : {"failure", "growth"}) {
     std::vector<std::string> labels, errors;
     std::set<double> xs_set, ys_set;
@@ -429,15 +420,15 @@ std::vector<LinearFigure> dominant_error_figures(const fs::path& dir) {
     std::map<std::string, std::map<std::pair<double, double>, std::pair<double, std::string>>> best;
     std::string samples;
     for (const std::vector<std::string>& r : t.rows) {
-      if (at(r, cout_) != output) continue;
-      const std::string lab = at(r, co), err = at(r, ce);
+      if (cell_text(r, cout_) != output) continue;
+      const std::string lab = cell_text(r, co), err = cell_text(r, ce);
       if (std::find(labels.begin(), labels.end(), lab) == labels.end()) labels.push_back(lab);
       if (std::find(errors.begin(), errors.end(), err) == errors.end()) errors.push_back(err);
       const double x = cell_number(r, cs), y = cell_number(r, ct);
       xs_set.insert(x), ys_set.insert(y);
-      samples = at(r, cn);
+      samples = cell_text(r, cn);
       auto& b = best[lab][{y, x}];
-      if (at(r, csig) == "1" && (b.second.empty() || cell_number(r, ctot) > b.first)) b = {cell_number(r, ctot), err};
+      if (cell_text(r, csig) == "1" && (b.second.empty() || cell_number(r, ctot) > b.first)) b = {cell_number(r, ctot), err};
     }
     const std::vector<double> xs(xs_set.begin(), xs_set.end()), ys(ys_set.begin(), ys_set.end());
     if (labels.empty() || xs.size() < 2 || ys.size() < 2) continue;
@@ -488,29 +479,26 @@ std::vector<LinearBarFigure> tornado_figures(const fs::path& dir) {
   const CsvTable t = read_csv_table(dir / "sensitivity.csv");
   const int cs = t.column("speed"), ct = t.column("torque"), co = t.column("observer"), cout_ = t.column("output"),
             ce = t.column("error"), cn = t.column("samples"), cabs = t.column("absent");
-  const auto at = [](const std::vector<std::string>& row, int c) {
-    return c >= 0 && std::size_t(c) < row.size() ? row[std::size_t(c)] : std::string();
-  };
   for (const nlohmann::json& c : *cells) {
     if (!c.is_array() || c.size() != 2 || !c[0].is_number() || !c[1].is_number()) continue;
     const double speed = c[0].get<double>(), torque = c[1].get<double>();
     std::vector<std::string> labels;
     for (const std::vector<std::string>& r : t.rows)
       if (cell_number(r, cs) == speed && cell_number(r, ct) == torque &&
-          std::find(labels.begin(), labels.end(), at(r, co)) == labels.end())
-        labels.push_back(at(r, co));
+          std::find(labels.begin(), labels.end(), cell_text(r, co)) == labels.end())
+        labels.push_back(cell_text(r, co));
     for (const std::string& lab : labels) {
       // Per error: the four indices and their intervals.
       std::vector<std::string> errors;
       std::map<std::string, std::map<std::string, const std::vector<std::string>*>> row_of;  // output -> error -> row
       std::string samples, absent[2];
       for (const std::vector<std::string>& r : t.rows) {
-        if (cell_number(r, cs) != speed || cell_number(r, ct) != torque || at(r, co) != lab) continue;
-        const std::string err = at(r, ce), out = at(r, cout_);
+        if (cell_number(r, cs) != speed || cell_number(r, ct) != torque || cell_text(r, co) != lab) continue;
+        const std::string err = cell_text(r, ce), out = cell_text(r, cout_);
         if (std::find(errors.begin(), errors.end(), err) == errors.end()) errors.push_back(err);
         row_of[out][err] = &r;
-        samples = at(r, cn);
-        absent[out == "failure" ? 0 : 1] = at(r, cabs);
+        samples = cell_text(r, cn);
+        absent[out == "failure" ? 0 : 1] = cell_text(r, cabs);
       }
       // Largest failure total first (a missing one last).
       const auto total_of = [&](const std::string& e) {
