@@ -9,6 +9,7 @@
 #include <string>
 
 #include "cli_support.h"
+#include "test_studies.h"
 #include "engine/map.h"
 #include "engine/mc_tolerance.h"
 #include "engine/samples.h"
@@ -25,14 +26,7 @@ using imr::test::run_imrobust;
 using imr::test::scratch_dir;
 using imr::test::write_file;
 
-const char* const kObserver = R"(
-[[observers]]
-label = "afo_robust"
-kind = "afo"
-k_c = 6.0
-k_f = "sign_hat"
-filter = "s_omega"
-)";
+const char* const kObserver = imr::test::kRobustAfo;
 
 // The robust AFO at 0.05 p.u. regenerating, where a model Rs a few per cent
 // low loses the drive (the linear limit is a fold at -6.9 %).

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "cli_support.h"
+#include "test_studies.h"
 #include "engine/samples.h"
 #include "engine/sensitivity.h"
 #include "engine/study.h"
@@ -88,7 +89,7 @@ TEST(SobolIndices, AnAdditiveFunctionAndAnIgnoredInput) {
   EXPECT_EQ(m.missing, 1);
 }
 
-const char* const kStudy = R"(
+const std::string kStudy = std::string(R"(
 [grid]
 speed = [0.0]
 torque = [-0.55]
@@ -102,22 +103,16 @@ J = { uniform = 0.5 }
 [tolerance]
 sobol_samples = 64
 bootstrap = 100
-[[observers]]
-label = "afo_robust"
-kind = "afo"
-k_c = 6.0
-k_f = "sign_hat"
-filter = "s_omega"
-)";
+)") + imr::test::kRobustAfo;
 
 // A and B are the samples run draws (0..N-1 and N..2N-1 of a study with
 // 2N samples); A_B(i) takes quantity i, and nothing else, from B.
 TEST(SobolDesign, IsRunsOwnSamplesPickedAndFrozen) {
-  const Study st = load_study("t.toml", {}, std::string(kStudy));
+  const Study st = load_study("t.toml", {}, kStudy);
   const SobolDesign d = sobol_design(st);
   ASSERT_EQ(d.a.size(), 64u);
   ASSERT_EQ(d.inputs.size(), 3u);
-  const Study twice = load_study("t.toml", {"mc.samples=128"}, std::string(kStudy));
+  const Study twice = load_study("t.toml", {"mc.samples=128"}, kStudy);
   const std::vector<SampleDraw> run_draws = draw_samples(twice);
   for (std::size_t r = 0; r < 64; ++r)
     for (int q = 0; q < kQuantityCount; ++q) {
@@ -135,7 +130,7 @@ TEST(SobolDesign, IsRunsOwnSamplesPickedAndFrozen) {
 // near 1, significant); the inertia, which a held speed never sees, has
 // total indices of exactly 0 for the failures and the growth rate.
 TEST(CellSensitivity, RsDrivesTheFailuresAndTheInertiaNothing) {
-  const Study st = load_study("t.toml", {}, std::string(kStudy));
+  const Study st = load_study("t.toml", {}, kStudy);
   const SobolDesign d = sobol_design(st);
   const std::optional<CellSensitivity> s = cell_sensitivity(st, make_cells(st)[0], 0, 0, d, nullptr);
   ASSERT_TRUE(s.has_value());
@@ -153,7 +148,7 @@ TEST(CellSensitivity, RsDrivesTheFailuresAndTheInertiaNothing) {
   EXPECT_GT(s->growth_indices.missing, 0);
   // ... and at 0.05 p.u., where all have one, Rs sets the growth rate and J
   // again nothing.
-  const Study moving = load_study("t.toml", {"grid.speed=[0.05]"}, std::string(kStudy));
+  const Study moving = load_study("t.toml", {"grid.speed=[0.05]"}, kStudy);
   const std::optional<CellSensitivity> g = cell_sensitivity(moving, make_cells(moving)[0], 0, 0, d, nullptr);
   ASSERT_TRUE(g.has_value());
   ASSERT_TRUE(g->growth_indices.defined);

@@ -17,6 +17,16 @@ k_c = 6.0
 filter = "s_omega"
 )";
 
+// The default study's robust AFO (k_c = 6, k_f = sgn(omega^), Remark 4 on s_omega).
+inline const char* const kRobustAfo = R"(
+[[observers]]
+label = "afo_robust"
+kind = "afo"
+k_c = 6.0
+k_f = "sign_hat"
+filter = "s_omega"
+)";
+
 // Small but not trivial: two observers, 3 x 2 cells, 5 samples (so blocks
 // are partly filled and span cells), parameter errors and sensor noise.
 inline std::string small_study() {
