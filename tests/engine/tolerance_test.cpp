@@ -324,6 +324,28 @@ TEST(ToleranceCommand, MonteCarloSameFilesOverThreadsLanesAndResume) {
   EXPECT_EQ(sens, test::read_file(dir / "two" / "sensitivity.csv"));
 }
 
+// render reads what tolerance wrote: a damaged sensitivity.csv or
+// tolerance_mc.csv is bad input with its file and line, never a crash.
+TEST(ToleranceCommand, RenderRefusesDamagedToleranceFiles) {
+  namespace fs = std::filesystem;
+  const fs::path dir = test::scratch_dir();
+  test::write_file(dir / "t.toml", "[grid]\nspeed = [0.05, 0.3]\ntorque = [-0.74]\n[mc]\nsamples = 2\n[run]\nduration = 0.2\n"
+                                   "[uncertainty]\nRs = { uniform = 0.1 }\n[tolerance]\nmonte_carlo = true\nsteps = 2\n"
+                                   "accuracy = 0.1\nsobol_samples = 4\nbootstrap = 5\ncurve_steps = 0\n");
+  const fs::path out = dir / "o";
+  ASSERT_EQ(test::run_imrobust({"tolerance", (dir / "t.toml").string(), "--out", out.string(), "--quiet", "--no-render"}).status, 0);
+  ASSERT_EQ(test::run_imrobust({"render", out.string()}).status, 0);
+  for (const char* file : {"sensitivity.csv", "tolerance_mc.csv"}) {
+    const std::string good = test::read_file(out / file);
+    const std::size_t second = good.find('\n') + 1;
+    test::write_file(out / file, good.substr(0, second) + "x" + good.substr(good.find(',', second)));
+    const auto r = test::run_imrobust({"render", out.string()});
+    EXPECT_EQ(r.status, 2) << file << ": " << r.err;
+    EXPECT_NE(r.err.find(std::string(file) + ":2: speed = 'x'"), std::string::npos) << r.err;
+    test::write_file(out / file, good);
+  }
+}
+
 // A study without uncertain quantities has nothing to search: refused
 // with exit 2, naming the file. Inverter and sensor errors are listed as
 // not linearizable (they break rotational invariance), with their ends.
