@@ -115,8 +115,9 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   tol.tolerance = true;
   bool tol_no_render = false;
   CLI::App* tol_cmd = app.add_subcommand(
-      "tolerance", "per cell, how far each error of [uncertainty] may go alone before the drive is unstable: "
-                   "tolerance.csv");
+      "tolerance", "per cell, how far each error of [uncertainty] may go alone before the drive is unstable, "
+                   "linearized (tolerance.csv) and simulated (tolerance.monte_carlo: tolerance_mc.csv), and which "
+                   "error drives the failures (tolerance.sobol_samples: sensitivity.csv)");
   linear_options(tol_cmd, tol, tol_no_render, kToleranceRecordsFile);
 
   std::string render_dir;
