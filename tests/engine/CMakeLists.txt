@@ -15,6 +15,7 @@ add_executable(engine_test
   tolerance_test.cpp
   mc_tolerance_test.cpp
   sensitivity_test.cpp
+  paired_test.cpp
 )
 target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)
 # The tests run the real command line, as a user would.

@@ -1,0 +1,58 @@
+#include "engine/paired.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "engine/sequential.h"
+#include "kernels/rng.h"
+
+namespace imr::engine {
+
+double mcnemar_exact_p(int b, int c) {
+  const int n = b + c, k = std::min(b, c);
+  if (n == 0) return 1;
+  // P(X <= k) = I_{1/2}(n - k, k + 1), the binomial's tail as a beta function.
+  return std::min(1.0, 2 * incomplete_beta(double(n - k), double(k + 1), 0.5));
+}
+
+std::vector<double> benjamini_hochberg(const std::vector<double>& p) {
+  const std::size_t m = p.size();
+  std::vector<std::size_t> order(m);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p[a] < p[b]; });
+  std::vector<double> q(m);
+  double running = 1;
+  for (std::size_t r = m; r-- > 0;) {
+    running = std::min(running, p[order[r]] * double(m) / double(r + 1));
+    q[order[r]] = std::min(1.0, running);
+  }
+  return q;
+}
+
+PairedDifference clustered_difference(const std::vector<double>& d, std::size_t cells, int bootstrap,
+                                      std::uint64_t key) {
+  PairedDifference out;
+  const std::size_t n = d.size();
+  if (n == 0 || cells == 0) return out;
+  const double scale = 1.0 / (double(cells) * double(n));
+  out.difference = std::accumulate(d.begin(), d.end(), 0.0) * scale;
+  out.lo = out.hi = out.difference;
+  if (bootstrap <= 0) return out;
+  std::vector<double> v;
+  for (int r = 0; r < bootstrap; ++r) {
+    double s = 0;
+    for (std::size_t k = 0; k < n; ++k)
+      s += d[std::min(n - 1, std::size_t(uniform01(key, std::uint64_t(r) * n + k) * double(n)))];
+    v.push_back(s * scale);
+  }
+  std::sort(v.begin(), v.end());
+  const auto at = [&](double q) {
+    const std::size_t rank = std::size_t(std::ceil(q * double(v.size())));
+    return v[std::min(v.size() - 1, rank > 0 ? rank - 1 : 0)];
+  };
+  out.lo = at(0.025), out.hi = at(0.975);
+  return out;
+}
+
+}  // namespace imr::engine
