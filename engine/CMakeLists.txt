@@ -29,7 +29,7 @@ function(imrobust_engine_library name lanes observers_header)
     ${dir}/study.cpp ${dir}/study_schema.cpp ${dir}/samples.cpp ${dir}/run.cpp ${dir}/sequential.cpp ${dir}/refine.cpp ${dir}/tolerance.cpp ${dir}/mc_tolerance.cpp ${dir}/sensitivity.cpp ${dir}/paired.cpp ${lane_tus}
     ${dir}/progress.cpp ${dir}/map.cpp ${dir}/output.cpp ${dir}/records.cpp ${dir}/record_lines.cpp
     ${dir}/durable.cpp ${dir}/out_dir.cpp ${dir}/pipeline.cpp
-    ${dir}/cmd/commands.cpp ${dir}/cmd/images.cpp ${dir}/cmd/simulate.cpp ${dir}/cmd/linearize.cpp
+    ${dir}/cmd/commands.cpp ${dir}/cmd/images.cpp ${dir}/cmd/simulate.cpp ${dir}/cmd/linearize.cpp ${dir}/cmd/compare.cpp
     ${CMAKE_BINARY_DIR}/engine/default_study.cpp)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC imrobust_kernels TBB::tbb nlohmann_json::nlohmann_json)

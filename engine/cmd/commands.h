@@ -76,6 +76,18 @@ struct LinearizeArgs {
 };
 int linearize_command(const LinearizeArgs& a, const std::atomic<bool>* stop);
 
+// Two designs on the same machines (engine/cmd/compare.cpp): one run's two
+// observers, or one observer of each of two runs of the same cells, seed
+// and samples; compare.csv and manifest.json in `out`.
+struct CompareArgs {
+  std::vector<std::string> dirs;       // one or two run directories
+  std::vector<std::string> observers;  // A B
+  std::string out;                     // empty: out/compare_A_B
+  bool force = false;
+  bool quiet = false;
+};
+int compare_command(const CompareArgs& a);
+
 // Redraws every PNG of a result directory from its CSV files.
 int render_command(const std::string& dir);
 

@@ -120,6 +120,21 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
                    "error drives the failures (tolerance.sobol_samples: sensitivity.csv)");
   linear_options(tol_cmd, tol, tol_no_render, kToleranceRecordsFile);
 
+  CompareArgs cmp;
+  CLI::App* cmp_cmd = app.add_subcommand(
+      "compare", "two designs on the same machines: per cell the paired difference and exact McNemar test, over "
+                 "the map the difference clustered by machine (compare.csv)");
+  cmp_cmd->add_option("dirs", cmp.dirs, "one run directory (two of its observers), or two runs of the same cells, "
+                                        "seed and samples")
+      ->required()
+      ->expected(1, 2);
+  cmp_cmd->add_option("--observers", cmp.observers, "A B: the labels compared (A of the first run, B of the second)")
+      ->required()
+      ->expected(2);
+  cmp_cmd->add_option("--out", cmp.out, "output directory (default out/compare_A_B)");
+  cmp_cmd->add_flag("--force", cmp.force, "replace whatever results the directory holds");
+  cmp_cmd->add_flag("--quiet", cmp.quiet, "no summary line");
+
   std::string render_dir;
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
   render_cmd->add_option("dir", render_dir, "result directory")->required();
@@ -172,6 +187,7 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
     return linearize_command(tol, &g_stop);
   }
   if (*render_cmd) return render_command(render_dir);
+  if (*cmp_cmd) return compare_command(cmp);
   if (*keys_cmd) return keys_command();
   if (*merge_cmd) {
     merge.render = !merge_no_render;

@@ -1,10 +1,16 @@
-// Paired statistics (engine/paired.h) against values worked by hand.
+// Paired statistics (engine/paired.h) against values worked by hand, and
+// imrobust compare against the instances it pairs.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <map>
+#include <string>
 #include <vector>
 
+#include "cli_support.h"
 #include "engine/paired.h"
+#include "test_studies.h"
 #include "kernels/rng.h"
 
 namespace imr::engine {
@@ -57,6 +63,78 @@ TEST(ClusteredDifference, TheIntervalOfAKnownBinomial) {
   EXPECT_DOUBLE_EQ(same.difference, 0.5);
   EXPECT_DOUBLE_EQ(same.lo, 0.5);
   EXPECT_DOUBLE_EQ(same.hi, 0.5);
+}
+
+}  // namespace
+}  // namespace imr::engine
+
+namespace imr::engine {
+namespace {
+
+namespace fs = std::filesystem;
+
+// imrobust compare on a run of two observers: each cell's counts are the
+// instances' (counted here from instances.csv), the same from two runs of
+// one observer each; runs of other samples, or an unknown label, are
+// refused with exit 2.
+TEST(CompareCommand, CountsArePairedInstancesAndForeignRunsAreRefused) {
+  const fs::path dir = test::scratch_dir();
+  const std::string grid = "[grid]\nspeed = [0.0, 0.05, 0.3]\ntorque = [-0.55, 0.5]\n[mc]\nsamples = 12\nseed = 3\n"
+                           "[run]\nduration = 1.0\n[uncertainty]\nRs = { uniform = 0.1 }\n";
+  const std::string classical = "[[observers]]\nlabel = \"afo_classical\"\nkind = \"afo\"\nk_c = 0.0\n";
+  test::write_file(dir / "both.toml", grid + test::kRobustAfo + classical);
+  test::write_file(dir / "robust.toml", grid + test::kRobustAfo);
+  test::write_file(dir / "classical.toml", grid + classical);
+  for (const char* s : {"both", "robust", "classical"})
+    ASSERT_EQ(test::run_imrobust({"run", (dir / (std::string(s) + ".toml")).string(), "--out", (dir / s).string(),
+                                  "--quiet", "--no-render"})
+                  .status,
+              0);
+  const auto one = test::run_imrobust({"compare", (dir / "both").string(), "--observers", "afo_robust", "afo_classical",
+                                       "--out", (dir / "c1").string(), "--quiet"});
+  ASSERT_EQ(one.status, 0) << one.err;
+  // The counts by hand from instances.csv.
+  std::map<std::pair<std::string, std::string>, std::map<std::string, bool>> robust, classical_u;
+  for (const auto& r : test::read_csv(dir / "both" / "instances.csv")) {
+    const bool u = r.at("outcome") == "diverged" || r.at("outcome") == "oscillating" || r.at("outcome") == "limit";
+    if (r.at("observer") == "afo_robust") robust[{r.at("speed"), r.at("torque")}][r.at("sample")] = u;
+    if (r.at("observer") == "afo_classical") classical_u[{r.at("speed"), r.at("torque")}][r.at("sample")] = u;
+  }
+  const auto rows = test::read_csv(dir / "c1" / "compare.csv");
+  ASSERT_EQ(rows.size(), 6u);
+  int discordant = 0;
+  for (const auto& row : rows) {
+    const auto key = std::make_pair(row.at("speed"), row.at("torque"));
+    int only_a = 0, only_b = 0;
+    for (const auto& [s, u] : robust.at(key)) {
+      only_a += u && !classical_u.at(key).at(s);
+      only_b += !u && classical_u.at(key).at(s);
+    }
+    EXPECT_EQ(row.at("only_a"), std::to_string(only_a)) << key.first << ", " << key.second;
+    EXPECT_EQ(row.at("only_b"), std::to_string(only_b)) << key.first << ", " << key.second;
+    EXPECT_NEAR(std::stod(row.at("p_mcnemar")), mcnemar_exact_p(only_a, only_b), 1e-12);
+    discordant += only_a + only_b;
+  }
+  EXPECT_GT(discordant, 0);  // the classical AFO fails where the robust one holds, near zero speed
+  // Two runs of one observer each: the same table.
+  const auto two = test::run_imrobust({"compare", (dir / "robust").string(), (dir / "classical").string(), "--observers",
+                                       "afo_robust", "afo_classical", "--out", (dir / "c2").string(), "--quiet"});
+  ASSERT_EQ(two.status, 0) << two.err;
+  EXPECT_EQ(test::read_file(dir / "c1" / "compare.csv"), test::read_file(dir / "c2" / "compare.csv"));
+  // Other samples are other machines: refused.
+  ASSERT_EQ(test::run_imrobust({"run", (dir / "classical.toml").string(), "--out", (dir / "seed9").string(), "--quiet",
+                                "--no-render", "--set", "mc.seed=9"})
+                .status,
+            0);
+  const auto foreign = test::run_imrobust({"compare", (dir / "robust").string(), (dir / "seed9").string(), "--observers",
+                                           "afo_robust", "afo_classical", "--out", (dir / "c3").string()});
+  EXPECT_EQ(foreign.status, 2);
+  EXPECT_NE(foreign.err.find("the runs differ in [mc]"), std::string::npos) << foreign.err;
+  EXPECT_FALSE(fs::exists(dir / "c3" / "compare.csv"));
+  const auto unknown = test::run_imrobust({"compare", (dir / "both").string(), "--observers", "afo_robust", "nafo",
+                                           "--out", (dir / "c4").string()});
+  EXPECT_EQ(unknown.status, 2);
+  EXPECT_NE(unknown.err.find("no instance of observer 'nafo'"), std::string::npos) << unknown.err;
 }
 
 }  // namespace
