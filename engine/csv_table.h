@@ -104,6 +104,7 @@ inline const std::vector<RenderedCsv>& rendered_csvs() {
       {"tolerance.csv", {"speed", "torque", "lower_end", "upper_end"}, "speed", "torque"},
       {"tolerance_mc.csv", {"speed", "torque", "upper_end"}, "speed", "torque"},
       {"sensitivity.csv", {"speed", "torque"}, "speed", "torque"},
+      {"compare.csv", {"speed", "torque", "difference"}, "speed", "torque"},
       {"tolerance_curve.csv", {"deviation", "torque"}},
   };
   return files;

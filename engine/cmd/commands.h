@@ -85,6 +85,7 @@ struct CompareArgs {
   std::string out;                     // empty: out/compare_A_B
   bool force = false;
   bool quiet = false;
+  bool render = true;  // compare.png
 };
 int compare_command(const CompareArgs& a);
 

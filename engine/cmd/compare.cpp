@@ -16,6 +16,7 @@
 #include "engine/cmd/commands.h"
 #include "engine/csv_table.h"
 #include "engine/durable.h"
+#include "engine/figures/render.h"
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
@@ -175,7 +176,17 @@ int compare_command(const CompareArgs& a) {
         {"significant_cells", significant},
         {"files", {"compare.csv", "manifest.json"}},
         {"complete", true}};
+    // The first run's study, for the figure's titles and lines.
+    m["study"] = ma.at("study");
+    if (ma.contains("build")) m["build"] = ma["build"];
     write_atomically(out / "manifest.json", m.dump(2) + "\n");
+    if (a.render) {
+      const std::vector<std::string> images = render_linear_directory(out, a.quiet);
+      if (!images.empty()) {
+        for (const std::string& f : images) m["files"].push_back(f);
+        write_atomically(out / "manifest.json", m.dump(2) + "\n");
+      }
+    }
     if (!a.quiet)
       std::cerr << "imrobust: " << la << " vs " << lb << " over " << cells.size() << " cells x " << d.size()
                 << " machines: p_unstable difference " << number_text(diff.difference) << " (95 % "

@@ -134,6 +134,8 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   cmp_cmd->add_option("--out", cmp.out, "output directory (default out/compare_A_B)");
   cmp_cmd->add_flag("--force", cmp.force, "replace whatever results the directory holds");
   cmp_cmd->add_flag("--quiet", cmp.quiet, "no summary line");
+  bool cmp_no_render = false;
+  cmp_cmd->add_flag("--no-render", cmp_no_render, "skip compare.png");
 
   std::string render_dir;
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
@@ -187,7 +189,10 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
     return linearize_command(tol, &g_stop);
   }
   if (*render_cmd) return render_command(render_dir);
-  if (*cmp_cmd) return compare_command(cmp);
+  if (*cmp_cmd) {
+    cmp.render = !cmp_no_render;
+    return compare_command(cmp);
+  }
   if (*keys_cmd) return keys_command();
   if (*merge_cmd) {
     merge.render = !merge_no_render;

@@ -46,6 +46,11 @@ struct LinearBarFigure {
 };
 std::vector<LinearBarFigure> tornado_figures(const std::filesystem::path& dir);
 
+// compare.png of imrobust compare: A's p_unstable minus B's per cell,
+// diverging about 0, the cells significant at FDR 0.05 outlined; none
+// without compare.csv (or with fewer than two speeds or torques).
+std::vector<LinearFigure> compare_figures(const std::filesystem::path& dir);
+
 // tolerance_curve_ERROR.png of imrobust tolerance; empty without tolerance_curve.csv.
 std::vector<LinearTraceFigure> tolerance_curve_figures(const std::filesystem::path& dir);
 

@@ -541,6 +541,46 @@ std::vector<LinearBarFigure> tornado_figures(const fs::path& dir) {
   return figures;
 }
 
+std::vector<LinearFigure> compare_figures(const fs::path& dir) {
+  std::vector<LinearFigure> figures;
+  if (!fs::exists(dir / "compare.csv")) return figures;
+  const ManifestFacts facts = read_manifest_facts(dir);
+  std::ifstream in(dir / "manifest.json");
+  const nlohmann::json m = nlohmann::json::parse(in, nullptr, false);
+  std::string a = "A", b = "B";
+  if (m.is_object() && m.contains("observers") && m["observers"].is_array() && m["observers"].size() == 2 &&
+      m["observers"][0].is_string() && m["observers"][1].is_string())
+    a = m["observers"][0].get<std::string>(), b = m["observers"][1].get<std::string>();
+  const CsvTable t = read_csv_table(dir / "compare.csv");
+  const int cs = t.column("speed"), ct = t.column("torque"), cd = t.column("difference"), csig = t.column("significant");
+  std::set<double> xs_set, ys_set;
+  for (const auto& r : t.rows) xs_set.insert(cell_number(r, cs)), ys_set.insert(cell_number(r, ct));
+  const std::vector<double> xs(xs_set.begin(), xs_set.end()), ys(ys_set.begin(), ys_set.end());
+  if (xs.size() < 2 || ys.size() < 2) return figures;
+  plots::MapPanel p;
+  p.title = observer_title(a) + " minus " + observer_title(b);
+  p.field = plots::GridField{xs, ys, std::vector<double>(xs.size() * ys.size(), kNaN)};
+  std::vector<double> mask(xs.size() * ys.size(), 0.0);
+  int significant = 0;
+  for (const auto& r : t.rows) {
+    const std::size_t ix = std::size_t(std::find(xs.begin(), xs.end(), cell_number(r, cs)) - xs.begin());
+    const std::size_t iy = std::size_t(std::find(ys.begin(), ys.end(), cell_number(r, ct)) - ys.begin());
+    p.field.values[iy * xs.size() + ix] = cell_number(r, cd);
+    if (cell_text(r, csig) == "1") mask[iy * xs.size() + ix] = 1, ++significant;
+  }
+  if (significant > 0) p.contours.push_back({0.5, mask, "significant (Benjamini-Hochberg, FDR 0.05)"});
+  add_overlays(p, facts, xs, ys);
+  plots::MapFigure f;
+  f.title = "paired difference of p_{unstable}: " + observer_title(a) + " minus " + observer_title(b);
+  f.subtitle = escaped_markup(facts.study) + " \u00b7 the same machines in every cell \u00b7 exact McNemar test per cell";
+  f.x_axis.label = facts.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
+  f.y_axis.label = "torque T_L (p.u.)";
+  f.color_scale = {plots::ColormapKind::diverging, "p_{unstable} difference", -1.0, 1.0, {}, "not feasible in both"};
+  f.panels.push_back(std::move(p));
+  figures.push_back({"compare.png", std::move(f), panels_image(1, 1)});
+  return figures;
+}
+
 // tolerance_curve_<error>.png: the smallest stable |omega_s| at the
 // headline's torque against each error's deviation, one curve per
 // observer; a gap where the scan's first speed is already not stable.
@@ -586,7 +626,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   std::vector<std::string> written;
   const bool have_map = fs::exists(dir / "linear_map.csv"), have_spectra = fs::exists(dir / "spectra.csv");
   if (!have_map && !have_spectra && !fs::exists(dir / "adaptation_tf.csv") && !fs::exists(dir / "estimation_error.csv") &&
-      !fs::exists(dir / "tolerance.csv"))
+      !fs::exists(dir / "tolerance.csv") && !fs::exists(dir / "compare.csv"))
     return written;
   const ManifestFacts facts = read_manifest_facts(dir);
   plots::Renderer renderer;
@@ -601,6 +641,7 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   for (LinearTraceFigure& f : tolerance_curve_figures(dir))
     save(renderer.render(f.figure, {.width = 900, .height = 640, .scale = 1}), f.file);
   for (const LinearFigure& f : dominant_error_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
+  for (const LinearFigure& f : compare_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
   for (const LinearBarFigure& f : tornado_figures(dir)) save(renderer.render(f.figure), f.file);
 
   if (have_spectra) {

@@ -304,4 +304,41 @@ TEST(SensitivityFigures, DominantErrorMapAndTornadoCharts) {
   imr::plots::Renderer renderer;
   EXPECT_EQ(renderer.render(tornados[0].figure).layout.plots.size(), 1u);
 }
+
+// compare.png: each cell A's p_unstable minus B's as compare.csv has it,
+// on a diverging scale from -1 to 1, the significant cells outlined; and
+// render redraws it.
+TEST(CompareFigure, DifferencePerCellAndTheSignificantOutlined) {
+  const fs::path dir = scratch_dir();
+  imr::test::write_file(dir / "t.toml",
+                        "[grid]\nspeed = [0.0, 0.05, 0.3]\ntorque = [-0.55, 0.5]\n[mc]\nsamples = 12\n[run]\nduration = 1.0\n"
+                        "[uncertainty]\nRs = { uniform = 0.1 }\n[[observers]]\nlabel = \"afo_robust\"\nkind = \"afo\"\n"
+                        "k_c = 6.0\nk_f = \"sign_hat\"\nfilter = \"s_omega\"\n[[observers]]\nlabel = \"afo_classical\"\n"
+                        "kind = \"afo\"\nk_c = 0.0\n");
+  ASSERT_EQ(run_imrobust({"run", (dir / "t.toml").string(), "--out", (dir / "r").string(), "--quiet", "--no-render"}).status, 0);
+  const auto r = run_imrobust({"compare", (dir / "r").string(), "--observers", "afo_robust", "afo_classical", "--out",
+                               (dir / "c").string(), "--quiet"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "c" / "compare.png"));
+  const auto figures = imr::engine::compare_figures(dir / "c");
+  ASSERT_EQ(figures.size(), 1u);
+  const auto& f = figures[0].figure;
+  ASSERT_EQ(f.panels.size(), 1u);
+  EXPECT_EQ(f.color_scale.kind, imr::plots::ColormapKind::diverging);
+  EXPECT_EQ(f.color_scale.min, -1.0);
+  const auto& field = f.panels[0].field;
+  int significant = 0;
+  for (const auto& row : imr::test::read_csv(dir / "c" / "compare.csv")) {
+    const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(row.at("speed"))) - field.x.begin());
+    const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(row.at("torque"))) - field.y.begin());
+    ASSERT_LT(ix, field.x.size());
+    ASSERT_LT(iy, field.y.size());
+    EXPECT_DOUBLE_EQ(field.values[iy * field.x.size() + ix], std::stod(row.at("difference")));
+    significant += row.at("significant") == "1";
+  }
+  EXPECT_EQ(f.panels[0].contours.size(), significant > 0 ? 1u : 0u);
+  fs::remove(dir / "c" / "compare.png");
+  EXPECT_EQ(run_imrobust({"render", (dir / "c").string()}).status, 0);
+  EXPECT_TRUE(fs::exists(dir / "c" / "compare.png"));
+}
 }  // namespace

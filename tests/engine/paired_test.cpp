@@ -91,7 +91,7 @@ TEST(CompareCommand, CountsArePairedInstancesAndForeignRunsAreRefused) {
                   .status,
               0);
   const auto one = test::run_imrobust({"compare", (dir / "both").string(), "--observers", "afo_robust", "afo_classical",
-                                       "--out", (dir / "c1").string(), "--quiet"});
+                                       "--out", (dir / "c1").string(), "--quiet", "--no-render"});
   ASSERT_EQ(one.status, 0) << one.err;
   // The counts by hand from instances.csv.
   std::map<std::pair<std::string, std::string>, std::map<std::string, bool>> robust, classical_u;
@@ -118,7 +118,7 @@ TEST(CompareCommand, CountsArePairedInstancesAndForeignRunsAreRefused) {
   EXPECT_GT(discordant, 0);  // the classical AFO fails where the robust one holds, near zero speed
   // Two runs of one observer each: the same table.
   const auto two = test::run_imrobust({"compare", (dir / "robust").string(), (dir / "classical").string(), "--observers",
-                                       "afo_robust", "afo_classical", "--out", (dir / "c2").string(), "--quiet"});
+                                       "afo_robust", "afo_classical", "--out", (dir / "c2").string(), "--quiet", "--no-render"});
   ASSERT_EQ(two.status, 0) << two.err;
   EXPECT_EQ(test::read_file(dir / "c1" / "compare.csv"), test::read_file(dir / "c2" / "compare.csv"));
   // Other samples are other machines: refused.
