@@ -21,6 +21,17 @@ namespace fs = std::filesystem;
 using imr::test::run_imrobust;
 using imr::test::scratch_dir;
 
+// The value of the field's cell at (speed, torque) as a CSV gives them; a
+// point off the grid fails the test (and reads as +inf).
+double cell_of(const imr::plots::GridField& field, const std::string& speed, const std::string& torque) {
+  const auto ix = std::find(field.x.begin(), field.x.end(), std::stod(speed));
+  const auto iy = std::find(field.y.begin(), field.y.end(), std::stod(torque));
+  EXPECT_NE(ix, field.x.end()) << "speed " << speed;
+  EXPECT_NE(iy, field.y.end()) << "torque " << torque;
+  if (ix == field.x.end() || iy == field.y.end()) return INFINITY;
+  return field.values[std::size_t(iy - field.y.begin()) * field.x.size() + std::size_t(ix - field.x.begin())];
+}
+
 // The two Hinkkanen-Luomi panels share a name and differ in k_c only.
 TEST(LinearFigureTitles, GainDesignsDifferingInKcAloneAreTitledApart) {
   imr::engine::ManifestFacts facts;
@@ -111,11 +122,7 @@ TEST(ToleranceFigures, DefaultStudyPanelsValuesAndLayout) {
     ASSERT_LT(o, 3u);
     for (int side = 0; side < 2; ++side) {
       const auto& field = figures[e].figure.panels[std::size_t(side) * 3 + o].field;
-      const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(row.at("speed"))) - field.x.begin());
-      const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(row.at("torque"))) - field.y.begin());
-      ASSERT_LT(ix, field.x.size());
-      ASSERT_LT(iy, field.y.size());
-      const double v = field.values[iy * field.x.size() + ix];
+      const double v = cell_of(field, row.at("speed"), row.at("torque"));
       const std::string& kind = row.at(side == 0 ? "lower_limit" : "upper_limit");
       if (kind == "nominal") {
         EXPECT_TRUE(std::isnan(v));
@@ -228,11 +235,7 @@ TEST(ToleranceFigures, MonteCarloMapsAndTheBoxRow) {
     const bool box = row.at("error") == "box";
     for (int side = box ? 1 : 0; side < 2; ++side) {
       const auto& field = figures[box ? 2 : 1].figure.panels[box ? 0 : std::size_t(side)].field;
-      const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(row.at("speed"))) - field.x.begin());
-      const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(row.at("torque"))) - field.y.begin());
-      ASSERT_LT(ix, field.x.size());
-      ASSERT_LT(iy, field.y.size());
-      const double v = field.values[iy * field.x.size() + ix];
+      const double v = cell_of(field, row.at("speed"), row.at("torque"));
       const std::string& kind = row.at(side == 0 ? "lower_limit" : "upper_limit");
       if (kind == "nominal" || kind == "infeasible") {
         EXPECT_TRUE(std::isnan(v));
@@ -277,11 +280,7 @@ TEST(SensitivityFigures, DominantErrorMapAndTornadoCharts) {
   }
   ASSERT_EQ(want.size(), 4u);
   for (const auto& [cell, w] : want) {
-    const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(cell.first)) - field.x.begin());
-    const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(cell.second)) - field.y.begin());
-    ASSERT_LT(ix, 2u);
-    ASSERT_LT(iy, 2u);
-    const double v = field.values[iy * 2 + ix];
+    const double v = cell_of(field, cell.first, cell.second);
     if (w.second < 0) {
       EXPECT_TRUE(std::isnan(v)) << cell.first << ", " << cell.second;
     } else {
@@ -329,11 +328,7 @@ TEST(CompareFigure, DifferencePerCellAndTheSignificantOutlined) {
   const auto& field = f.panels[0].field;
   int significant = 0;
   for (const auto& row : imr::test::read_csv(dir / "c" / "compare.csv")) {
-    const std::size_t ix = std::size_t(std::find(field.x.begin(), field.x.end(), std::stod(row.at("speed"))) - field.x.begin());
-    const std::size_t iy = std::size_t(std::find(field.y.begin(), field.y.end(), std::stod(row.at("torque"))) - field.y.begin());
-    ASSERT_LT(ix, field.x.size());
-    ASSERT_LT(iy, field.y.size());
-    EXPECT_DOUBLE_EQ(field.values[iy * field.x.size() + ix], std::stod(row.at("difference")));
+    EXPECT_DOUBLE_EQ(cell_of(field, row.at("speed"), row.at("torque")), std::stod(row.at("difference")));
     significant += row.at("significant") == "1";
   }
   EXPECT_EQ(f.panels[0].contours.size(), significant > 0 ? 1u : 0u);
