@@ -27,6 +27,13 @@ std::size_t record_count(const fs::path& file) {
   return lines > 0 ? lines - 1 : 0;  // less the header
 }
 
+void keep_records(const fs::path& file, std::size_t records) {
+  const std::string text = read_file(file);
+  std::size_t end = 0;
+  for (std::size_t k = 0; k <= records; ++k) end = text.find('\n', end) + 1;
+  write_file(file, text.substr(0, end));
+}
+
 nlohmann::json manifest_of_results(const fs::path& dir) {
   std::ifstream in(dir / "manifest.json");
   nlohmann::json j = nlohmann::json::parse(in);

@@ -35,6 +35,9 @@ std::string read_file(const std::filesystem::path& p);
 // Records in a records file (`cells.jsonl`, `linear.jsonl`), less its header;
 // a torn last line (no newline) does not count.
 std::size_t record_count(const std::filesystem::path& file);
+// Cuts a records file to its header and its first `records` records (as
+// if the rest had never been computed).
+void keep_records(const std::filesystem::path& file, std::size_t records);
 
 // DIR/manifest.json without what may differ between two runs of the same
 // results: the "run" section (threads, timings), the lane width and the

@@ -283,7 +283,9 @@ TEST(RunFiles, SamplesCarryTheModelsRatiosAndFrozenLanesHaveNoMetrics) {
       for (const char* c : {"speed_err_mean", "growth_rate", "final_error", "speed_true", "flux_mag_err"})
         EXPECT_EQ(row.at(c).empty(), early) << side << " sample " << row.at("sample") << " " << c;
     }
-    if (model) EXPECT_GT(frozen, 0);  // the model's Rs 40 % low at 0.15 p.u. regenerating
+    if (model) {
+      EXPECT_GT(frozen, 0);  // the model's Rs 40 % low at 0.15 p.u. regenerating
+    }
   }
 }
 

@@ -255,11 +255,7 @@ TEST(ToleranceCommand, SameFilesOverThreadsResumeAndShards) {
   EXPECT_TRUE(m.at("complete").get<bool>());
 
   // Half the records gone: --resume computes the rest, the same bytes.
-  const fs::path rec = dir / "two" / "tolerance.jsonl";
-  std::string text = test::read_file(rec);
-  std::size_t cut = 0;
-  for (int k = 0; k < 3; ++k) cut = text.find('\n', cut) + 1;  // the header and two records
-  test::write_file(rec, text.substr(0, cut));
+  test::keep_records(dir / "two" / "tolerance.jsonl", 2);
   fs::remove(dir / "two" / "tolerance.csv");
   ASSERT_EQ(tol({"--out", (dir / "two").string(), "--resume"}).status, 0);
   EXPECT_EQ(csv, test::read_file(dir / "two" / "tolerance.csv"));
@@ -314,11 +310,7 @@ TEST(ToleranceCommand, MonteCarloSameFilesOverThreadsLanesAndResume) {
   EXPECT_EQ(rows[2].at("lower_limit"), "");
   const nlohmann::json m = nlohmann::json::parse(test::read_file(dir / "one" / "manifest.json"));
   EXPECT_EQ(m.at("tolerance").at("monte_carlo").at("others"), "sampled");
-  const fs::path rec = dir / "two" / "tolerance.jsonl";
-  std::string text = test::read_file(rec);
-  std::size_t cut = 0;
-  for (int k = 0; k < 4; ++k) cut = text.find('\n', cut) + 1;  // the header and three records of six
-  test::write_file(rec, text.substr(0, cut));
+  test::keep_records(dir / "two" / "tolerance.jsonl", 3);  // of six
   ASSERT_EQ(tol("two", {"--resume"}).status, 0);
   EXPECT_EQ(csv, test::read_file(dir / "two" / "tolerance_mc.csv"));
   EXPECT_EQ(sens, test::read_file(dir / "two" / "sensitivity.csv"));
