@@ -27,4 +27,5 @@ endif()
 if(TARGET imrobust)
   add_test(NAME peers.estimator_matches_numpy
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/kernels/estimator_peer.py $<TARGET_FILE:imrobust>)
+  set_tests_properties(peers.estimator_matches_numpy PROPERTIES LABELS cli)
 endif()

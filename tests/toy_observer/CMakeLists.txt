@@ -29,4 +29,4 @@ add_test(NAME toy.ObserverRunsLinearizesAndBenchesWithoutEngineChanges
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/toy_check.py
           --toy $<TARGET_FILE:imrobust_toy> --imrobust $<TARGET_FILE:imrobust> ${toy_bench}
           --study ${CMAKE_CURRENT_SOURCE_DIR}/toy.toml)
-set_tests_properties(toy.ObserverRunsLinearizesAndBenchesWithoutEngineChanges PROPERTIES TIMEOUT 600)
+set_tests_properties(toy.ObserverRunsLinearizesAndBenchesWithoutEngineChanges PROPERTIES TIMEOUT 600 LABELS cli)
