@@ -6,11 +6,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <map>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -118,10 +121,15 @@ struct Context {
   std::vector<StudyIssue> issues;
   std::string file;  // default source for nodes without one
 
+  // Nodes the reader made (a sweep's {from, to, steps} values), blamed on
+  // the file's node they came from.
+  std::map<const toml::node*, const toml::node*> made_from;
+
   StudyIssue locate(const toml::node* n, const std::string& key) const {
     StudyIssue i;
     i.source = file;
     i.key = key;
+    if (const auto m = made_from.find(n); m != made_from.end()) n = m->second;
     if (n) {
       const toml::source_region& r = n->source();
       if (r.path) i.source = *r.path;
@@ -133,6 +141,10 @@ struct Context {
   void add(const toml::node* n, const std::string& key, const std::string& reason) {
     StudyIssue i = locate(n, key);
     i.reason = reason;
+    // A table read again (each value of a sweep) repeats its own problems once.
+    for (const StudyIssue& e : issues)
+      if (e.source == i.source && e.line == i.line && e.column == i.column && e.key == i.key && e.reason == i.reason)
+        return;
     issues.push_back(std::move(i));
   }
 };
@@ -146,16 +158,27 @@ class Section {
     if (!out_.is_object()) out_ = json::object();
   }
 
-  std::string path(const std::string& key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
+  // Keys whose values come from elsewhere than the table (a sweep's value
+  // of an observer key), each with the path its messages name.
+  struct Given {
+    const toml::node* value;
+    std::string path;
+  };
+  void give(const std::string& key, Given g) { given_[key] = std::move(g); }
+
+  std::string path(const std::string& key) const {
+    if (const auto g = given_.find(key); g != given_.end()) return g->second.path;
+    return prefix_.empty() ? key : prefix_ + "." + key;
+  }
   const toml::node* where() const { return table_; }
   const toml::node* node(const std::string& key) {
     known_.push_back(key);
-    return table_ ? table_->get(key) : nullptr;
+    return lookup(key);
   }
-  bool has(const std::string& key) const { return table_ && table_->get(key); }
+  bool has(const std::string& key) const { return lookup(key); }
   // Position to blame for a problem that involves this key (or the table).
   const toml::node* blame(const std::string& key) const {
-    const toml::node* n = table_ ? table_->get(key) : nullptr;
+    const toml::node* n = lookup(key);
     return n ? n : table_;
   }
   void issue(const std::string& key, const std::string& reason) { cx_.add(blame(key), path(key), reason); }
@@ -275,11 +298,16 @@ class Section {
   Context& context() { return cx_; }
 
  private:
+  const toml::node* lookup(const std::string& key) const {
+    if (const auto g = given_.find(key); g != given_.end()) return g->second.value;
+    return table_ ? table_->get(key) : nullptr;
+  }
   Context& cx_;
   const toml::table* table_;
   std::string prefix_;
   json& out_;
   std::vector<std::string> known_;
+  std::map<std::string, Given> given_;
 };
 
 // ---- keys of the schema (engine/study_schema.h) ------------------------------
@@ -993,6 +1021,7 @@ struct StudyReader {
   Study& st;
   const std::string& path;
   double step_at_s = 0;          // uncertainty.step_at (s), converted once [run] has Ts
+  std::vector<std::unique_ptr<toml::node>> made_;  // nodes of values the reader made (a sweep's range)
 
   // [study]
   void read_study() {
@@ -1121,34 +1150,301 @@ struct StudyReader {
     s.finish();
   }
 
-  // [observer] and [[observers]]
+  // [observer] and [[observers]], then [[sweep]]
   void read_observers() {
     ObserverChoice base;
     base.observer = observer_index(FullOrderAfo::name);
     base.keys = default_keys<FullOrderAfo>();
+    const ObserverChoice default_base = base;
     Section s = top.sub("observer");
     const NominalDrive nominal{coefficients(st.machine).a3, st.control.x21_ref};
     base = read_observer(s, base, "", nominal);
     s.finish();
+    // Each observer's table, for the sweeps that read it again.
+    std::vector<ObserverEntry> entries;
     const toml::node* list = top.node("observers");
     if (!list) {
       if (base.label.empty()) with_observer(base.observer, [&]<class O>() { base.label = O::name; });
       R["observer"]["label"] = base.label;
       st.observers.push_back(base);
+      entries.push_back({s.where() ? s.where()->as_table() : nullptr, "observer", "", R["observer"], default_base});
     } else if (const toml::array* a = list->as_array(); a && a->is_array_of_tables() && !a->empty()) {
       json& out = R["observers"] = json::array();
       for (std::size_t k = 0; k < a->size(); ++k) {
         out.push_back(json::object());
-        Section e(cx, (*a)[k].as_table(), "observers[" + std::to_string(k) + "]", out.back());
-        ObserverChoice o = read_observer(e, base, "observer" + std::to_string(k + 1), nominal);
+        const std::string path = "observers[" + std::to_string(k) + "]", default_label = "observer" + std::to_string(k + 1);
+        Section e(cx, (*a)[k].as_table(), path, out.back());
+        ObserverChoice o = read_observer(e, base, default_label, nominal);
         e.finish();
         for (const ObserverChoice& prev : st.observers)
           if (prev.label == o.label) e.issue("label", "duplicate observer label '" + o.label + "'");
         st.observers.push_back(o);
+        entries.push_back({(*a)[k].as_table(), path, default_label, out.back(), base});
       }
     } else {
       cx.add(list, "observers", "expected an array of tables ([[observers]]) with at least one entry");
+      return;
     }
+    read_sweeps(nominal, entries);
+  }
+
+  struct ObserverEntry {
+    const toml::table* table;
+    std::string path, default_label;
+    json resolved;        // its keys as read
+    ObserverChoice base;  // what it inherits
+  };
+
+  // One [[sweep]]: the observer it expands, the keys it moves together and
+  // their values, one tuple (and one label suffix) per expanded observer.
+  struct SweepSpec {
+    std::size_t entry = 0;
+    std::vector<std::string> keys;
+    std::vector<std::vector<Section::Given>> values;  // per value: one per key
+    std::vector<std::string> suffix;                  // per value
+    std::vector<std::string> text;                    // per value: "k_c = 4, c_alpha = 0.5"
+    bool labelled = false;                            // suffix: the labels given
+  };
+
+  // [[sweep]]: each observer a sweep names is replaced by one observer per
+  // value (several sweeps of one observer: their product), read from its
+  // table with the swept keys given, so every key's range and every rule of
+  // the observer applies to each value.
+  void read_sweeps(const NominalDrive& nominal, const std::vector<ObserverEntry>& entries) {
+    const toml::node* n = top.node("sweep");
+    if (!n) return;
+    std::vector<const toml::table*> tables;
+    std::vector<std::string> paths;
+    json& out = R["sweep"];
+    if (const toml::array* a = n->as_array(); a && a->is_array_of_tables() && !a->empty()) {
+      for (std::size_t k = 0; k < a->size(); ++k)
+        tables.push_back((*a)[k].as_table()), paths.push_back("sweep[" + std::to_string(k) + "]");
+      out = json::array();
+    } else if (const toml::table* t = n->as_table()) {
+      tables.push_back(t), paths.push_back("sweep");
+    } else {
+      return cx.add(n, "sweep", "expected a table [sweep] or an array of tables [[sweep]], got " + type_name(*n));
+    }
+    std::vector<SweepSpec> sweeps;
+    for (std::size_t k = 0; k < tables.size(); ++k) {
+      json& o = out.is_array() ? (out.push_back(json::object()), out.back()) : out;
+      if (std::optional<SweepSpec> w = read_sweep(tables[k], paths[k], o, entries)) sweeps.push_back(std::move(*w));
+    }
+    if (sweeps.size() != tables.size()) return;
+    // The expansion, observer by observer in the study's order.
+    struct Variant {
+      std::map<std::string, Section::Given> given;
+      std::string label, text;
+    };
+    std::vector<ObserverChoice> expanded;
+    json resolved = json::array();
+    for (std::size_t e = 0; e < entries.size(); ++e) {
+      std::vector<Variant> variants{{{}, st.observers[e].label, ""}};
+      for (std::size_t w = 0; w < sweeps.size(); ++w) {
+        const SweepSpec& sw = sweeps[w];
+        if (sw.entry != e) continue;
+        std::vector<Variant> next;
+        for (const Variant& v : variants)
+          for (std::size_t i = 0; i < sw.values.size(); ++i) {
+            Variant x = v;
+            for (std::size_t q = 0; q < sw.keys.size(); ++q) {
+              if (x.given.count(sw.keys[q]))
+                cx.add(tables[w], paths[w] + ".key", "'" + sw.keys[q] + "' of observer '" + st.observers[e].label +
+                                                         "' is swept by an earlier [[sweep]] too");
+              x.given[sw.keys[q]] = sw.values[i][q];
+            }
+            // Given labels name the observer; a further sweep of it appends its own.
+            x.label = sw.labelled && x.text.empty() ? sw.suffix[i] : x.label + "_" + sw.suffix[i];
+            x.text += (x.text.empty() ? "" : ", ") + sw.text[i];
+            next.push_back(std::move(x));
+          }
+        variants = std::move(next);
+      }
+      for (const Variant& v : variants) {
+        if (v.given.empty()) {
+          expanded.push_back(st.observers[e]);
+          resolved.push_back(entries[e].resolved);
+          continue;
+        }
+        json o = json::object();
+        Section sec(cx, entries[e].table, entries[e].path, o);
+        for (const auto& [key, g] : v.given) sec.give(key, g);
+        ObserverChoice c = read_observer(sec, entries[e].base, entries[e].default_label, nominal);
+        sec.finish();
+        c.label = o["label"] = v.label;
+        o["swept"] = v.text;
+        expanded.push_back(std::move(c));
+        resolved.push_back(std::move(o));
+      }
+    }
+    for (std::size_t i = 0; i < expanded.size(); ++i)
+      for (std::size_t j = 0; j < i; ++j)
+        if (expanded[i].label == expanded[j].label)
+          cx.add(n, "sweep", "two observers are labelled '" + expanded[i].label + "' after the sweeps (give labels = [...])");
+    st.observers = std::move(expanded);
+    R["observers"] = std::move(resolved);
+  }
+
+  std::optional<SweepSpec> read_sweep(const toml::table* t, const std::string& path, json& o,
+                                      const std::vector<ObserverEntry>& entries) {
+    Section e(cx, t, path, o);
+    SweepSpec w;
+    const std::size_t issues_before = cx.issues.size();
+    // The observer: named by its label, or the study's only one.
+    const std::string label = e.string("observer", "");
+    if (label.empty() && entries.size() > 1) {
+      e.issue("observer", "missing: the study has " + std::to_string(entries.size()) +
+                              " observers; name the one to sweep (observer = \"LABEL\")");
+    } else {
+      bool found = false;
+      for (std::size_t k = 0; k < entries.size() && !found; ++k)
+        if (label.empty() || st.observers[k].label == label) w.entry = k, found = true;
+      if (!found) {
+        std::string labels;
+        for (const ObserverChoice& c : st.observers) labels += (labels.empty() ? "" : ", ") + c.label;
+        e.issue("observer", "no observer labelled '" + label + "' (labels: " + labels + ")");
+      }
+    }
+    if (cx.issues.size() != issues_before) return std::nullopt;
+    const ObserverChoice& target = st.observers[w.entry];
+    // The keys: one name or a list moved together, each a key of the observer's kind.
+    const toml::node* kn = e.node("key");
+    std::vector<const toml::node*> key_nodes;
+    if (!kn)
+      e.issue("key", "missing: a sweep needs key (an observer key, or a list of keys moved together) and values");
+    else if (const toml::array* a = kn->as_array())
+      for (const toml::node& x : *a) key_nodes.push_back(&x);
+    else
+      key_nodes.push_back(kn);
+    if (kn && key_nodes.empty()) cx.add(kn, path + ".key", "empty list of keys");
+    with_observer(target.observer, [&]<class O>() {
+      for (const toml::node* x : key_nodes) {
+        const std::optional<std::string> v = x->value<std::string>();
+        const int k = v ? key_index(O::keys, *v) : -1;
+        if (!v) {
+          cx.add(x, path + ".key", "expected an observer key (a string), got " + type_name(*x));
+        } else if (k < 0 || O::keys[std::size_t(k)].kind == KeyKind::hidden) {
+          std::string names;
+          for (const ObserverKey& key : O::keys)
+            if (key.kind != KeyKind::hidden) names += (names.empty() ? "" : ", ") + std::string(key.name);
+          cx.add(x, path + ".key", "'" + *v + "' is not a key of observer '" + target.label + "' (kind \"" + O::name +
+                                       "\"; its keys: " + names + ")");
+        } else if (std::find(w.keys.begin(), w.keys.end(), *v) != w.keys.end()) {
+          cx.add(x, path + ".key", "'" + *v + "' is listed twice");
+        } else {
+          w.keys.push_back(*v);
+        }
+      }
+    });
+    o["key"] = w.keys;
+    if (cx.issues.size() != issues_before) return std::nullopt;
+    // The values: a list (of tuples for several keys), or { from, to, steps }.
+    const std::size_t nk = w.keys.size();
+    const toml::node* vn = e.node("values");
+    const auto value_text = [](const toml::node& x) {
+      return x.is_string() ? x.value<std::string>().value_or("") : format_number(x.value<double>().value_or(0));
+    };
+    if (!vn) {
+      e.issue("values", "missing: a sweep needs values (a list, or { from, to, steps })");
+    } else if (const toml::array* a = vn->as_array()) {
+      for (std::size_t i = 0; i < a->size(); ++i) {
+        const std::string at = path + ".values[" + std::to_string(i) + "]";
+        const toml::node& x = (*a)[i];
+        std::vector<Section::Given> tuple;
+        if (nk == 1 && !x.is_array()) {
+          tuple.push_back({&x, at});
+        } else if (const toml::array* xs = x.as_array(); xs && xs->size() == nk) {
+          for (std::size_t q = 0; q < nk; ++q) tuple.push_back({&(*xs)[q], at + "[" + std::to_string(q) + "]"});
+        } else {
+          cx.add(&x, at, nk == 1 ? "expected a value of " + w.keys[0] + ", got a list"
+                                 : "expected a list of " + std::to_string(nk) + " values (one per key), got " +
+                                       (xs ? "a list of " + std::to_string(xs->size()) : type_name(x)));
+          continue;
+        }
+        for (const Section::Given& g : tuple)
+          if (!g.value->is_number() && !g.value->is_string() && !g.value->is_boolean())
+            cx.add(g.value, g.path, "expected a number or a name, got " + type_name(*g.value));
+        w.values.push_back(std::move(tuple));
+      }
+      if (a->empty()) cx.add(vn, path + ".values", "empty list of values");
+    } else if (const toml::table* r = vn->as_table()) {
+      // From and to: a number each, or for several keys a list of one per key.
+      json ignored;
+      Section g(cx, r, path + ".values", ignored);
+      const long long steps = g.integer("steps", 0, 1, 1000);
+      std::vector<double> from(nk, 0), to(nk, 0);
+      for (const char* end : {"from", "to"}) {
+        std::vector<double>& v = std::string(end) == "from" ? from : to;
+        const toml::node* x = g.node(end);
+        const toml::array* xs = x ? x->as_array() : nullptr;
+        if (!x) {
+          g.issue(end, "missing: a range of values needs from, to and steps");
+        } else if (nk == 1 && x->is_number()) {
+          v[0] = x->value<double>().value_or(0);
+        } else if (xs && xs->size() == nk && std::all_of(xs->begin(), xs->end(), [](const toml::node& y) { return y.is_number(); })) {
+          for (std::size_t q = 0; q < nk; ++q) v[q] = (*xs)[q].value<double>().value_or(0);
+        } else {
+          cx.add(x, path + ".values." + end, nk == 1 ? "expected a number" : "expected a list of " + std::to_string(nk) + " numbers (one per key)");
+        }
+        for (double y : v)
+          if (!std::isfinite(y)) cx.add(x, path + ".values." + end, "must be finite");
+      }
+      if (!r->get("steps")) g.issue("steps", "missing: a range of values needs from, to and steps");
+      g.finish();
+      for (long long i = 0; i < steps && cx.issues.size() == issues_before; ++i) {
+        std::vector<Section::Given> tuple;
+        for (std::size_t q = 0; q < nk; ++q) {
+          const double y = steps == 1 ? from[q] : from[q] + (to[q] - from[q]) * double(i) / double(steps - 1);
+          made_.push_back(std::make_unique<toml::value<double>>(y));
+          cx.made_from[made_.back().get()] = vn;
+          tuple.push_back({made_.back().get(), path + ".values"});
+        }
+        w.values.push_back(std::move(tuple));
+      }
+    } else {
+      cx.add(vn, path + ".values", "expected a list or a table { from, to, steps }, got " + type_name(*vn));
+    }
+    // Labels: given, or "<key>=<value>" joined by "_" after the observer's.
+    const toml::node* ln = e.node("labels");
+    const toml::array* la = ln ? ln->as_array() : nullptr;
+    if (ln && (!la || la->size() != w.values.size()))
+      cx.add(ln, path + ".labels", "expected a list of " + std::to_string(w.values.size()) + " labels, one per value");
+    for (std::size_t i = 0; i < w.values.size(); ++i) {
+      std::string suffix, text;
+      for (std::size_t q = 0; q < nk; ++q) {
+        suffix += (q ? "_" : "") + w.keys[q] + "=" + value_text(*w.values[i][q].value);
+        text += (q ? ", " : "") + w.keys[q] + " = " + value_text(*w.values[i][q].value);
+      }
+      if (la && la->size() == w.values.size()) {
+        const toml::node& x = (*la)[i];
+        if (!x.is_string() || x.value<std::string>()->empty() ||
+            x.value<std::string>()->find_first_of("/\\ ,\"") != std::string::npos)
+          cx.add(&x, path + ".labels[" + std::to_string(i) + "]",
+                 "a label names files and CSV rows: non-empty, without spaces, commas, quotes or slashes");
+        else
+          suffix = *x.value<std::string>(), w.labelled = true;
+      }
+      w.suffix.push_back(suffix);
+      w.text.push_back(text);
+    }
+    // Resolved: each value (a tuple for several keys) as read, and the labels' suffixes.
+    json values = json::array();
+    for (const std::vector<Section::Given>& tuple : w.values) {
+      json v = json::array();
+      for (const Section::Given& g : tuple)
+        if (g.value->is_string())
+          v.push_back(g.value->value<std::string>().value_or(""));
+        else if (g.value->is_boolean())
+          v.push_back(g.value->value<bool>().value_or(false));
+        else
+          v.push_back(g.value->value<double>().value_or(0));
+      values.push_back(nk == 1 ? v[0] : v);
+    }
+    o["values"] = std::move(values);
+    o["labels"] = w.suffix;
+    e.finish();
+    if (cx.issues.size() != issues_before) return std::nullopt;
+    return w;
   }
 
   // [inverter], [sensors]

@@ -685,6 +685,35 @@ const SectionSchema<LinearSweep>& linear_sweep_section() {
   return s;
 }
 
+const SectionSchema<ObserverSweepKeys>& observer_sweep_section() {
+  using T = ObserverSweepKeys;
+  static const SectionSchema<T> s{
+      "sweep", " (or several `[[sweep]]`)",
+      "An observer key along a list of values, as a study axis: the observer is replaced by one observer per value, "
+      "on the same samples (labelled `<label>_<key>=<value>`; several sweeps of one observer give their product). "
+      "Every value is read as if written in the observer's table: its range and the observer's rules apply.",
+      "",
+      {
+          with_default(listed<T>("observer", Type::text, nullptr, "", "the label of the observer swept"),
+                       "the study's only observer"),
+          with_default(with_range(listed<T>("key", Type::other, nullptr, "",
+                                            "the observer key swept, or a list of keys moved together"),
+                                  "keys of the observer's kind"),
+                       "(required)"),
+          with_default(with_range(listed<T>("values", Type::other, nullptr, "",
+                                            "a list (of lists of one value per key, for several keys), or "
+                                            "`{ from, to, steps }` (from and to lists for several keys)"),
+                                  "each value in its key's range; 1 to 1000 steps"),
+                       "(required)"),
+          with_default(with_range(listed<T>("labels", Type::other, nullptr, "",
+                                            "the swept observers' labels, one per value (a further sweep of the "
+                                            "same observer appends its own)"),
+                                  "no spaces, commas, quotes or slashes"),
+                       "`<label>_<key>=<value>`"),
+      }};
+  return s;
+}
+
 // ---- the reference -------------------------------------------------------------------
 
 namespace {
@@ -836,6 +865,8 @@ std::string key_reference_markdown() {
     if (s.name == "machine") {  // the observers' keys come next, from their own tables
       gap();
       observer_markdown(o);
+      gap();
+      section_markdown(o, observer_sweep_section(), ObserverSweepKeys{});
     }
   }
   gap();

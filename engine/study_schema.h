@@ -109,6 +109,9 @@ const SectionSchema<Study>& study_section(const std::string& name);
 const SectionSchema<LinearTfPoint>& linear_tf_section();
 const SectionSchema<LinearMismatch>& linear_mismatch_section();
 const SectionSchema<LinearSweep>& linear_sweep_section();
+// [[sweep]]: read by hand (engine/study.cpp); its keys, for the reference.
+struct ObserverSweepKeys {};
+const SectionSchema<ObserverSweepKeys>& observer_sweep_section();
 
 // The key reference: every section's heading and table, as markdown
 // (studies/README.md holds it between its "keys" markers; `imrobust keys`).

@@ -237,6 +237,7 @@ struct ManifestFacts {
   std::string analysis = "estimator";         // imrobust linearize's linear.analysis
   std::map<std::string, std::string> gains;   // observer label -> its gains, for panel titles
   std::map<std::string, std::string> names;   // observer label -> its name from kind and keys
+  std::map<std::string, std::string> swept;   // observer label -> its [[sweep]] values ("k_c = 4"), if swept
   std::set<std::string> nafo;                 // the labels of NAFO observers (kind "nafo")
   std::string error_set;                      // the sampled errors, samples and horizon
   std::string drive_errors;                   // the inverter's and current sensors', "" when ideal
@@ -261,6 +262,7 @@ inline ManifestFacts manifest_facts(const std::string& text) {
         f.gains[ob.value("label", "")] = manifest_detail::gains_text(ob);
         f.names[ob.value("label", "")] = manifest_detail::observer_name(ob);
         if (ob.value("kind", "afo") == "nafo") f.nafo.insert(ob.value("label", ""));
+        if (ob.contains("swept") && ob["swept"].is_string()) f.swept[ob.value("label", "")] = ob["swept"];
       }
     f.error_set = manifest_detail::error_set_text(s);
     f.drive_errors = manifest_detail::drive_errors_text(s);

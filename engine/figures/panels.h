@@ -12,10 +12,13 @@ namespace imr::engine {
 
 // The observer's name and, for the paper's kinds, its gains: two designs of
 // one name (afo_hinkkanen_luomi and afo_hinkkanen_luomi_kc, which differ in
-// k_c only) are told apart by them.
+// k_c only) are told apart by them. An observer of a [[sweep]] is named by
+// its swept values instead, which is what its panels differ in.
 inline std::string panel_title(const ManifestFacts& facts, const std::string& label, const std::string& name) {
   std::string title = name;
-  if (const auto g = facts.gains.find(label); g != facts.gains.end() && !g->second.empty())
+  if (const auto w = facts.swept.find(label); w != facts.swept.end())
+    title += " (" + escaped_markup(w->second) + ")";
+  else if (const auto g = facts.gains.find(label); g != facts.gains.end() && !g->second.empty())
     title += " (" + g->second + ")";
   return title;
 }

@@ -16,6 +16,7 @@ add_executable(engine_test
   mc_tolerance_test.cpp
   sensitivity_test.cpp
   paired_test.cpp
+  sweep_test.cpp
 )
 target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)
 # The tests run the real command line, as a user would.
