@@ -4,8 +4,10 @@
 #include <charconv>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include "engine/draws.h"
+#include "engine/paired.h"
 #include "engine/sequential.h"
 
 namespace imr::engine {
@@ -66,6 +68,12 @@ bool feasible(const Study& st, const Cell& cell, const InstanceResult& r) {
   if (st.mode == ControlMode::dynamometer)
     return std::fabs(r.te - cell.torque * final_value(st.torque_shape)) <= st.feasible_torque;
   return std::fabs(r.speed_true - cell.omega * final_value(st.speed_shape)) <= st.feasible_speed;
+}
+
+bool is_unstable_outcome(const std::string& name) {
+  for (int k = 0; k < kOutcomeCount; ++k)
+    if (name == outcome_name(Outcome(k))) return is_unstable(Outcome(k));
+  return false;
 }
 
 int samples_used(const Study& st, const CellResults& r, std::size_t o) {
@@ -207,16 +215,19 @@ std::string filled_map_row(const std::string& source_row, const Cell& cell) {
 }
 
 const std::vector<std::string>& observer_table_columns() {
-  static const std::vector<std::string> cols = {"observer",          "feasible_cells", "unstable_fraction",
-                                                "cells_p_above_half", "stable_cells",  "worst_err_ss_max"};
+  static const std::vector<std::string> cols = {
+      "observer",       "feasible_cells", "unstable_fraction",   "cells_p_above_half",  "stable_cells",
+      "worst_err_ss_max", "pairs",        "unstable_pairs",      "unstable_pair_fraction", "wilson_lo",
+      "wilson_hi",      "machine_bootstrap_lo", "machine_bootstrap_hi"};
   return cols;
 }
 
-std::string observer_table_csv(const Study& st, const CsvTable& map) {
+std::string observer_table_csv(const Study& st, const CsvTable& map, const MachineOutcomes& machines) {
   const int c_obs = map.column("observer"), c_feas = map.column("feasible"), c_p = map.column("p_unstable"),
             c_unst = map.column("unstable"), c_err = map.column("err_ss_max");
   std::string s = header(observer_table_columns());
-  for (const ObserverChoice& o : st.observers) {
+  for (std::size_t k = 0; k < st.observers.size(); ++k) {
+    const ObserverChoice& o = st.observers[k];
     int cells = 0, above_half = 0, stable = 0;
     double p_sum = 0, worst = kNaN;
     for (const std::vector<std::string>& r : map.rows) {
@@ -231,7 +242,15 @@ std::string observer_table_csv(const Study& st, const CsvTable& map) {
       }
     }
     s += o.label + "," + std::to_string(cells) + "," + number_text(cells ? p_sum / cells : kNaN) + "," +
-         std::to_string(above_half) + "," + std::to_string(stable) + "," + number_text(worst) + "\n";
+         std::to_string(above_half) + "," + std::to_string(stable) + "," + number_text(worst);
+    const std::vector<double>& u = machines.unstable.at(k), &n = machines.pairs.at(k);
+    const long long unstable = std::llround(std::accumulate(u.begin(), u.end(), 0.0)),
+                    pairs = std::llround(std::accumulate(n.begin(), n.end(), 0.0));
+    double lo = kNaN, hi = kNaN;
+    if (pairs > 0 && pairs <= std::numeric_limits<int>::max()) wilson95(int(unstable), int(pairs), lo, hi);
+    const ClusteredFraction f = clustered_fraction(u, n, 2000, stream_key(st.seed, 0x0b5e, k));
+    s += "," + std::to_string(pairs) + "," + std::to_string(unstable) + "," + number_text(f.fraction) + "," +
+         number_text(lo) + "," + number_text(hi) + "," + number_text(f.lo) + "," + number_text(f.hi) + "\n";
   }
   return s;
 }

@@ -41,6 +41,9 @@ bool feasible(const Study& st, const Cell& cell, const InstanceResult& sensored)
 std::vector<CellSummary> summarize_cell(const Study& st, const Cell& cell, const std::vector<SampleDraw>& samples,
                                         const CellResults& r);
 
+// An outcome as instances.csv names it is one of the unstable ones.
+bool is_unstable_outcome(const std::string& name);
+
 // Wilson score interval for k successes out of n at 95%.
 void wilson95(int k, int n, double& lo, double& hi);
 
@@ -59,12 +62,20 @@ CellVerdict cell_verdict(const std::vector<std::string>& map_rows, const std::ve
 // A filled cell's row: the source row's statistics at `cell`'s point,
 // computed = 0 (filled_from stays the source's index).
 std::string filled_map_row(const std::string& source_row, const Cell& cell);
+// Per observer and machine (sample): its unstable and its counted (cell,
+// sample) pairs over the computed feasible cells.
+struct MachineOutcomes {
+  std::vector<std::vector<double>> unstable, pairs;  // [observer][sample]
+};
 // observers.csv from map.csv's rows: one row per observer over the feasible
 // cells, the expected unstable fraction of the plane (mean p_unstable), the
 // cells unstable for most samples, and the worst steady-state speed error of
-// the cells where no sample was unstable.
+// the cells where no sample was unstable; then from `machines` the pooled
+// unstable fraction of the pairs with two 95 % intervals: Wilson's, as if
+// the pairs were independent, and a bootstrap resampling machines (a
+// machine's pairs at every cell together), which they are not.
 const std::vector<std::string>& observer_table_columns();
-std::string observer_table_csv(const Study& st, const CsvTable& map);
+std::string observer_table_csv(const Study& st, const CsvTable& map, const MachineOutcomes& machines);
 std::string samples_csv(const Study& st, const std::vector<SampleDraw>& samples);
 const std::string& instances_header();
 // A finished instance's row of instances.csv (empty when it did not run);

@@ -30,4 +30,14 @@ struct PairedDifference {
 PairedDifference clustered_difference(const std::vector<double>& d, std::size_t cells, int bootstrap,
                                       std::uint64_t key);
 
+// One design's unstable fraction of (cell, sample) pairs: machine s has
+// unstable[s] of pairs[s] pairs unstable. The pooled fraction
+// sum(unstable) / sum(pairs) and its 95 % percentile interval over
+// `bootstrap` resamples of the machines (keyed), each machine's pairs together.
+struct ClusteredFraction {
+  double fraction = 0, lo = 0, hi = 0;
+};
+ClusteredFraction clustered_fraction(const std::vector<double>& unstable, const std::vector<double>& pairs,
+                                     int bootstrap, std::uint64_t key);
+
 }  // namespace imr::engine

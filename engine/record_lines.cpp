@@ -177,6 +177,21 @@ CheckedRecord check_record(const std::string& line, const RecordShape& shape) {
     r.map_rows.push_back((*map)[o].get<std::string>());
     check_map_row(r.map_rows.back(), shape, r.cell, o);
   }
+  // Each observer's unstable flags: one per sample its map row used, as many
+  // '1' as the row's unstable count.
+  const auto flags = j.find("unstable");
+  if (flags == j.end() || !flags->is_array() || flags->size() != shape.labels.size())
+    fail("not one string of unstable flags per observer (" + std::to_string(shape.labels.size()) + ")");
+  for (std::size_t o = 0; o < shape.labels.size(); ++o) {
+    if (!(*flags)[o].is_string()) fail("unstable flags that are not text");
+    const std::string& f = (*flags)[o].get_ref<const std::string&>();
+    const std::vector<std::string> row = map_row_fields(r.map_rows[o]);
+    if (f.find_first_not_of("01") != std::string::npos || std::to_string(f.size()) != row.at(map_column("samples")) ||
+        std::to_string(std::count(f.begin(), f.end(), '1')) != row.at(map_column("unstable")))
+      fail("unstable flags '" + f + "' that are not the map row's " + row.at(map_column("unstable")) + " of " +
+           row.at(map_column("samples")) + " samples");
+    r.unstable.push_back(f);
+  }
   if (shape.instances) {
     const std::size_t n_samples = std::size_t(shape.samples);
     const auto rows = j.find("instances");
@@ -194,6 +209,12 @@ CheckedRecord check_record(const std::string& line, const RecordShape& shape) {
           fail("instance row of sample " + std::to_string(s) + (s >= used ? " beyond" : " missing within") +
                " the " + used_text + " samples the map row used");
         check_instance_row(row, shape, r.cell, shape.labels[o], std::to_string(s));
+        if (s < used) {
+          const std::string outcome = split_csv_line(row.substr(0, row.size() - 1)).at(5);
+          if (is_unstable_outcome(outcome) != (r.unstable[o][s] == '1'))
+            fail("instance row of sample " + std::to_string(s) + " with outcome '" + outcome +
+                 "' against its unstable flag");
+        }
       }
     }
     const auto sensored = j.find("sensored");

@@ -38,6 +38,7 @@ std::string unsealed_json(const std::string& line);
 struct CheckedRecord {
   std::size_t cell = 0;
   std::vector<std::string> map_rows;
+  std::vector<std::string> unstable;  // per observer: '1'/'0' per sample its map row used
 };
 CheckedRecord check_record(const std::string& line, const RecordShape& shape);
 

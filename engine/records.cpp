@@ -90,6 +90,17 @@ std::string cell_record(const Study& st, const std::string& id, const Cell& cell
   j["cell"] = r.cell;
   j["study"] = id;
   j["map"] = cell_map_rows(st, cell, samples, r);
+  // Per observer, which of its samples were unstable ('1') or not ('0'):
+  // observers.csv's intervals count them per machine.
+  json unstable = json::array();
+  for (std::size_t o = 0; o < st.observers.size(); ++o) {
+    std::string flags;
+    const int used = samples_used(st, r, o);
+    for (int s = 0; s < used; ++s)
+      flags += is_unstable(r.sensorless[o * std::size_t(st.samples) + std::size_t(s)].m.outcome) ? '1' : '0';
+    unstable.push_back(std::move(flags));
+  }
+  j["unstable"] = std::move(unstable);
   if (st.write_instances) {
     json rows = json::array();
     const std::size_t n_samples = std::size_t(st.samples);
@@ -202,6 +213,7 @@ RecordHeader scan_records(RecordSet& set, const fs::path& file, const RecordShap
   if (set.where.empty()) {
     set.where.resize(shape.cells);
     set.map_rows.resize(shape.cells);
+    set.unstable.resize(shape.cells);
   }
   const int index = int(set.files.size());
   const RecordHeader h = scan_record_lines(
@@ -213,6 +225,7 @@ RecordHeader scan_records(RecordSet& set, const fs::path& file, const RecordShap
         if (set.has(r.cell)) return false;
         set.where[r.cell] = {index, offset};
         set.map_rows[r.cell] = std::move(r.map_rows);
+        set.unstable[r.cell] = std::move(r.unstable);
         ++set.count;
         return true;
       },
@@ -367,7 +380,21 @@ nlohmann::json write_results(const fs::path& dir, const Study& st, const RecordS
         out << (src[c] == c ? row : filled_map_row(row, cells[c]));
       }
   });
-  write_atomically(dir / "observers.csv", observer_table_csv(st, read_csv_table(dir / "map.csv")));
+  // Each observer's pairs per machine, over the computed feasible cells.
+  MachineOutcomes machines;
+  machines.unstable.assign(n_obs, std::vector<double>(n_samples, 0));
+  machines.pairs = machines.unstable;
+  static const std::size_t c_feasible = map_column("feasible");
+  for (std::size_t c = 0; c < n_cells; ++c) {
+    if (!set.has(c)) continue;
+    for (std::size_t o = 0; o < n_obs; ++o) {
+      if (map_row_fields(set.map_rows[c][o]).at(c_feasible) != "1") continue;
+      const std::string& flags = set.unstable[c][o];
+      for (std::size_t s = 0; s < flags.size() && s < n_samples; ++s)
+        machines.pairs[o][s] += 1, machines.unstable[o][s] += flags[s] == '1';
+    }
+  }
+  write_atomically(dir / "observers.csv", observer_table_csv(st, read_csv_table(dir / "map.csv"), machines));
   files.insert(files.begin() + 1, "observers.csv");
   write_atomically(dir / "samples.csv", samples_csv(st, draw_samples(st)));
   if (st.write_instances) {

@@ -27,7 +27,7 @@ namespace imr::engine {
 inline constexpr const char* kRecordsFile = "cells.jsonl";
 // 2: every line sealed by a CRC-32 (engine/record_lines.h), every record
 // naming its study.
-inline constexpr int kRecordsVersion = 2;
+inline constexpr int kRecordsVersion = 3;
 
 // What a record is valid for: the resolved study and the build facts. Two
 // runs agree on every number iff their identities are equal.
@@ -93,6 +93,7 @@ struct RecordSet {
   };
   std::vector<Where> where;                        // per cell; file -1: missing
   std::vector<std::vector<std::string>> map_rows;  // per cell, one per observer
+  std::vector<std::vector<std::string>> unstable;  // per cell and observer: '1' per unstable sample it used, else '0'
   std::size_t count = 0;
   bool has(std::size_t cell) const { return where[cell].file >= 0; }
 };

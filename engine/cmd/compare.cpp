@@ -68,7 +68,7 @@ Outcomes read_outcomes(const fs::path& dir, const std::string& label) {
     if (*end != '\0' || row[std::size_t(cc)].empty())
       throw CompareError(p.string() + ":" + std::to_string(t.line[r]) + ": cell = '" + row[std::size_t(cc)] + "'");
     const std::string& out = row[std::size_t(cout_)];
-    o.unstable[{cell, sample}] = out == "diverged" || out == "oscillating" || out == "limit";
+    o.unstable[{cell, sample}] = is_unstable_outcome(out);
     o.point[cell] = {row[std::size_t(csp)], row[std::size_t(ctq)]};
   }
   if (o.unstable.empty()) throw CompareError(p.string() + ": no instance of observer '" + label + "'");

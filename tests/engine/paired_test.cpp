@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,23 @@ TEST(ClusteredDifference, TheIntervalOfAKnownBinomial) {
   EXPECT_DOUBLE_EQ(same.hi, 0.5);
 }
 
+// Pairs of one machine go together. Ten machines at 100 cells, five of them
+// unstable at every cell: Wilson, taking the 1,000 pairs as independent,
+// gives 0.5 +- 0.031; resampling machines, 0.5 +- 1.96 sqrt(0.25 / 10) =
+// +- 0.31 (the percentiles of k/10, k ~ Binomial(10, 1/2): 0.2 and 0.8).
+TEST(ClusteredFraction, MachinesResampledWholeWidenTheInterval) {
+  std::vector<double> u, n;
+  for (int s = 0; s < 10; ++s) u.push_back(s < 5 ? 100 : 0), n.push_back(100);
+  const ClusteredFraction f = clustered_fraction(u, n, 2000, 3);
+  EXPECT_DOUBLE_EQ(f.fraction, 0.5);
+  EXPECT_DOUBLE_EQ(f.lo, 0.2);
+  EXPECT_DOUBLE_EQ(f.hi, 0.8);
+  // Machines of unequal pairs (adaptive sampling): the pooled ratio.
+  const ClusteredFraction r = clustered_fraction({1, 3}, {4, 4 + 4}, 0, 1);
+  EXPECT_DOUBLE_EQ(r.fraction, 4.0 / 12);
+  EXPECT_TRUE(std::isnan(clustered_fraction({}, {}, 10, 1).fraction));
+}
+
 }  // namespace
 }  // namespace imr::engine
 
@@ -72,6 +90,46 @@ namespace imr::engine {
 namespace {
 
 namespace fs = std::filesystem;
+
+// observers.csv's pairs are the instances of the feasible cells (counted
+// here from instances.csv and map.csv); Wilson's interval is the formula's,
+// and the machine bootstrap's holds the fraction and is wider, since the
+// machines' outcomes are correlated across cells.
+TEST(ObserversTable, PairsAreTheFeasibleInstancesWithBothIntervals) {
+  const fs::path dir = test::scratch_dir();
+  test::write_file(dir / "s.toml", "[grid]\nspeed = [0.0, 0.02, 0.05, 0.3]\ntorque = [-0.55, 0.5]\n[mc]\nsamples = 16\n"
+                                   "[run]\nduration = 1.0\n[uncertainty]\nRs = { uniform = 0.1 }\n" +
+                                       std::string(test::kRobustAfo));
+  ASSERT_EQ(test::run_imrobust({"run", (dir / "s.toml").string(), "--out", (dir / "r").string(), "--quiet", "--no-render"})
+                .status,
+            0);
+  std::set<std::pair<std::string, std::string>> feasible;
+  for (const auto& r : test::read_csv(dir / "r" / "map.csv"))
+    if (r.at("feasible") == "1") feasible.insert({r.at("speed"), r.at("torque")});
+  int pairs = 0, unstable = 0;
+  for (const auto& r : test::read_csv(dir / "r" / "instances.csv")) {
+    if (r.at("observer") != "afo_robust" || !feasible.count({r.at("speed"), r.at("torque")})) continue;
+    ++pairs;
+    unstable += r.at("outcome") == "diverged" || r.at("outcome") == "oscillating" || r.at("outcome") == "limit";
+  }
+  const auto rows = test::read_csv(dir / "r" / "observers.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  const auto& row = rows[0];
+  EXPECT_EQ(row.at("pairs"), std::to_string(pairs));
+  EXPECT_EQ(row.at("unstable_pairs"), std::to_string(unstable));
+  ASSERT_GT(unstable, 0);
+  ASSERT_LT(unstable, pairs);
+  const double p = double(unstable) / pairs, z = 1.959963984540054, n = pairs;
+  const double centre = (p + z * z / (2 * n)) / (1 + z * z / n),
+               half = z * std::sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n);
+  EXPECT_NEAR(std::stod(row.at("unstable_pair_fraction")), p, 1e-15);
+  EXPECT_NEAR(std::stod(row.at("wilson_lo")), centre - half, 1e-12);
+  EXPECT_NEAR(std::stod(row.at("wilson_hi")), centre + half, 1e-12);
+  const double lo = std::stod(row.at("machine_bootstrap_lo")), hi = std::stod(row.at("machine_bootstrap_hi"));
+  EXPECT_LE(lo, p);
+  EXPECT_GE(hi, p);
+  EXPECT_GT(hi - lo, 0.0);
+}
 
 // imrobust compare on a run of two observers: each cell's counts are the
 // instances' (counted here from instances.csv), the same from two runs of

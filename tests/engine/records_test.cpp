@@ -76,6 +76,11 @@ std::string with_field(const std::string& row, std::size_t field, const std::str
   return s + "\n";
 }
 
+std::string flipped_first(std::string flags) {
+  flags.at(0) = flags.at(0) == '1' ? '0' : '1';
+  return flags;
+}
+
 struct Records : ::testing::Test {
   fs::path dir = imr::test::scratch_dir();
   fs::path study = dir / "study.toml";
@@ -161,6 +166,9 @@ TEST_F(Records, RowsThatDisagreeWithTheStudyAreRefusedEvenWhenResealed) {
       {"instance_sample", [](json& j) { j["instances"][2] = with_field(j["instances"][2].get<std::string>(), 4, "3"); },
        "instance row of sample 3 where sample 2 belongs"},
       {"other_study", [](json& j) { j["study"] = "0123456789abcdef"; }, "not a record of this study"},
+      {"flags_removed", [](json& j) { j.erase("unstable"); }, "not one string of unstable flags per observer (2)"},
+      {"flag_flipped", [](json& j) { j["unstable"][0] = flipped_first(j["unstable"][0].get<std::string>()); },
+       "that are not the map row's"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
@@ -212,6 +220,29 @@ TEST(SequentialRecords, RowsThatStopWhereTheRuleDoesNotAreRefused) {
     EXPECT_NE(r.err.find("cells.jsonl:3: damaged record"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(c.why), std::string::npos) << r.err;
   }
+}
+
+// The count kept, two samples' unstable flags exchanged: their instance rows
+// disagree. The small study has two cells with both outcomes among the
+// samples of one observer, so one of them is on a line before the last
+// (records come in the order cells finish).
+TEST_F(Records, UnstableFlagsExchangedAgainstTheirInstancesAreRefused) {
+  const std::vector<std::string> lines = lines_of(read_file(ref / "cells.jsonl"));
+  for (std::size_t k = 2; k < lines.size(); ++k) {  // line k, a record with another after it
+    const json j = json::parse(imr::engine::unsealed_json(lines[k - 1]));
+    for (std::size_t o = 0; o < j["unstable"].size(); ++o) {
+      std::string f = j["unstable"][o].get<std::string>();
+      const std::size_t one = f.find('1'), zero = f.find('0');
+      if (one == std::string::npos || zero == std::string::npos) continue;
+      std::swap(f[one], f[zero]);
+      const fs::path out = damaged("exchanged", [&](const fs::path& file) {
+        reseal_line(file, k, [&](json& e) { e["unstable"][o] = f; });
+      });
+      expect_refused(out, std::to_string(k), "against its unstable flag");
+      return;
+    }
+  }
+  FAIL() << "no record before the last has unlike flags";
 }
 
 TEST_F(Records, TwoSwappedCellIndicesAreRefused) {
