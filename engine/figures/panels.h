@@ -22,8 +22,11 @@ inline std::string panel_title(const ManifestFacts& facts, const std::string& la
     title += " (" + g->second + ")";
   return title;
 }
+// A swept observer's label repeats its values: it is named by its kind and keys.
 inline std::string panel_title(const ManifestFacts& facts, const std::string& label) {
-  return panel_title(facts, label, observer_title(label));
+  const auto n = facts.names.find(label);
+  return panel_title(facts, label,
+                     facts.swept.count(label) && n != facts.names.end() ? n->second : observer_title(label));
 }
 
 // imrobust run's panels (map.png and map_<label>_<quantity>.png) name the

@@ -214,6 +214,18 @@ TEST(Titles, TraceHeadersNameObserverSampleAndCell) {
   EXPECT_TRUE(facts_of(st).operating_point.empty());
 }
 
+// A swept observer's panels say what was swept (the label's values, not
+// its underscores), in run's maps and linearize's alike.
+TEST(Titles, SweptObserversAreTitledByTheirValues) {
+  const imr::engine::ManifestFacts f = facts_of(imr::engine::load_study(
+      "sweep.toml", {},
+      "[[observers]]\nlabel = \"afo_robust\"\nk_c = 6\nk_f = \"sign_hat\"\n[sweep]\nkey = [\"k_c\", \"c_alpha\"]\n"
+      "values = [[0, 1], [4, 0.5]]\n"));
+  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust_k_c=0_c_alpha=1"), "classical AFO (k\\_c = 0, c\\_alpha = 1)");
+  EXPECT_EQ(imr::engine::run_panel_title(f, "afo_robust_k_c=4_c_alpha=0.5"), "robust AFO (k\\_c = 4, c\\_alpha = 0.5)");
+  EXPECT_EQ(imr::engine::panel_title(f, "afo_robust_k_c=4_c_alpha=0.5"), "robust AFO (k\\_c = 4, c\\_alpha = 0.5)");
+}
+
 // A shift-angle AFO is named for its law, the angle printed as given (the
 // manifest keeps the keys' values: gamma unrotated, the sign rule in force).
 TEST(Titles, ShiftAngleObserverShowsItsAngle) {
