@@ -728,15 +728,23 @@ void merge_override(toml::table& into, toml::table&& from, Context& cx, const st
   }
 }
 
-// The [[observers]] entry named by an index (from 0, as in error messages)
-// or by its label; its default label is "observer<K+1>", as read_observer gives.
-toml::table* observer_entry(toml::table& root, const std::string& which, std::string& path, std::string& error) {
-  toml::array* list = root.get("observers") ? root.get("observers")->as_array() : nullptr;
+// The entry of [[observers]] or [[sweep]] (`name`) named by an index (from
+// 0, as in error messages) or, for an observer, by its label; its default
+// label is "observer<K+1>", as read_observer gives.
+toml::table* array_entry(toml::table& root, const std::string& name, const std::string& which, std::string& path,
+                         std::string& error) {
+  const bool observers = name == "observers";
+  toml::array* list = root.get(name) ? root.get(name)->as_array() : nullptr;
   if (!list || list->empty()) {
-    error = "the study has no [[observers]] entries (for the single [observer] table use observer.KEY)";
+    error = "the study has no [[" + name + "]] entries (for a single [" + (observers ? "observer" : name) +
+            "] table use " + (observers ? "observer" : name) + ".KEY)";
     return nullptr;
   }
   const bool numeric = !which.empty() && which.find_first_not_of("0123456789") == std::string::npos;
+  if (!numeric && !observers) {
+    error = "a [[" + name + "]] entry is named by its index: " + name + "[K].key, K from 0";
+    return nullptr;
+  }
   std::string labels;
   for (std::size_t k = 0; k < list->size(); ++k) {
     toml::table* t = (*list)[k].as_table();
@@ -746,11 +754,11 @@ toml::table* observer_entry(toml::table& root, const std::string& which, std::st
                                   : "observer" + std::to_string(k + 1);
     labels += (labels.empty() ? "" : ", ") + label;
     if (numeric ? which.size() < 6 && std::stoul(which) == k : label == which) {
-      path = "observers[" + std::to_string(k) + "]";
+      path = name + "[" + std::to_string(k) + "]";
       return t;
     }
   }
-  error = numeric ? "no observers[" + which + "]: the study has " + std::to_string(list->size()) +
+  error = numeric ? "no " + name + "[" + which + "]: the study has " + std::to_string(list->size()) +
                         " entries, numbered from 0"
                   : "no observer labelled '" + which + "' (labels: " + labels + ")";
   return nullptr;
@@ -981,16 +989,19 @@ void apply_overrides(toml::table& root, const std::vector<std::string>& override
     std::string key = o.substr(0, eq);
     toml::table* into = &root;
     std::string prefix;
-    // observers[K].key or observers[LABEL].key: one entry of [[observers]]
-    // (TOML's dotted keys cannot index an array).
-    if (key.rfind("observers[", 0) == 0) {
+    // observers[K].key or observers[LABEL].key: one entry of [[observers]],
+    // sweep[K].key one of [[sweep]] (TOML's dotted keys cannot index an array).
+    const std::string array = key.rfind("observers[", 0) == 0 ? "observers" : key.rfind("sweep[", 0) == 0 ? "sweep" : "";
+    if (!array.empty()) {
       const std::size_t close = key.find(']');
       if (close == std::string::npos || close + 1 >= key.size() || key[close + 1] != '.') {
-        cx.issues.push_back({src, 1, 1, key, "expected observers[K].key or observers[LABEL].key"});
+        cx.issues.push_back({src, 1, 1, key,
+                             array == "observers" ? "expected observers[K].key or observers[LABEL].key"
+                                                  : "expected sweep[K].key"});
         continue;
       }
       std::string error;
-      into = observer_entry(root, key.substr(10, close - 10), prefix, error);
+      into = array_entry(root, array, key.substr(array.size() + 1, close - array.size() - 1), prefix, error);
       if (!into) {
         cx.issues.push_back({src, 1, 1, key, error});
         continue;

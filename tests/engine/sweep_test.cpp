@@ -140,6 +140,25 @@ TEST(Sweep, BadSweepsNameTheirLineAndKey) {
             std::string::npos);
 }
 
+// --set reaches a [[sweep]] entry by its index, as observers[K] reaches an
+// observer; a label or an index beyond the list is refused by name.
+TEST(Sweep, OverridesAddressAnEntryByIndex) {
+  const std::string text = std::string(test::kRobustAfo) + "[[sweep]]\nkey = \"k_c\"\nvalues = [2, 4]\n";
+  const Study st = load_study("sweep.toml", {"sweep[0].values=[1, 3, 5]"}, text);
+  EXPECT_EQ(labels_of(st), (std::vector<std::string>{"afo_robust_k_c=1", "afo_robust_k_c=3", "afo_robust_k_c=5"}));
+  const auto refused = [&](const std::string& set) {
+    try {
+      load_study("sweep.toml", {set}, text);
+    } catch (const StudyError& e) {
+      return e.issues.at(0).reason;
+    }
+    return std::string("loaded");
+  };
+  EXPECT_EQ(refused("sweep[1].values=[1]"), "no sweep[1]: the study has 1 entries, numbered from 0");
+  EXPECT_EQ(refused("sweep[afo_robust].values=[1]"), "a [[sweep]] entry is named by its index: sweep[K].key, K from 0");
+  EXPECT_EQ(refused("sweep[0]=1"), "expected sweep[K].key");
+}
+
 // The swept observers are the observers written out: the same map rows,
 // instances and observers.csv, byte for byte.
 TEST(Sweep, RunsTheSameDrivesAsTheObserversWrittenOut) {
