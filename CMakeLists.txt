@@ -24,6 +24,8 @@ string(JOIN " " IMROBUST_FLAGS_STRING ${IMROBUST_FLAGS} ${CMAKE_CXX_FLAGS_${IMRO
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
+# imrobust tune's optimizer (engine/tune.cpp); linked by every engine library (the toy observer's too).
+find_package(NLopt REQUIRED)
 find_package(PkgConfig REQUIRED)
 
 include(GNUInstallDirs)

@@ -13,7 +13,7 @@ packages=(
   build-essential cmake pkg-config git ccache
   libeigen3-dev libtbb-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libosmesa6-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
-  libfreetype-dev libpng-dev zlib1g-dev fonts-dejavu-core
+  libfreetype-dev libpng-dev zlib1g-dev fonts-dejavu-core libnlopt-cxx-dev
 )
 case "${1:-}" in
   "") ;;

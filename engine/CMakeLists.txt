@@ -29,11 +29,11 @@ function(imrobust_engine_library name lanes observers_header)
     ${dir}/study.cpp ${dir}/study_schema.cpp ${dir}/samples.cpp ${dir}/run.cpp ${dir}/sequential.cpp ${dir}/refine.cpp ${dir}/tolerance.cpp ${dir}/mc_tolerance.cpp ${dir}/sensitivity.cpp ${dir}/paired.cpp ${lane_tus}
     ${dir}/progress.cpp ${dir}/map.cpp ${dir}/output.cpp ${dir}/records.cpp ${dir}/record_lines.cpp
     ${dir}/durable.cpp ${dir}/out_dir.cpp ${dir}/pipeline.cpp
-    ${dir}/cmd/commands.cpp ${dir}/cmd/images.cpp ${dir}/cmd/simulate.cpp ${dir}/cmd/linearize.cpp ${dir}/cmd/compare.cpp
+    ${dir}/cmd/commands.cpp ${dir}/cmd/images.cpp ${dir}/cmd/simulate.cpp ${dir}/cmd/linearize.cpp ${dir}/cmd/compare.cpp ${dir}/tune.cpp ${dir}/cmd/tune.cpp
     ${CMAKE_BINARY_DIR}/engine/default_study.cpp)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC imrobust_kernels TBB::tbb nlohmann_json::nlohmann_json)
-  target_link_libraries(${name} PRIVATE ZLIB::ZLIB)
+  target_link_libraries(${name} PRIVATE ZLIB::ZLIB NLopt::nlopt)
   target_compile_definitions(${name} PRIVATE
     IMROBUST_VERSION="${PROJECT_VERSION}"
     IMROBUST_FLAGS_STRING="${IMROBUST_FLAGS_STRING}")
@@ -67,7 +67,7 @@ set(IMROBUST_KERNEL_TUS
 # bit for bit by the kernel tests. Everything around them (study loading,
 # records, files, the command line) is instrumented.
 if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
-  set_source_files_properties(${IMROBUST_KERNEL_TUS} cmd/linearize.cpp
+  set_source_files_properties(${IMROBUST_KERNEL_TUS} cmd/linearize.cpp tune.cpp
     PROPERTIES COMPILE_OPTIONS -fno-sanitize=all)
 endif()
 

@@ -106,6 +106,7 @@ inline const std::vector<RenderedCsv>& rendered_csvs() {
       {"sensitivity.csv", {"speed", "torque"}, "speed", "torque"},
       {"compare.csv", {"speed", "torque", "difference"}, "speed", "torque"},
       {"tolerance_curve.csv", {"deviation", "torque"}},
+      {"tune.csv", {"evaluation", "objective"}},
   };
   return files;
 }

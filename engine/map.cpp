@@ -249,8 +249,11 @@ std::string observer_table_csv(const Study& st, const CsvTable& map, const Machi
     double lo = kNaN, hi = kNaN;
     if (pairs > 0 && pairs <= std::numeric_limits<int>::max()) wilson95(int(unstable), int(pairs), lo, hi);
     const ClusteredFraction f = clustered_fraction(u, n, 2000, stream_key(st.seed, 0x0b5e, k));
-    s += "," + std::to_string(pairs) + "," + std::to_string(unstable) + "," + number_text(f.fraction) + "," +
-         number_text(lo) + "," + number_text(hi) + "," + number_text(f.lo) + "," + number_text(f.hi) + "\n";
+    // Field by field: GCC 12 warns (-Wrestrict, a false positive) on "literal" + std::string&&.
+    for (const std::string& field : {std::to_string(pairs), std::to_string(unstable), number_text(f.fraction),
+                                     number_text(lo), number_text(hi), number_text(f.lo), number_text(f.hi)})
+      s.append(",").append(field);
+    s += "\n";
   }
   return s;
 }

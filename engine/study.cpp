@@ -1032,7 +1032,8 @@ struct StudyReader {
   Study& st;
   const std::string& path;
   double step_at_s = 0;          // uncertainty.step_at (s), converted once [run] has Ts
-  std::vector<std::unique_ptr<toml::node>> made_;  // nodes of values the reader made (a sweep's range)
+  std::vector<std::unique_ptr<toml::node>> made_{};  // nodes of values the reader made (a sweep's range)
+  std::vector<ObserverChoice> unswept_{};           // the observers before [[sweep]] replaced them (if it did)
 
   // [study]
   void read_study() {
@@ -1292,6 +1293,7 @@ struct StudyReader {
       for (std::size_t j = 0; j < i; ++j)
         if (expanded[i].label == expanded[j].label)
           cx.add(n, "sweep", "two observers are labelled '" + expanded[i].label + "' after the sweeps (give labels = [...])");
+    unswept_ = std::move(st.observers);
     st.observers = std::move(expanded);
     R["observers"] = std::move(resolved);
   }
@@ -1784,6 +1786,80 @@ struct StudyReader {
     s.finish();
   }
 
+  // [tune]: read only where given, as [tolerance]. Its observer is one of
+  // the study's entries before any [[sweep]] (imrobust tune refuses a swept
+  // study; its Monte Carlo check sweeps the observer itself).
+  void read_tune() {
+    if (!top.has("tune")) return;
+    TuneSpec& t = st.tune;
+    Section s = top.sub("tune");
+    const std::vector<ObserverChoice>& observers = unswept_.empty() ? st.observers : unswept_;
+    const ObserverChoice* target = nullptr;
+    read_keys(s, schema::study_section("tune"), st, [&](const std::string& key) {
+      if (key == "observer") {
+        for (const ObserverChoice& o : observers)
+          if (t.observer.empty() ? observers.size() == 1 : o.label == t.observer) target = &o;
+        if (!target && t.observer.empty())
+          s.issue("observer", "missing: the study has " + std::to_string(observers.size()) +
+                                  " observers; name the one to tune (observer = \"LABEL\")");
+        else if (!target)
+          s.issue("observer", "no observer labelled '" + t.observer + "'");
+        if (target) t.observer = s.out()["observer"] = target->label;
+      } else if (key == "keys") {
+        const toml::node* n = s.node("keys");
+        const toml::array* a = n ? n->as_array() : nullptr;
+        if (!a || a->empty() || a->size() > 8) {
+          s.issue("keys", "expected a list of 1 to 8 observer keys");
+        } else if (target) {
+          with_observer(target->observer, [&]<class O>() {
+            for (const toml::node& e : *a) {
+              const std::optional<std::string> v = e.value<std::string>();
+              const int k = v ? key_index(O::keys, *v) : -1;
+              if (k < 0 || O::keys[std::size_t(k)].kind != KeyKind::number) {
+                std::string names;
+                for (const ObserverKey& x : O::keys)
+                  if (x.kind == KeyKind::number) names += (names.empty() ? "" : ", ") + std::string(x.name);
+                cx.add(&e, s.path("keys"), "'" + (v ? *v : type_name(e)) + "' is not a number key of observer '" +
+                                               target->label + "' (kind \"" + O::name + "\": " + names + ")");
+              } else if (std::find(t.keys.begin(), t.keys.end(), *v) != t.keys.end()) {
+                cx.add(&e, s.path("keys"), "'" + *v + "' is listed twice");
+              } else {
+                t.keys.push_back(*v);
+              }
+            }
+          });
+        }
+        s.out()["keys"] = t.keys;
+      } else if (key == "lower" || key == "upper") {
+        std::vector<double>& v = key == "lower" ? t.lower : t.upper;
+        const toml::node* n = s.node(key);
+        const toml::array* a = n ? n->as_array() : nullptr;
+        if (!a || a->size() != t.keys.size()) {
+          s.issue(key, "expected a list of " + std::to_string(t.keys.size()) + " numbers, one per key");
+        } else {
+          for (std::size_t i = 0; i < a->size(); ++i) {
+            const toml::node& e = (*a)[i];
+            const double x = e.value<double>().value_or(NAN);
+            if (!e.is_number() || !std::isfinite(x)) {
+              cx.add(&e, s.path(key), "expected a finite number, got " + type_name(e));
+              continue;
+            }
+            if (target) with_observer(target->observer, [&]<class O>() {
+              const ObserverKey& k = O::keys[std::size_t(key_index(O::keys, t.keys[i]))];
+              const Range r{k.lo, k.hi, k.lo_open, k.hi_open};
+              if (!r.contains(x)) cx.add(&e, s.path(key), t.keys[i] + ": " + r.describe() + " (got " + format_number(x) + ")");
+            });
+            v.push_back(x);
+            if (key == "upper" && t.lower.size() == t.keys.size() && !(x > t.lower[i]))
+              cx.add(&e, s.path(key), t.keys[i] + ": must be above its lower bound " + format_number(t.lower[i]));
+          }
+        }
+        s.out()[key] = v;
+      }
+    });
+    s.finish();
+  }
+
   // tolerance.errors: keys of [uncertainty] that have a distribution there
   // (their half-width sets the scale); default every one of them.
   std::vector<int> uncertain_errors() const {
@@ -1910,6 +1986,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
   reader.read_output();
   reader.read_linear();
   reader.read_tolerance();
+  reader.read_tune();
   top.finish();
   reader.cross_checks();
 

@@ -144,6 +144,22 @@ struct LinearStudy {
   std::vector<LinearMismatch> mismatch;
 };
 
+// [tune] (imrobust tune): one observer's keys within bounds, chosen by NLopt
+// on the closed-loop linearization over the study's error box (engine/tune.h).
+struct TuneSpec {
+  std::string observer;                  // label; empty: the study's only observer
+  std::vector<std::string> keys;         // observer keys (numbers)
+  std::vector<double> lower, upper;      // per key
+  enum class Objective { unstable_area, headline } objective = Objective::unstable_area;
+  enum class Method { sbplx, neldermead, cobyla, bobyqa, direct, crs2 } method = Method::sbplx;
+  int starts = 3;                        // local runs: the study's values, then scattered points
+  int evaluations = 150;                 // over all starts
+  double band = 0.005;                   // the area's ramp on max Re(s), 1/(p.u. time)
+  double max_noise_gain = 0;             // 0: no constraint
+  double max_bias = 0;                   // 0: no constraint
+  bool check = true;                     // Monte Carlo of the winner and the study's values
+};
+
 // [adaptive]: sampling that stops where the answer is decided.
 struct AdaptiveSpec {
   bool sequential = false;           // per (cell, observer): rounds until the exact interval is decided
@@ -201,6 +217,7 @@ struct Study {
 
   LinearStudy linear;
   ToleranceSpec tolerance;
+  TuneSpec tune;
 
   nlohmann::json resolved;   // the study with every default filled in, presets expanded
   nlohmann::json overrides;  // the --set strings as given

@@ -523,6 +523,63 @@ void add_tolerance_section(std::vector<SectionSchema<S>>& all) {
   all.push_back(std::move(t));
 }
 
+void add_tune_section(std::vector<SectionSchema<S>>& all) {
+  using T = TuneSpec;
+  SectionSchema<S> t{"tune", "",
+                     "`imrobust tune`: one observer's keys within bounds, chosen by NLopt on the closed-loop "
+                     "linearization over the study's error box (every corner of the `[uncertainty]` half-widths of "
+                     "Rs, Rr, Lm and the leakages, and nominal), then the winner and the study's values run by Monte "
+                     "Carlo on the same samples and compared (studies/README.md, \"Tuning\").",
+                     "", {}};
+  t.keys.push_back(with_default(text<S, &S::tune, &T::observer>("observer", "the label of the observer tuned"),
+                                "the study's only observer"));
+  t.keys.push_back(with_default(with_range(listed<S>("keys", Type::other, nullptr, "",
+                                                     "the observer's keys tuned (number keys)"),
+                                           "1 to 8 keys of the observer's kind"),
+                                "(required)"));
+  t.keys.push_back(with_default(with_range(listed<S>("lower", Type::other, nullptr, "",
+                                                     "each key's lower bound, in the key's range"),
+                                           "one number per key"),
+                                "(required)"));
+  t.keys.push_back(with_default(with_range(listed<S>("upper", Type::other, nullptr, "",
+                                                     "each key's upper bound, above its lower"),
+                                           "one number per key"),
+                                "(required)"));
+  t.keys.push_back(choice<S, &S::tune, &T::objective>(
+      "objective", {"unstable_area", "headline"},
+      "`\"unstable_area\"`: the fraction of the grid's cells (within the limits) where some error of the box is not "
+      "stable, each stable cell within `band` of the boundary counted in part; `\"headline\"`: the smallest "
+      "|omega_s| held stably at `[linear.headline]`'s torque over the box (its speed scan)"));
+  t.keys.push_back(choice<S, &S::tune, &T::method>(
+      "method", {"sbplx", "neldermead", "cobyla", "bobyqa", "direct", "crs2"},
+      "NLopt's algorithm, derivative-free: local (`\"sbplx\"`, `\"neldermead\"`, `\"cobyla\"`, `\"bobyqa\"`) "
+      "from each start, or global within the bounds (`\"direct\"`: DIRECT-L, `\"crs2\"`: CRS2 with local "
+      "mutation, once)"));
+  t.keys.push_back(integer<S, &S::tune, &T::starts>(
+      "starts", 1, 100, "",
+      "local methods: runs from the study's values, then from points scattered over the bounds (a Halton "
+      "sequence), `evaluations` shared among them"));
+  t.keys.push_back(integer<S, &S::tune, &T::evaluations>("evaluations", 1, 100000, "",
+                                                         "objective evaluations in all"));
+  t.keys.push_back(number<S, &S::tune, &T::band>(
+      "band", Range{0, 1, true, false}, "1/(p.u. time)",
+      "`unstable_area`: a stable cell whose worst max Re(s) over the box is within this of 0 counts as "
+      "(1 + max Re / band) / 2 of a cell (a slope for the optimizer); `tune.csv` also has the plain count"));
+  t.keys.push_back(number<S, &S::tune, &T::max_noise_gain>(
+      "max_noise_gain", Range{0, 1e6, false, false}, "",
+      "> 0: a candidate is feasible only where the speed estimate's noise gain (its standard deviation per unit "
+      "current-sensor noise per phase, from the linearization, nominal model) at rated speed and torque is at "
+      "most this; 0: not constrained"));
+  t.keys.push_back(number<S, &S::tune, &T::max_bias>(
+      "max_bias", Range{0, 1, false, false}, "p.u.",
+      "> 0: feasible only where the steady-state speed bias |omega^ - omega| at rated speed and +-rated torque is "
+      "at most this for every error of the box; 0: not constrained (the drive must still be stable there)"));
+  t.keys.push_back(boolean<S, &S::tune, &T::check>(
+      "check", "then run the winner and the study's values by Monte Carlo on the study's samples (`check/`) and "
+               "compare them (`compare/`)"));
+  all.push_back(std::move(t));
+}
+
 std::vector<SectionSchema<S>> make_study_sections() {
   std::vector<SectionSchema<S>> all;
   all.push_back({"study", "", "", "", {
@@ -581,6 +638,7 @@ std::vector<SectionSchema<S>> make_study_sections() {
   add_linear_section(all);
   add_linear_headline_section(all);
   add_tolerance_section(all);
+  add_tune_section(all);
   return all;
 }
 

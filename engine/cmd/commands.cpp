@@ -601,9 +601,10 @@ int render_command(const std::string& dir) {
     }
   }
   const bool linear = fs::exists(fs::path(dir) / "linear_map.csv") || fs::exists(fs::path(dir) / "spectra.csv") ||
-                      fs::exists(fs::path(dir) / "tolerance.csv") || fs::exists(fs::path(dir) / "compare.csv");
+                      fs::exists(fs::path(dir) / "tolerance.csv") || fs::exists(fs::path(dir) / "compare.csv") ||
+                      fs::exists(fs::path(dir) / "tune.csv");
   if (!fs::exists(fs::path(dir) / "map.csv") && !fs::exists(fs::path(dir) / "trace.csv") && !linear) {
-    std::cerr << dir << ": no map.csv, trace.csv, linear_map.csv, tolerance.csv or compare.csv to render\n";
+    std::cerr << dir << ": no map.csv, trace.csv, linear_map.csv, tolerance.csv, compare.csv or tune.csv to render\n";
     return kExitBadInput;
   }
   // What render reads must be what the engine wrote: a damaged file is bad

@@ -89,6 +89,23 @@ struct CompareArgs {
 };
 int compare_command(const CompareArgs& a);
 
+// [tune]'s keys by NLopt on the linearization (engine/tune.h, engine/cmd/tune.cpp):
+// tune.csv, manifest.json and tune_convergence.png in `out` (default
+// out/<study name>/tune), then unless `check` is false the Monte Carlo
+// check (out/check, a run) and its comparison (out/compare).
+struct TuneArgs {
+  std::string study;
+  std::string out;
+  int threads = 0;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  bool render = true;
+  bool force = false;
+  bool check = true;
+};
+// `stop` (the first SIGINT/SIGTERM): exit 130, tune.csv holding the evaluations made.
+int tune_command(const TuneArgs& a, const std::atomic<bool>* stop);
+
 // Redraws every PNG of a result directory from its CSV files.
 int render_command(const std::string& dir);
 

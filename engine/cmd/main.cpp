@@ -137,6 +137,20 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   bool cmp_no_render = false;
   cmp_cmd->add_flag("--no-render", cmp_no_render, "skip compare.png");
 
+  TuneArgs tune;
+  CLI::App* tune_cmd = app.add_subcommand(
+      "tune", "choose [tune]'s observer keys within bounds by NLopt on the closed-loop linearization over the "
+              "study's error box (tune.csv), then check the winner against the study's values by Monte Carlo");
+  tune_cmd->add_option("study", tune.study, "study file (TOML) with a [tune] section")->required();
+  tune_cmd->add_option("--out", tune.out, "output directory (default out/<study name>/tune)");
+  tune_cmd->add_option("--threads", tune.threads, "worker threads (default: all cores)")->check(CLI::Range(1, 4096));
+  tune_cmd->add_option("--set", tune.sets, "override a study key: KEY=VALUE with a TOML value")->take_all();
+  tune_cmd->add_flag("--quiet", tune.quiet, "no progress on stderr");
+  tune_cmd->add_flag("--force", tune.force, "replace whatever results the output directory holds");
+  bool tune_no_render = false, tune_no_check = false;
+  tune_cmd->add_flag("--no-render", tune_no_render, "do not draw the PNG images");
+  tune_cmd->add_flag("--no-check", tune_no_check, "skip the Monte Carlo check (check/, compare/)");
+
   std::string render_dir;
   CLI::App* render_cmd = app.add_subcommand("render", "redraw every PNG of a result directory from its CSVs");
   render_cmd->add_option("dir", render_dir, "result directory")->required();
@@ -192,6 +206,11 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   if (*cmp_cmd) {
     cmp.render = !cmp_no_render;
     return compare_command(cmp);
+  }
+  if (*tune_cmd) {
+    tune.render = !tune_no_render;
+    tune.check = !tune_no_check;
+    return tune_command(tune, &g_stop);
   }
   if (*keys_cmd) return keys_command();
   if (*merge_cmd) {

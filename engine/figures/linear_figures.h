@@ -54,4 +54,8 @@ std::vector<LinearFigure> compare_figures(const std::filesystem::path& dir);
 // tolerance_curve_ERROR.png of imrobust tolerance; empty without tolerance_curve.csv.
 std::vector<LinearTraceFigure> tolerance_curve_figures(const std::filesystem::path& dir);
 
+// tune_convergence.png of imrobust tune: each feasible evaluation's
+// objective and the best so far against the evaluation; empty without tune.csv.
+std::vector<LinearTraceFigure> tune_figures(const std::filesystem::path& dir);
+
 }  // namespace imr::engine

@@ -622,11 +622,43 @@ std::vector<LinearTraceFigure> tolerance_curve_figures(const fs::path& dir) {
   return figures;
 }
 
+std::vector<LinearTraceFigure> tune_figures(const fs::path& dir) {
+  std::vector<LinearTraceFigure> figures;
+  if (!fs::exists(dir / "tune.csv")) return figures;
+  const ManifestFacts facts = read_manifest_facts(dir);
+  const CsvTable t = read_csv_table(dir / "tune.csv");
+  const int ce = t.column("evaluation"), co = t.column("objective"), cf = t.column("feasible");
+  if (ce < 0 || co < 0 || cf < 0) throw CsvError((dir / "tune.csv").string() + ":1: not the header of tune.csv");
+  plots::TraceCurve each{"each evaluation (feasible)", {}, {}, {}, 1.0, plots::Dash::solid};
+  plots::TraceCurve best{"best so far", {}, {}, {}, 2.4, plots::Dash::solid};
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& r : t.rows) {
+    const double e = cell_number(r, ce) + 1, v = cell_number(r, co);
+    const bool feasible = r[std::size_t(cf)] == "1";
+    each.time.push_back(e);
+    each.values.push_back(feasible ? v : kNaN);
+    if (feasible) lowest = std::min(lowest, v);
+    best.time.push_back(e);
+    best.values.push_back(std::isfinite(lowest) ? lowest : kNaN);
+  }
+  plots::TraceFigure f;
+  f.title = "Tuning: the objective per evaluation";
+  f.subtitle = escaped_markup(facts.study) + " \u00b7 closed-loop linearization over the error box; infeasible "
+               "evaluations (a constraint broken) not drawn";
+  f.time_axis.label = "evaluation";
+  plots::TracePanel panel;
+  panel.y_axis.label = "objective";
+  panel.curves = {each, best};
+  f.panels = {panel};
+  figures.push_back({"tune_convergence.png", std::move(f)});
+  return figures;
+}
+
 std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet) {
   std::vector<std::string> written;
   const bool have_map = fs::exists(dir / "linear_map.csv"), have_spectra = fs::exists(dir / "spectra.csv");
   if (!have_map && !have_spectra && !fs::exists(dir / "adaptation_tf.csv") && !fs::exists(dir / "estimation_error.csv") &&
-      !fs::exists(dir / "tolerance.csv") && !fs::exists(dir / "compare.csv"))
+      !fs::exists(dir / "tolerance.csv") && !fs::exists(dir / "compare.csv") && !fs::exists(dir / "tune.csv"))
     return written;
   const ManifestFacts facts = read_manifest_facts(dir);
   plots::Renderer renderer;
@@ -643,6 +675,8 @@ std::vector<std::string> render_linear_directory(const fs::path& dir, bool quiet
   for (const LinearFigure& f : dominant_error_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
   for (const LinearFigure& f : compare_figures(dir)) save(renderer.render(f.figure, f.options), f.file);
   for (const LinearBarFigure& f : tornado_figures(dir)) save(renderer.render(f.figure), f.file);
+  for (LinearTraceFigure& f : tune_figures(dir))
+    save(renderer.render(f.figure, {.width = 900, .height = 640, .scale = 1}), f.file);
 
   if (have_spectra) {
     const CsvTable t = read_csv_table(dir / "spectra.csv");

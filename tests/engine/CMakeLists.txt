@@ -17,6 +17,7 @@ add_executable(engine_test
   sensitivity_test.cpp
   paired_test.cpp
   sweep_test.cpp
+  tune_test.cpp
 )
 target_link_libraries(engine_test PRIVATE imrobust_engine GTest::gtest_main)
 # The tests run the real command line, as a user would.

@@ -670,7 +670,7 @@ TEST(AbsurdInput, ADriveThatWorksNowhereIsExitOneWithoutMaps) {
 TEST(AbsurdInput, AnUnknownCommandIsNamed) {
   const auto r = run_imrobust({"frobnicate", "x"});
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("unknown command 'frobnicate'; the commands are run merge validate simulate linearize tolerance compare render"),
+  EXPECT_NE(r.err.find("unknown command 'frobnicate'; the commands are run merge validate simulate linearize tolerance compare tune render"),
             std::string::npos)
       << r.err;
 }
