@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <functional>
 #include <fstream>
+#include <iomanip>
 #include <iterator>
 #include <limits>
 #include <map>
@@ -1426,7 +1427,11 @@ struct StudyReader {
       std::string suffix, text;
       for (std::size_t q = 0; q < nk; ++q) {
         suffix += (q ? "_" : "") + w.keys[q] + "=" + value_text(*w.values[i][q].value);
-        text += (q ? ", " : "") + w.keys[q] + " = " + value_text(*w.values[i][q].value);
+        // The titles' text: four significant digits (the manifest has the value itself).
+        const toml::node& x = *w.values[i][q].value;
+        std::ostringstream shown;
+        shown << std::setprecision(4) << x.value<double>().value_or(0);
+        text += (q ? ", " : "") + w.keys[q] + " = " + (x.is_string() ? value_text(x) : shown.str());
       }
       if (la && la->size() == w.values.size()) {
         const toml::node& x = (*la)[i];
