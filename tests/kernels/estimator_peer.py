@@ -11,7 +11,9 @@ central difference.
 It also checks Remark 4's verdict (studies/README.md, "remark4.toml"): the
 robust AFO (k_c = 6 sgn w^) unstable at rated speed without the s_omega
 filter and stable with it at the laboratory's 1/T_i = 0.01 a3, in continuous
-time as in the kernel.
+time as in the kernel; and the k_c sweep's (studies/README.md, "Gain
+sweeps"): k_c = 12 unstable at mid speed with that filter and, without it,
+from a lower speed than k_c = 6.
 
 The sampled system converges to the continuous one as Ts is halved; the test
 asserts that as well: at 150 us the largest gap in max Re(s) is below
@@ -89,6 +91,20 @@ ROBUST = [
 ]
 ROBUST_POINTS = [(0.9, 0.5), (1.0, -0.75), (-0.9, 0.5), (0.3, 0.5)]
 
+# The k_c sweep's verdict (studies/README.md, "Gain sweeps"): with the filter
+# at the laboratory's bandwidth k_c = 12 is unstable at mid speed (0.3, 0.5
+# p.u.), where k_c = 6 holds; without the filter k_c = 12 holds at 0.3 p.u.
+# but not at 0.5 (Remark 4's high-speed loss, which k_c = 6 meets only near
+# rated speed). label, study keys, filter bandwidth, k_c, {point: unstable}.
+KC_SWEEP = [
+    ("kc12_lab", 'k_c = 12.0\nk_f = "sign_hat"\nfilter = "s_omega"\nfilter_bandwidth = "laboratory"', 0.01 * A3, 12.0,
+     {(0.3, 0.0): True, (0.5, 0.0): True, (0.3, 0.5): True}),
+    ("kc12_none", 'k_c = 12.0\nk_f = "sign_hat"', None, 12.0, {(0.3, 0.0): False, (0.5, 0.0): True, (0.3, 0.5): False}),
+    ("kc6_lab", 'k_c = 6.0\nk_f = "sign_hat"\nfilter = "s_omega"\nfilter_bandwidth = "laboratory"', 0.01 * A3, 6.0,
+     {(0.3, 0.0): False, (0.5, 0.0): False, (0.3, 0.5): False}),
+]
+KC_POINTS = [(0.3, 0.0), (0.5, 0.0), (0.3, 0.5)]
+
 # Motoring and regenerating, low and high speed.
 POINTS = [(0.3, 0.5), (0.8, 0.3), (0.3, -0.5), (0.1, -0.74), (0.6, -0.6)]
 
@@ -117,7 +133,7 @@ def estimator_rhs(x, omega, torque, gain, gamma_p):
     return np.array([di.real, di.imag, dp.real, dp.imag, dw])
 
 
-def robust_rhs(x, omega, torque, bw):
+def robust_rhs(x, omega, torque, bw, kc=6.0):
     """(28) with the paper's gains (19)-(20): dw^/dt = -gamma a3 (e x psi^ +
     k_c sgn(w^) s), s = e . psi^ (29) or its low-pass s_f (Remark 4); x =
     (i^, psi^, w^[, s_f]) in the plant's flux frame."""
@@ -129,7 +145,7 @@ def robust_rhs(x, omega, torque, bw):
     s_used = s_omega if bw is None else x[5]
     di = A1 * ih + (A2 - 1j * A3 * w) * ph + A4 * u - 1.0 * e - 1j * w1 * ih
     dp = A6 * ih + (A5 + 1j * w) * ph - 0.2j * w * e - 1j * w1 * ph
-    dw = -GAMMA * A3 * (cross_e + 6.0 * sgn(w) * s_used)
+    dw = -GAMMA * A3 * (cross_e + kc * sgn(w) * s_used)
     out = [di.real, di.imag, dp.real, dp.imag, dw]
     if bw is not None:
         out.append(bw * (s_omega - x[5]))
@@ -149,10 +165,10 @@ def continuous_max_real(omega, torque, gain, gamma_p):
     return jacobian_max_real(lambda x: estimator_rhs(x, omega, torque, gain, gamma_p), x0)
 
 
-def robust_max_real(omega, torque, bw):
+def robust_max_real(omega, torque, bw, kc=6.0):
     i, psi, _ = steady_state(omega, torque)
     x0 = [i.real, i.imag, psi.real, psi.imag, omega] + ([] if bw is None else [0.0])
-    return jacobian_max_real(lambda x: robust_rhs(x, omega, torque, bw), np.array(x0))
+    return jacobian_max_real(lambda x: robust_rhs(x, omega, torque, bw, kc), np.array(x0))
 
 
 def kernel_max_real(imrobust, workdir, ts, observers=None, points=None, tag="designs"):
@@ -182,6 +198,7 @@ def main():
         k1, k2 = kernel_max_real(imrobust, d, 150e-6), kernel_max_real(imrobust, d, 75e-6)
         r1 = kernel_max_real(imrobust, d, 150e-6, robust_obs, ROBUST_POINTS, "robust")
         r2 = kernel_max_real(imrobust, d, 75e-6, robust_obs, ROBUST_POINTS, "robust")
+        s1 = kernel_max_real(imrobust, d, 150e-6, [(l, k) for l, k, _, _, _ in KC_SWEEP], KC_POINTS, "kc")
     worst1 = worst2 = 0.0
     ok = True
     for label, _, gain in DESIGNS:
@@ -208,6 +225,16 @@ def main():
                   f"Ts/2 {c + g2:+.6f} ({g2:+.1e})")
     print(f"estimator_peer: robust AFO worst gap {rworst1:.2e} at Ts, {rworst2:.2e} at Ts/2; "
           f"unfiltered unstable and filtered stable at rated speed: {verdicts}")
+    sweep_ok = True
+    for label, _, bw, kc, expected in KC_SWEEP:
+        for (w, t) in KC_POINTS:
+            c = robust_max_real(w, t, bw, kc)
+            k = s1[(label, w, t)]
+            sweep_ok &= (c > 0) == expected[(w, t)] and (k > 0) == expected[(w, t)]
+            print(f"{label:16s} ({w:+.2f}, {t:+.2f}): continuous {c:+.6f}  Ts {k:+.6f}")
+    print(f"estimator_peer: k_c = 12 unstable at mid speed with the filter (k_c = 6 stable), without it stable "
+          f"at 0.3 p.u. and unstable at 0.5: {sweep_ok}")
+    verdicts &= sweep_ok
     ok = worst1 <= TOL_TS and worst2 <= 0.5 * worst1 and verdicts and rworst2 <= 0.6 * rworst1
     print(f"estimator_peer: worst gap {worst1:.2e} at Ts, {worst2:.2e} at Ts/2 (ratio {worst1 / max(worst2, 1e-300):.2f}) "
           f"{'OK' if ok else 'FAIL'}")
