@@ -31,6 +31,7 @@ add_executable(study_fuzz
   ${IMROBUST_ROOT}/engine/study_schema.cpp
   ${IMROBUST_ROOT}/engine/samples.cpp
   ${IMROBUST_ROOT}/engine/map.cpp
+  ${IMROBUST_ROOT}/engine/paired.cpp
   ${IMROBUST_ROOT}/engine/sequential.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp)
 target_include_directories(study_fuzz PRIVATE ${IMROBUST_ROOT})
@@ -39,7 +40,8 @@ set(IMROBUST_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recove
 target_compile_options(study_fuzz PRIVATE -g -O1 -include ${CMAKE_CURRENT_SOURCE_DIR}/toml_config.h ${IMROBUST_FUZZ_FLAGS})
 target_link_options(study_fuzz PRIVATE ${IMROBUST_FUZZ_FLAGS})
 
-# The record checks need the map's columns (map.cpp) and what it links.
+# The record checks need the map's columns (map.cpp) and what it links
+# (observers.csv's intervals: paired.cpp).
 add_executable(records_fuzz
   records_fuzz.cpp
   ${IMROBUST_ROOT}/engine/record_lines.cpp
@@ -47,6 +49,7 @@ add_executable(records_fuzz
   ${IMROBUST_ROOT}/engine/study_schema.cpp
   ${IMROBUST_ROOT}/engine/samples.cpp
   ${IMROBUST_ROOT}/engine/map.cpp
+  ${IMROBUST_ROOT}/engine/paired.cpp
   ${IMROBUST_ROOT}/engine/sequential.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_study.cpp)
 target_include_directories(records_fuzz PRIVATE ${IMROBUST_ROOT})
