@@ -300,9 +300,11 @@ std::vector<double> cell_edges(const std::vector<double>& centres, const char* a
     edges = {centres[0] - half, centres[0] + half};
     return edges;
   }
+  // Inside, midway between the values; outside, the grid's own ends: nothing
+  // is painted beyond the values computed (the end cells are half as wide).
   for (std::size_t i = 1; i < n; ++i) edges[i] = (centres[i - 1] + centres[i]) / 2;
-  edges[0] = centres[0] - (centres[1] - centres[0]) / 2;
-  edges[n] = centres[n - 1] + (centres[n - 1] - centres[n - 2]) / 2;
+  edges[0] = centres[0];
+  edges[n] = centres[n - 1];
   return edges;
 }
 

@@ -85,8 +85,9 @@ class FigureDrawer {
   double scale_;
 };
 
-// Cell edges for centres: midpoints between neighbours, extended by half a
-// spacing beyond each end. Throws PlotError unless centres strictly increase.
+// Cell edges for centres: midpoints between neighbours, and the first and
+// last centre at the ends (nothing painted beyond the grid; one centre gets
+// a cell of its own around it). Throws PlotError unless centres strictly increase.
 std::vector<double> cell_edges(const std::vector<double>& centres, const char* axis_name);
 
 // A data range padded a little and widened to nice steps, unless the axis

@@ -21,13 +21,21 @@ struct DriveLines {
   bool stator_frequency_axis = false;
 };
 
+// The axes of every speed-torque map, Monte Carlo and linearized alike: the
+// grid's torque is the load's (in dynamometer mode the drive's torque, which
+// the load holds in steady state).
+inline constexpr const char* kTorqueAxisLabel = "torque T_L (p.u.)";
+inline const char* speed_axis_label(const DriveLines& o) {
+  return o.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
+}
+
 inline void add_drive_lines(imr::plots::MapPanel& panel, const DriveLines& o, const std::vector<double>& xs,
                             const std::vector<double>& ys, const imr::plots::LineStyle& sync_style) {
   namespace plots = imr::plots;
-  const double x0 = xs.front() - 0.5 * (xs.size() > 1 ? xs[1] - xs[0] : 0.1);
-  const double x1 = xs.back() + 0.5 * (xs.size() > 1 ? xs.back() - xs[xs.size() - 2] : 0.1);
-  const double y_lo = ys.front() - 0.5 * (ys.size() > 1 ? ys[1] - ys[0] : 0.1);
-  const double y_hi = ys.back() + 0.5 * (ys.size() > 1 ? ys.back() - ys[ys.size() - 2] : 0.1);
+  // The map's extent (plots' cell_edges): the grid's ends, or half a unit
+  // each way around a single value.
+  const double x0 = xs.size() > 1 ? xs.front() : xs.front() - 0.05, x1 = xs.size() > 1 ? xs.back() : xs.back() + 0.05;
+  const double y_lo = ys.size() > 1 ? ys.front() : ys.front() - 0.05, y_hi = ys.size() > 1 ? ys.back() : ys.back() + 0.05;
   // omega_s = 0: T = slope * omega in rotor-speed coordinates, the vertical
   // axis itself in stator-frequency coordinates.
   plots::PolylineOverlay sync;
@@ -49,7 +57,9 @@ inline void add_drive_lines(imr::plots::MapPanel& panel, const DriveLines& o, co
     lim.x = {x0, x1};
     lim.y = {sign * o.torque_limit, sign * o.torque_limit};
     lim.label = sign > 0 ? "torque limit" : "";
-    lim.style = {plots::colors::black, 1.5, plots::Dash::dotted, std::nullopt};
+    // A white halo: black alone vanishes on viridis' dark end, where the
+    // stable cells are.
+    lim.style = {plots::colors::black, 1.5, plots::Dash::dotted, plots::colors::white};
     panel.lines.push_back(lim);
   }
 }

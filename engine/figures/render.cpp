@@ -152,8 +152,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
     }
     // One cell is not a map (a single colour): `run` writes its traces and table.md instead.
     if (!maps.empty() && (xs.size() > 1 || ys.size() > 1)) {
-      const std::string x_label = ov.lines.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega (p.u.)";
-      const std::string y_label = "torque T (p.u.)";
+      const std::string x_label = speed_axis_label(ov.lines), y_label = kTorqueAxisLabel;
       // The main image: every observer side by side on one colour scale.
       plots::MapFigure panels;
       panels.title = "Probability of instability";

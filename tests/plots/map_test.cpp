@@ -22,7 +22,17 @@ MapPanel ramp_panel(std::vector<double> x, std::vector<double> y) {
   return panel;
 }
 
-// Every cell centre shows the colour map's colour for the cell's value.
+// A point inside cell k of an axis: its centre, or for an end cell (which
+// ends at its centre: nothing is painted beyond the grid) halfway from its
+// centre to its inner edge.
+double inside_cell(const std::vector<double>& c, std::size_t k) {
+  if (c.size() < 2) return c[k];
+  if (k == 0) return c[0] + (c[1] - c[0]) / 4;
+  if (k + 1 == c.size()) return c[k] - (c[k] - c[k - 1]) / 4;
+  return c[k];
+}
+
+// Every cell shows the colour map's colour for the cell's value.
 void expect_cell_colours(const MapFigure& figure, const RenderedFigure& rendered, std::size_t panel_index = 0) {
   const MapPanel& panel = figure.panels[panel_index];
   const PlotArea& area = rendered.layout.plots.at(panel_index);
@@ -32,7 +42,8 @@ void expect_cell_colours(const MapFigure& figure, const RenderedFigure& rendered
       const double value = panel.field.values[iy * nx + ix];
       const Rgba8 expected = to_rgba8(color_for_value(figure.color_scale, rendered.layout.color_min,
                                                       rendered.layout.color_max, value));
-      const Rgba8 actual = pixel_at(rendered.image, area.to_pixel(panel.field.x[ix], panel.field.y[iy]));
+      const Rgba8 actual =
+          pixel_at(rendered.image, area.to_pixel(inside_cell(panel.field.x, ix), inside_cell(panel.field.y, iy)));
       EXPECT_LE(max_channel_difference(actual, expected), 2)
           << "cell (" << ix << ", " << iy << ") value " << value;
     }
@@ -53,6 +64,18 @@ TEST_F(MapTest, CellCentresHaveTheirViridisColour) {
   figure.panels.push_back(ramp_panel({0, 1, 2, 3, 4, 5, 6, 7}, {0, 1, 2, 3, 4, 5}));
   const RenderedFigure rendered = renderer.render(figure, {700, 500, 1});
   expect_cell_colours(figure, rendered);
+  // Nothing beyond the grid: just outside the first and the last value the
+  // end cells' colours are gone.
+  const PlotArea& area = rendered.layout.plots[0];
+  const auto& v = figure.panels[0].field.values;
+  const auto colour = [&](double value) {
+    return to_rgba8(color_for_value(figure.color_scale, rendered.layout.color_min, rendered.layout.color_max, value));
+  };
+  const Point first = area.to_pixel(0, 2), last = area.to_pixel(7, 2);
+  EXPECT_LE(max_channel_difference(pixel_at(rendered.image, {first.x + 3, first.y}), colour(v[2 * 8])), 2);
+  EXPECT_GT(max_channel_difference(pixel_at(rendered.image, {first.x - 3, first.y}), colour(v[2 * 8])), 20);
+  EXPECT_LE(max_channel_difference(pixel_at(rendered.image, {last.x - 3, last.y}), colour(v[2 * 8 + 7])), 2);
+  EXPECT_GT(max_channel_difference(pixel_at(rendered.image, {last.x + 3, last.y}), colour(v[2 * 8 + 7])), 20);
 }
 
 TEST_F(MapTest, NonUniformCellsSitAtTheirTruePositions) {
@@ -108,8 +131,8 @@ TEST_F(MapTest, CategoricalClassesUsePaletteAndInfeasibleIsGrey) {
   figure.panels.push_back(panel);
   const RenderedFigure rendered = renderer.render(figure, {600, 400, 1});
   expect_cell_colours(figure, rendered);
-  EXPECT_EQ(pixel_at(rendered.image, rendered.layout.plots[0].to_pixel(2, 0)), to_rgba8(colors::infeasible));
-  EXPECT_EQ(pixel_at(rendered.image, rendered.layout.plots[0].to_pixel(1, 0)), to_rgba8(Color(0.8f, 0.1f, 0.1f)));
+  EXPECT_EQ(pixel_at(rendered.image, rendered.layout.plots[0].to_pixel(1.75, 0.25)), to_rgba8(colors::infeasible));
+  EXPECT_EQ(pixel_at(rendered.image, rendered.layout.plots[0].to_pixel(1, 0.25)), to_rgba8(Color(0.8f, 0.1f, 0.1f)));
   // The legend names every class.
   int named = 0;
   for (const LabelBox& label : rendered.layout.labels)
