@@ -238,6 +238,7 @@ struct ManifestFacts {
   std::map<std::string, std::string> gains;   // observer label -> its gains, for panel titles
   std::map<std::string, std::string> names;   // observer label -> its name from kind and keys
   std::map<std::string, std::string> swept;   // observer label -> its [[sweep]] values ("k_c = 4"), if swept
+  std::set<std::string> filtered;             // the labels of observers with Remark 4's filter (filter != "none")
   std::set<std::string> nafo;                 // the labels of NAFO observers (kind "nafo")
   std::string error_set;                      // the sampled errors, samples and horizon
   std::string drive_errors;                   // the inverter's and current sensors', "" when ideal
@@ -263,7 +264,15 @@ inline ManifestFacts manifest_facts(const std::string& text) {
         f.names[ob.value("label", "")] = manifest_detail::observer_name(ob);
         if (ob.value("kind", "afo") == "nafo") f.nafo.insert(ob.value("label", ""));
         if (ob.contains("swept") && ob["swept"].is_string()) f.swept[ob.value("label", "")] = ob["swept"];
+        if (ob.contains("filter") && ob["filter"].is_string() && ob["filter"] != "none")
+          f.filtered.insert(ob.value("label", ""));
       }
+    // A study of one [observer] table lists no "observers".
+    if (!s.contains("observers") && s.contains("observer") && s["observer"].is_object()) {
+      const nlohmann::json& ob = s["observer"];
+      if (ob.contains("filter") && ob["filter"].is_string() && ob["filter"] != "none")
+        f.filtered.insert(ob.value("label", ""));
+    }
     f.error_set = manifest_detail::error_set_text(s);
     f.drive_errors = manifest_detail::drive_errors_text(s);
     if (j.contains("simulate")) {

@@ -7,6 +7,7 @@
 #include "engine/figures/drive_lines.h"
 #include "engine/figures/manifest_facts.h"
 #include "engine/figures/panels.h"
+#include "engine/figures/trace_figures.h"
 
 #include <algorithm>
 #include <cmath>
@@ -123,6 +124,46 @@ void add_overlays(plots::MapPanel& panel, const ManifestFacts& o, const std::vec
 
 }  // namespace
 
+plots::TraceFigure trace_figure(const ManifestFacts& ov, const std::string& label, const std::string& sample,
+                                const std::function<std::vector<double>(const char*)>& series) {
+  plots::TraceFigure f;
+  f.title = trace_title(ov, label, sample);
+  f.subtitle = trace_subtitle(ov);
+  f.time = series("t");
+  // Member by member: brace-initialized panels and curves make GCC 12
+  // warn (-Wmissing-field-initializers, -Wmaybe-uninitialized).
+  using Curves = std::initializer_list<std::pair<const char*, const char*>>;  // label, column
+  auto panel = [&](const char* axis, Curves curves) {
+    plots::TracePanel p;
+    p.y_axis.label = axis;
+    for (const auto& [name, col] : curves) {
+      plots::TraceCurve c;
+      c.label = name;
+      c.values = series(col);
+      p.curves.push_back(std::move(c));
+    }
+    return p;
+  };
+  // The sensored reference's drive uses the plant's state: the observer
+  // that runs beside it only watches, so its estimates are not drawn as
+  // the drive's. A filtered s_omega only where the observer filters it.
+  if (label == "sensored") {
+    f.panels.push_back(panel("speed (p.u.)", {{"\\omega", "omega"}, {"\\omega^*", "omega_ref"}}));
+    f.panels.push_back(panel("torque (p.u.)", {{"T_e", "te"}}));
+    f.panels.push_back(panel("|\\psi|^2 (p.u.)", {{"|\\psi|^2", "psi_sq"}}));
+  } else {
+    f.panels.push_back(
+        panel("speed (p.u.)", {{"\\omega", "omega"}, {"\\hat{\\omega}", "omega_hat"}, {"\\omega^*", "omega_ref"}}));
+    f.panels.push_back(panel("torque (p.u.)", {{"T_e", "te"}, {"\\hat{T}_e", "te_hat"}}));
+    f.panels.push_back(panel("|\\psi|^2 (p.u.)", {{"|\\psi|^2", "psi_sq"}, {"|\\hat{\\psi}|^2", "psi_hat_sq"}}));
+    if (ov.filtered.count(label))
+      f.panels.push_back(panel("s_\\omega", {{"s_\\omega", "s_omega"}, {"s_{\\omega f}", "s_filt"}}));
+    else
+      f.panels.push_back(panel("s_\\omega", {{"s_\\omega", "s_omega"}}));
+  }
+  return f;
+}
+
 std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
   std::vector<std::string> written;
   const bool have_map = fs::exists(dir / "map.csv"), have_trace = fs::exists(dir / "trace.csv");
@@ -232,7 +273,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
   if (have_trace) {
     // One figure per (observer, sample) run, the first few only.
     const Table t = read_csv_table(dir / "trace.csv");
-    const int c_obs = t.column("observer"), c_smp = t.column("sample"), c_t = t.column("t");
+    const int c_obs = t.column("observer"), c_smp = t.column("sample");
     using Run = std::pair<std::string, std::string>;  // observer label, sample
     std::vector<Run> runs;
     std::map<Run, std::vector<const std::vector<std::string>*>> rows_of;
@@ -250,29 +291,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         for (const auto* r : rows) v.push_back(to_number((*r)[std::size_t(c)]));
         return v;
       };
-      plots::TraceFigure f;
-      f.title = trace_title(ov, runs[k].first, runs[k].second);
-      f.subtitle = trace_subtitle(ov);
-      f.time = series("t");
-      (void)c_t;
-      // Member by member: brace-initialized panels and curves make GCC 12
-      // warn (-Wmissing-field-initializers, -Wmaybe-uninitialized).
-      using Curves = std::initializer_list<std::pair<const char*, const char*>>;  // label, column
-      auto panel = [&](const char* axis, Curves curves) {
-        plots::TracePanel p;
-        p.y_axis.label = axis;
-        for (const auto& [label, col] : curves) {
-          plots::TraceCurve c;
-          c.label = label;
-          c.values = series(col);
-          p.curves.push_back(std::move(c));
-        }
-        return p;
-      };
-      f.panels.push_back(panel("speed (p.u.)", {{"\\omega", "omega"}, {"\\hat{\\omega}", "omega_hat"}, {"\\omega^*", "omega_ref"}}));
-      f.panels.push_back(panel("torque (p.u.)", {{"T_e", "te"}, {"\\hat{T}_e", "te_hat"}}));
-      f.panels.push_back(panel("|\\psi|^2 (p.u.)", {{"|\\psi|^2", "psi_sq"}, {"|\\hat{\\psi}|^2", "psi_hat_sq"}}));
-      f.panels.push_back(panel("s_\\omega", {{"s_\\omega", "s_omega"}, {"s_{\\omega f}", "s_filt"}}));
+      const plots::TraceFigure f = trace_figure(ov, runs[k].first, runs[k].second, series);
       save(renderer.render(f, {.width = 1000, .height = 900, .scale = 1}), "trace_" + runs[k].first + "_" + runs[k].second + ".png");
     }
   }

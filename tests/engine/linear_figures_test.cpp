@@ -13,6 +13,7 @@
 #include "cli_support.h"
 #include "engine/figures/linear_figures.h"
 #include "engine/figures/panels.h"
+#include "engine/figures/trace_figures.h"
 #include "plots/renderer.h"
 
 namespace {
@@ -337,3 +338,35 @@ TEST(CompareFigure, DifferencePerCellAndTheSignificantOutlined) {
   EXPECT_TRUE(fs::exists(dir / "c" / "compare.png"));
 }
 }  // namespace
+
+namespace imr::engine {
+namespace {
+
+// A trace draws what the drive used: the sensored reference's run has no
+// estimates (its observer only watches), and s_omega's filtered value is
+// drawn only for an observer that filters it.
+TEST(TraceFigure, SensoredRunsDrawNoEstimatesAndOnlyFiltersDrawTheFilteredSOmega) {
+  const ManifestFacts facts = manifest_facts(R"({"study": {"machine": {"per_unit": {"Rr": 0.032}},
+      "control": {"flux_ref": 1.0, "torque_limit": 0.9}, "grid": {"speed_axis": "rotor"},
+      "uncertainty": {}, "mc": {"samples": 1}, "run": {"duration": 1.0}, "observer": {},
+      "observers": [{"label": "filt", "kind": "afo", "filter": "s_omega"}, {"label": "plain", "kind": "afo", "filter": "none"}]}})");
+  const auto series = [](const char*) { return std::vector<double>{0.0, 1.0}; };
+  const auto labels = [](const plots::TraceFigure& f) {
+    std::vector<std::vector<std::string>> out;
+    for (const plots::TracePanel& p : f.panels) {
+      out.emplace_back();
+      for (const plots::TraceCurve& c : p.curves) out.back().push_back(c.label);
+    }
+    return out;
+  };
+  using L = std::vector<std::vector<std::string>>;
+  EXPECT_EQ(labels(trace_figure(facts, "sensored", "nominal", series)),
+            (L{{"\\omega", "\\omega^*"}, {"T_e"}, {"|\\psi|^2"}}));
+  EXPECT_EQ(labels(trace_figure(facts, "filt", "0", series)).back(), (std::vector<std::string>{"s_\\omega", "s_{\\omega f}"}));
+  EXPECT_EQ(labels(trace_figure(facts, "plain", "0", series)).back(), (std::vector<std::string>{"s_\\omega"}));
+  EXPECT_EQ(labels(trace_figure(facts, "plain", "0", series)).front(),
+            (std::vector<std::string>{"\\omega", "\\hat{\\omega}", "\\omega^*"}));
+}
+
+}  // namespace
+}  // namespace imr::engine
