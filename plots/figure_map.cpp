@@ -185,7 +185,13 @@ RenderedFigure Renderer::render(const MapFigure& figure, const ImageOptions& opt
   const double left = pad + (y_label_height > 0 ? y_label_height + d.px(10) : 0) + d.max_tick_label_width(y_ticks) +
                       d.px(3) + tick + frame;
   const double right = width - pad - right_column;
-  const double panel_gap = d.px(26);
+  // The panels end at their grids' ends, where ticks often fall: the gap
+  // between two panels holds half of each one's end label (the widest).
+  double panel_gap = d.px(26);
+  if (columns > 1) {
+    const double estimate = (right - left - panel_gap * (columns - 1)) / columns;
+    panel_gap = std::max(panel_gap, d.max_tick_label_width(detail::ticks_for(x_min, x_max, estimate, d.px(85))) + d.px(10));
+  }
   const double panel_width = (right - left - panel_gap * (columns - 1)) / columns;
   if (panel_width < d.px(60)) throw PlotError("map image is too narrow for its panels");
   const Ticks x_ticks = detail::ticks_for(x_min, x_max, panel_width, d.px(85));

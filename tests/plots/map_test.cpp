@@ -96,6 +96,24 @@ TEST_F(MapTest, NonUniformCellsSitAtTheirTruePositions) {
   EXPECT_LE(max_channel_difference(pixel_at(rendered.image, {right.x + 3, right.y}), colour(v[5 + 4])), 2);
 }
 
+// Panels end at their grids' ends, where the end ticks fall (-0.3 and 0.3
+// here): neighbouring panels' end labels must not run into each other.
+TEST_F(MapTest, EndTickLabelsOfNeighbouringPanelsStayApart) {
+  MapFigure figure;
+  for (int p = 0; p < 3; ++p) figure.panels.push_back(ramp_panel({-0.3, -0.2, -0.1, 0, 0.1, 0.2, 0.3}, {-0.85, 0, 0.85}));
+  const RenderedFigure rendered = renderer.render(figure, {1800, 620, 1});
+  const auto& labels = rendered.layout.labels;
+  int ends = 0;
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    ends += labels[i].text == "0.3";
+    // Apart by a space's width at least, not merely not overlapping.
+    for (std::size_t j = i + 1; j < labels.size(); ++j)
+      EXPECT_TRUE(labels[i].box.inflated(3).intersected(labels[j].box.inflated(3)).empty())
+          << labels[i].text << " / " << labels[j].text;
+  }
+  EXPECT_EQ(ends, 3);  // the case this is about: a tick at each panel's right end
+}
+
 TEST_F(MapTest, MissingCellsAreGrey) {
   MapFigure figure;
   figure.panels.push_back(ramp_panel({0, 1, 2}, {0, 1}));
