@@ -125,7 +125,7 @@ void add_overlays(plots::MapPanel& panel, const ManifestFacts& o, const std::vec
 }  // namespace
 
 plots::TraceFigure trace_figure(const ManifestFacts& ov, const std::string& label, const std::string& sample,
-                                const std::function<std::vector<double>(const char*)>& series) {
+                                const std::function<std::vector<double>(const char*)>& series, double frozen_at) {
   plots::TraceFigure f;
   f.title = trace_title(ov, label, sample);
   f.subtitle = trace_subtitle(ov);
@@ -160,6 +160,27 @@ plots::TraceFigure trace_figure(const ManifestFacts& ov, const std::string& labe
       f.panels.push_back(panel("s_\\omega", {{"s_\\omega", "s_omega"}, {"s_{\\omega f}", "s_filt"}}));
     else
       f.panels.push_back(panel("s_\\omega", {{"s_\\omega", "s_omega"}}));
+  }
+  if (std::isfinite(frozen_at)) {
+    // A vertical line over each panel's values at the freeze.
+    for (std::size_t k = 0; k < f.panels.size(); ++k) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const plots::TraceCurve& c : f.panels[k].curves)
+        for (double v : c.values)
+          if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+      if (!(lo <= hi)) continue;
+      plots::TraceCurve mark;
+      mark.label = k == 0 ? "lane frozen (diverged)" : "";
+      mark.time = {frozen_at, frozen_at};
+      mark.values = {lo, hi};
+      mark.color = plots::colors::muted_text;
+      mark.width = 1.2;
+      mark.dash = plots::Dash::dashed;
+      f.panels[k].curves.push_back(std::move(mark));
+    }
+    std::ostringstream t;
+    t << frozen_at;
+    f.subtitle += "\n\u00b7 diverged at t = " + t.str() + " s: the lane was frozen there, its trace ends";
   }
   return f;
 }
@@ -282,6 +303,18 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       if (!rows_of.count(key)) runs.push_back(key);
       rows_of[key].push_back(&row);
     }
+    // The runs whose lane froze (instances.csv, when written: outcome
+    // diverged with a decided_at inside the horizon).
+    std::map<Run, double> frozen;
+    if (fs::exists(dir / "instances.csv")) {
+      const Table in = read_csv_table(dir / "instances.csv");
+      const int io = in.column("observer"), is = in.column("sample"), ix = in.column("outcome"),
+                id = in.column("decided_at"), im = in.column("speed_err_mean");
+      if (io >= 0 && is >= 0 && ix >= 0 && id >= 0 && im >= 0)
+        for (const auto& row : in.rows)
+          if (row[std::size_t(ix)] == "diverged" && row[std::size_t(im)].empty())  // a frozen lane's metrics are empty
+            frozen[{row[std::size_t(io)], row[std::size_t(is)]}] = to_number(row[std::size_t(id)]);
+    }
     const std::size_t max_runs = 12;
     for (std::size_t k = 0; k < runs.size() && k < max_runs; ++k) {
       const auto& rows = rows_of[runs[k]];
@@ -291,7 +324,9 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         for (const auto* r : rows) v.push_back(to_number((*r)[std::size_t(c)]));
         return v;
       };
-      const plots::TraceFigure f = trace_figure(ov, runs[k].first, runs[k].second, series);
+      const auto fr = frozen.find(runs[k]);
+      const plots::TraceFigure f =
+          trace_figure(ov, runs[k].first, runs[k].second, series, fr == frozen.end() ? kNaN : fr->second);
       save(renderer.render(f, {.width = 1000, .height = 900, .scale = 1}), "trace_" + runs[k].first + "_" + runs[k].second + ".png");
     }
   }

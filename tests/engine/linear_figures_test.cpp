@@ -366,6 +366,18 @@ TEST(TraceFigure, SensoredRunsDrawNoEstimatesAndOnlyFiltersDrawTheFilteredSOmega
   EXPECT_EQ(labels(trace_figure(facts, "plain", "0", series)).back(), (std::vector<std::string>{"s_\\omega"}));
   EXPECT_EQ(labels(trace_figure(facts, "plain", "0", series)).front(),
             (std::vector<std::string>{"\\omega", "\\hat{\\omega}", "\\omega^*"}));
+  // A frozen lane: every panel marks the time over its values, the first one
+  // names it, and the subtitle says what the flat tail is.
+  const plots::TraceFigure frozen = trace_figure(facts, "plain", "0", series, 1.5);
+  for (std::size_t k = 0; k < frozen.panels.size(); ++k) {
+    const plots::TraceCurve& mark = frozen.panels[k].curves.back();
+    EXPECT_EQ(mark.time, (std::vector<double>{1.5, 1.5}));
+    EXPECT_EQ(mark.values, (std::vector<double>{0.0, 1.0}));
+    EXPECT_EQ(mark.label, k == 0 ? "lane frozen (diverged)" : "");
+  }
+  EXPECT_NE(frozen.subtitle.find("diverged at t = 1.5 s: the lane was frozen there"), std::string::npos)
+      << frozen.subtitle;
+  EXPECT_EQ(trace_figure(facts, "plain", "0", series).subtitle.find("frozen"), std::string::npos);
 }
 
 }  // namespace
