@@ -1819,10 +1819,13 @@ struct StudyReader {
             for (const toml::node& e : *a) {
               const std::optional<std::string> v = e.value<std::string>();
               const int k = v ? key_index(O::keys, *v) : -1;
-              if (k < 0 || O::keys[std::size_t(k)].kind != KeyKind::number) {
+              const auto tunable = [](const ObserverKey& x) {
+                return x.kind == KeyKind::number || x.kind == KeyKind::number_or_name;
+              };
+              if (k < 0 || !tunable(O::keys[std::size_t(k)])) {
                 std::string names;
                 for (const ObserverKey& x : O::keys)
-                  if (x.kind == KeyKind::number) names += (names.empty() ? "" : ", ") + std::string(x.name);
+                  if (tunable(x)) names += (names.empty() ? "" : ", ") + std::string(x.name);
                 cx.add(&e, s.path("keys"), "'" + (v ? *v : type_name(e)) + "' is not a number key of observer '" +
                                                target->label + "' (kind \"" + O::name + "\": " + names + ")");
               } else if (std::find(t.keys.begin(), t.keys.end(), *v) != t.keys.end()) {

@@ -534,7 +534,9 @@ void add_tune_section(std::vector<SectionSchema<S>>& all) {
   t.keys.push_back(with_default(text<S, &S::tune, &T::observer>("observer", "the label of the observer tuned"),
                                 "the study's only observer"));
   t.keys.push_back(with_default(with_range(listed<S>("keys", Type::other, nullptr, "",
-                                                     "the observer's keys tuned (number keys)"),
+                                                     "the observer's keys tuned: number keys, and keys that "
+                                                     "take a number or a name (`filter_bandwidth`), tuned as "
+                                                     "numbers from the value in force"),
                                            "1 to 8 keys of the observer's kind"),
                                 "(required)"));
   t.keys.push_back(with_default(with_range(listed<S>("lower", Type::other, nullptr, "",

@@ -65,7 +65,20 @@ TuneProblem::TuneProblem(const Study& st) : st_(st) {
   with_observer(obs.observer, [&]<class O>() {
     for (const std::string& k : t.keys) key_index_.push_back(key_index(O::keys, k));
   });
-  for (int k : key_index_) study_values_.push_back(obs.keys[std::size_t(k)]);
+  // A key that is a number or a name (filter_bandwidth) holds a name, or 0
+  // for the rules' choice, as a value <= 0: its number in force is the
+  // companion key the rules resolve it to (filter_bandwidth_value).
+  with_observer(obs.observer, [&]<class O>() {
+    for (std::size_t i = 0; i < key_index_.size(); ++i) {
+      const std::size_t k = std::size_t(key_index_[i]);
+      double v = obs.keys[k];
+      if (O::keys[k].kind == KeyKind::number_or_name && !(v > 0)) {
+        const int resolved = key_index(O::keys, t.keys[i] + "_value");
+        v = resolved >= 0 ? obs.keys[std::size_t(resolved)] : v;
+      }
+      study_values_.push_back(v);
+    }
+  });
   cells_ = make_cells(st);
   SampleDraw nominal;
   for (int q = 0; q < kQuantityCount; ++q) nominal.q[q] = nominal_value(st, Quantity(q));

@@ -155,6 +155,20 @@ TEST(TuneProblem, UnstableCellsAreLinearizesCornersCount) {
   }
 }
 
+// A key that takes a number or a name (filter_bandwidth, "laboratory" by
+// the rules here) starts from its number in force, 0.01 a3, and the drive
+// there is the study's: the same score as tuning another key from its value.
+TEST(TuneProblem, ANamedBandwidthStartsFromItsNumber) {
+  const std::string base = kTuneGrid + test::kRobustAfo;
+  const Study bw = load_study("t.toml", {}, base + "[tune]\nkeys = [\"filter_bandwidth\"]\nlower = [0.01]\nupper = [0.5]\n");
+  const Study kc = load_study("t.toml", {}, base + "[tune]\nkeys = [\"k_c\"]\nlower = [0]\nupper = [10]\n");
+  const TuneProblem pb(bw), pk(kc);
+  ASSERT_EQ(pb.study_values().size(), 1u);
+  EXPECT_NEAR(pb.study_values()[0], 0.0543, 1e-4);
+  EXPECT_EQ(pb.score(pb.study_values()).objective, pk.score(pk.study_values()).objective);
+  EXPECT_NE(pb.score({0.5}).objective, pk.score(pk.study_values()).objective);  // and the key does reach the drive
+}
+
 // The noise gain is the standard deviation of the speed estimate per unit
 // current-sensor noise per phase: a simulation of the nominal drive at rated
 // speed and torque with noise of 0.002 p.u. per phase, 3 s of steady state
