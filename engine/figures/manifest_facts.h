@@ -150,7 +150,8 @@ inline std::string drive_errors_text(const nlohmann::json& s) {
   };
   std::string t;
   if (!i.empty()) t = joined("inverter: ", i);
-  if (!c.empty()) t += (t.empty() ? "" : "\n") + joined("current sensors: ", c);
+  // Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "literal" + std::string&&.
+  if (!c.empty()) t.append(t.empty() ? "" : "\n").append(joined("current sensors: ", c));
   return t;
 }
 

@@ -123,7 +123,9 @@ TEST(Sweep, BadSweepsNameTheirLineAndKey) {
     EXPECT_EQ(issues[0].key, c.key) << issues[0].text();
     EXPECT_NE(issues[0].reason.find(c.reason), std::string::npos) << issues[0].text();
     EXPECT_EQ(issues[0].source, "sweep.toml");
-    if (c.line > 0) EXPECT_EQ(issues[0].line, first + c.line - 1) << issues[0].text();
+    if (c.line > 0) {
+      EXPECT_EQ(issues[0].line, first + c.line - 1) << issues[0].text();
+    }
   }
   // With several observers the sweep names its own, by a label that exists.
   EXPECT_NE(issues_of(kTwo + "[sweep]\nkey = \"k_c\"\nvalues = [2]\n").at(0).reason.find("name the one to sweep"),

@@ -232,7 +232,9 @@ TEST(TuneCommand, WritesEvaluationsBestAndItsMonteCarloCheck) {
   std::ifstream cin_(dir / "t" / "check" / "manifest.json");
   const nlohmann::json cm = nlohmann::json::parse(cin_);
   for (const auto& o : cm.at("study").at("observers"))
-    if (o.at("label") == "afo_robust_tuned") EXPECT_EQ(number_text(o.at("k_c").get<double>()), best_kc);
+    if (o.at("label") == "afo_robust_tuned") {
+      EXPECT_EQ(number_text(o.at("k_c").get<double>()), best_kc);
+    }
   EXPECT_FALSE(test::read_csv(dir / "t" / "compare" / "compare.csv").empty());
   EXPECT_TRUE(m.contains("check")) << m.dump(1);
   // Refused: no [tune], a sweep beside it.
