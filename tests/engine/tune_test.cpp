@@ -169,6 +169,42 @@ TEST(TuneProblem, ANamedBandwidthStartsFromItsNumber) {
   EXPECT_NE(pb.score({0.5}).objective, pk.score(pk.study_values()).objective);  // and the key does reach the drive
 }
 
+// The headline objective is linearize's headline where both use one box:
+// [linear.headline]'s ratios set to [uncertainty]'s half-widths (the same 8
+// corners and nominal), the same scan; the two build the drives apart
+// (apply_model_error there, make_instance here) and agree to the last digit.
+TEST(TuneProblem, HeadlineIsLinearizesOverTheSameBox) {
+  const std::string text = std::string(R"(
+[grid]
+speed = [0.1]
+torque = [0.5]
+[uncertainty]
+Rs = { uniform = 0.1 }
+Rr = { uniform = 0.1 }
+Lm = { uniform = 0.03 }
+[linear]
+analysis = "closed_loop"
+[linear.headline]
+Rs = 0.1
+Rr = 0.1
+Lm = 0.03
+Lsigma = 0.0
+speed_step = 0.005
+)") + test::kRobustAfo + "[tune]\nkeys = [\"k_c\"]\nlower = [0]\nupper = [10]\nobjective = \"headline\"\n";
+  const Study st = load_study("t.toml", {}, text);
+  const TuneScore s = TuneProblem(st).score({6.0});
+  const fs::path dir = test::scratch_dir();
+  test::write_file(dir / "s.toml", text);
+  const auto r = test::run_imrobust({"linearize", (dir / "s.toml").string(), "--out", (dir / "lin").string(), "--quiet",
+                                     "--no-render"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::ifstream in(dir / "lin" / "manifest.json");
+  const nlohmann::json h = nlohmann::json::parse(in).at("linear").at("headline").at("observers").at("afo_robust");
+  ASSERT_TRUE(h.at("found").get<bool>());
+  EXPECT_DOUBLE_EQ(s.headline_omega_s, h.at("min_abs_omega_s").get<double>());
+  EXPECT_DOUBLE_EQ(s.objective, s.headline_omega_s);  // feasible: the objective is the headline itself
+}
+
 // The noise gain is the standard deviation of the speed estimate per unit
 // current-sensor noise per phase: a simulation of the nominal drive at rated
 // speed and torque with noise of 0.002 p.u. per phase, 3 s of steady state
