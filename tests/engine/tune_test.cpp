@@ -169,6 +169,28 @@ TEST(TuneProblem, ANamedBandwidthStartsFromItsNumber) {
   EXPECT_NE(pb.score({0.5}).objective, pk.score(pk.study_values()).objective);  // and the key does reach the drive
 }
 
+// The caps: a candidate over the noise gain or the bias is infeasible and
+// scores 10 plus its relative excess above the area; within them it scores
+// the area.
+TEST(TuneProblem, ConstraintsMakeACandidateInfeasibleByTheirExcess) {
+  const std::string base = kTuneGrid + test::kRobustAfo + "[tune]\nkeys = [\"k_c\"]\nlower = [0]\nupper = [10]\n";
+  const TuneScore free = TuneProblem(load_study("t.toml", {}, base)).score({6.0});
+  ASSERT_TRUE(free.feasible);
+  EXPECT_DOUBLE_EQ(free.objective, free.area);
+  ASSERT_GT(free.noise_gain, 0);
+  ASSERT_GT(free.rated_bias, 0);
+  const auto with = [&](const std::string& cap) { return TuneProblem(load_study("t.toml", {cap}, base)).score({6.0}); };
+  const TuneScore noisy = with("tune.max_noise_gain=" + number_text(free.noise_gain / 2));
+  EXPECT_FALSE(noisy.feasible);
+  EXPECT_NEAR(noisy.objective, free.area + 10 + 1, 1e-9);  // twice the cap: an excess of 1
+  const TuneScore biased = with("tune.max_bias=" + number_text(free.rated_bias / 4));
+  EXPECT_FALSE(biased.feasible);
+  EXPECT_NEAR(biased.objective, free.area + 10 + 3, 1e-9);
+  const TuneScore within = with("tune.max_noise_gain=" + number_text(free.noise_gain * 2));
+  EXPECT_TRUE(within.feasible);
+  EXPECT_DOUBLE_EQ(within.objective, free.area);
+}
+
 // The headline objective is linearize's headline where both use one box:
 // [linear.headline]'s ratios set to [uncertainty]'s half-widths (the same 8
 // corners and nominal), the same scan; the two build the drives apart
