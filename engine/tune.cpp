@@ -159,14 +159,15 @@ TuneScore TuneProblem::score(const std::vector<double>& x, const std::atomic<boo
   }
   s.area = s.cells ? sum / s.cells : kNaN;
 
-  // Up to rated speed (0.1 to 1 p.u., every 0.1, beyond the grid as well),
-  // +-rated torque: stable at every corner; at rated speed the bias and the
-  // noise gain. (The sign rules are symmetric in the speed's sign.)
+  // Up to rated speed both ways (0.1 to 1 p.u., every 0.1, beyond the grid
+  // as well), +-rated torque: stable at every corner; at rated speed the
+  // bias and (forward, motoring) the noise gain. Both signs of the speed:
+  // a constant k_f is not symmetric in it.
   const double rated = std::fabs(st_.linear.headline.torque);
   s.rated_stable = true;
   for (int k = 1; k <= 10 && s.rated_stable; ++k)
-    for (double torque : {rated, -rated}) {
-      const double w = 0.1 * k;
+    for (const auto& [sign, torque] : {std::pair{1.0, rated}, {1.0, -rated}, {-1.0, rated}, {-1.0, -rated}}) {
+      const double w = sign * 0.1 * k;
       const Cell cell{w, w, torque};
       corners_at(cell, 0, [&](std::size_t j, const LinearResult& r) {
         if (r.cls != LinearClass::stable) {
@@ -175,7 +176,7 @@ TuneScore TuneProblem::score(const std::vector<double>& x, const std::atomic<boo
         }
         if (k < 10) return true;
         s.rated_bias = std::max(s.rated_bias, std::fabs(r.speed_bias));
-        if (j == 0 && torque > 0) s.noise_gain = speed_noise_gain(drive(cell, 0, 0), cfg, {w, torque}, r);
+        if (j == 0 && w > 0 && torque > 0) s.noise_gain = speed_noise_gain(drive(cell, 0, 0), cfg, {w, torque}, r);
         return true;
       });
     }

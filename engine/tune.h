@@ -4,8 +4,8 @@
 // corner of the box (each uncertain machine quantity at its [uncertainty]
 // half-width each way, together, and nominal), the drives as imrobust run
 // builds them for such a draw; constraints up to rated speed (stable for
-// every corner from 0.1 to 1 p.u. at +-rated torque, beyond the grid too)
-// and at it (the speed bias, the speed estimate's noise gain).
+// every corner from 0.1 to 1 p.u. either way at +-rated torque, beyond the
+// grid too) and at it (the speed bias, the speed estimate's noise gain).
 #pragma once
 
 #include <atomic>
@@ -28,7 +28,7 @@ struct TuneScore {
   double headline_omega_s = 0; // headline: the smallest |omega_s| held over the box (NaN: none)
   double noise_gain = 0;       // at rated speed and torque, nominal model (NaN: not stable there)
   double rated_bias = 0;       // max |omega^ - omega| at rated speed, +-rated torque, over the box
-  bool rated_stable = false;   // every corner stable at 0.1 to 1 p.u. (every 0.1), +-rated torque
+  bool rated_stable = false;   // every corner stable at +-0.1 to +-1 p.u. (every 0.1), +-rated torque
   bool feasible = false;
 };
 
