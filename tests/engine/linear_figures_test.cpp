@@ -11,6 +11,7 @@
 #include <string>
 
 #include "cli_support.h"
+#include "test_studies.h"
 #include "engine/figures/linear_figures.h"
 #include "engine/figures/panels.h"
 #include "engine/figures/trace_figures.h"
@@ -260,8 +261,7 @@ TEST(SensitivityFigures, DominantErrorMapAndTornadoCharts) {
   imr::test::write_file(dir / "t.toml",
                         "[grid]\nspeed = [0.0, 0.05]\ntorque = [-0.75, -0.55]\n[mc]\nsamples = 4\n[run]\nduration = 2.0\n"
                         "[uncertainty]\nRs = { uniform = 0.1 }\nRr = { uniform = 0.1 }\n[tolerance]\nsobol_samples = 32\n"
-                        "bootstrap = 50\ncurve_steps = 0\n[[observers]]\nlabel = \"afo_robust\"\nkind = \"afo\"\nk_c = 6.0\n"
-                        "k_f = \"sign_hat\"\nfilter = \"s_omega\"\n");
+                        "bootstrap = 50\ncurve_steps = 0\n" + std::string(imr::test::kRobustAfo));
   const auto r = run_imrobust({"tolerance", (dir / "t.toml").string(), "--out", (dir / "o").string(), "--quiet", "--no-render"});
   ASSERT_EQ(r.status, 0) << r.err;
   const auto maps = imr::engine::dominant_error_figures(dir / "o");
@@ -312,9 +312,8 @@ TEST(CompareFigure, DifferencePerCellAndTheSignificantOutlined) {
   const fs::path dir = scratch_dir();
   imr::test::write_file(dir / "t.toml",
                         "[grid]\nspeed = [0.0, 0.05, 0.3]\ntorque = [-0.55, 0.5]\n[mc]\nsamples = 12\n[run]\nduration = 1.0\n"
-                        "[uncertainty]\nRs = { uniform = 0.1 }\n[[observers]]\nlabel = \"afo_robust\"\nkind = \"afo\"\n"
-                        "k_c = 6.0\nk_f = \"sign_hat\"\nfilter = \"s_omega\"\n[[observers]]\nlabel = \"afo_classical\"\n"
-                        "kind = \"afo\"\nk_c = 0.0\n");
+                        "[uncertainty]\nRs = { uniform = 0.1 }\n" + std::string(imr::test::kRobustAfo) +
+                            "[[observers]]\nlabel = \"afo_classical\"\nkind = \"afo\"\nk_c = 0.0\n");
   ASSERT_EQ(run_imrobust({"run", (dir / "t.toml").string(), "--out", (dir / "r").string(), "--quiet", "--no-render"}).status, 0);
   const auto r = run_imrobust({"compare", (dir / "r").string(), "--observers", "afo_robust", "afo_classical", "--out",
                                (dir / "c").string(), "--quiet"});

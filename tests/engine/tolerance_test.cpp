@@ -11,6 +11,7 @@
 #include <string>
 
 #include "cli_support.h"
+#include "test_studies.h"
 #include "engine/linear_scans.h"
 #include "engine/samples.h"
 #include "engine/study.h"
@@ -19,7 +20,7 @@
 namespace imr::engine {
 namespace {
 
-const char* const kStudy = R"(
+const std::string kStudy = std::string(R"(
 [grid]
 speed = [0.05, 0.3]
 torque = [-0.74]
@@ -29,12 +30,7 @@ Rr = { uniform = 0.1 }
 Lm = { uniform = 0.03 }
 temperature = { uniform = 20.0 }
 [tolerance]
-[[observers]]
-label = "afo_robust"
-kind = "afo"
-k_c = 6.0
-k_f = "sign_hat"
-filter = "s_omega"
+)") + test::kRobustAfo + R"(
 [[observers]]
 label = "afo_classical"
 kind = "afo"
