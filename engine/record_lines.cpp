@@ -133,9 +133,9 @@ void check_map_row(const std::string& row, const RecordShape& shape, std::size_t
     fail("map row with p_unstable = " + f[c_p] + " for " + f[c_unstable] + " of " + f[c_samples] + " samples");
 }
 
-void check_instance_row(const std::string& row, const RecordShape& shape, std::size_t cell, const std::string& label,
-                        const std::string& sample) {
-  if (row.empty()) return;
+std::string check_instance_row(const std::string& row, const RecordShape& shape, std::size_t cell,
+                               const std::string& label, const std::string& sample) {
+  if (row.empty()) return {};
   static const std::size_t n_columns = split_csv_line(instances_header().substr(0, instances_header().size() - 1)).size();
   const std::vector<std::string> f = fields_of(row, n_columns, "instance");
   if (f[0] != label) fail("instance row of observer '" + f[0] + "' where '" + label + "' belongs");
@@ -156,6 +156,7 @@ void check_instance_row(const std::string& row, const RecordShape& shape, std::s
     if (frozen && k > 6 ? !f[k].empty() : !is_number(f[k]))
       fail("instance row with a field " + std::to_string(k + 1) + " = '" + f[k] + "' (" +
            (frozen && k > 6 ? "a frozen lane's metrics are empty" : "not a number") + ")");
+  return f[5];
 }
 
 CheckedRecord check_record(const std::string& line, const RecordShape& shape) {
@@ -208,9 +209,8 @@ CheckedRecord check_record(const std::string& line, const RecordShape& shape) {
         if (row.empty() != (s >= used))
           fail("instance row of sample " + std::to_string(s) + (s >= used ? " beyond" : " missing within") +
                " the " + used_text + " samples the map row used");
-        check_instance_row(row, shape, r.cell, shape.labels[o], std::to_string(s));
+        const std::string outcome = check_instance_row(row, shape, r.cell, shape.labels[o], std::to_string(s));
         if (s < used) {
-          const std::string outcome = split_csv_line(row.substr(0, row.size() - 1)).at(5);
           if (is_unstable_outcome(outcome) != (r.unstable[o][s] == '1'))
             fail("instance row of sample " + std::to_string(s) + " with outcome '" + outcome +
                  "' against its unstable flag");

@@ -45,8 +45,9 @@ CheckedRecord check_record(const std::string& line, const RecordShape& shape);
 // One map.csv row (with its newline) of `cell` and observer `o`.
 void check_map_row(const std::string& row, const RecordShape& shape, std::size_t cell, std::size_t o);
 // One instances.csv row (with its newline; empty: the instance did not run)
-// of `cell`, observer `label` and sample text `sample`.
-void check_instance_row(const std::string& row, const RecordShape& shape, std::size_t cell, const std::string& label,
-                        const std::string& sample);
+// of `cell`, observer `label` and sample text `sample`; its outcome (empty
+// for an empty row).
+std::string check_instance_row(const std::string& row, const RecordShape& shape, std::size_t cell,
+                               const std::string& label, const std::string& sample);
 
 }  // namespace imr::engine
