@@ -119,10 +119,13 @@ TuneScore TuneProblem::score(const std::vector<double>& x, const std::atomic<boo
   // `each` sees every result until it returns false.
   const auto corners_at = [&](const Cell& cell, std::size_t index, const auto& each) {
     const OperatingPoint op{cell.omega, cell.torque};
+    const InstanceSpec nominal = drive(cell, index, 0);
     ExactStart start;
-    if (st_.perturb_model) start = exact_start(drive(cell, index, 0), cfg, op, opt);
+    if (st_.perturb_model) start = exact_start(nominal, cfg, op, opt);
     for (std::size_t j = 0; j < corners_.size(); ++j)
-      if (!each(j, linearize(drive(cell, index, j), cfg, op, opt, st_.perturb_model ? &start : nullptr))) return;
+      if (!each(j, linearize(j == 0 ? nominal : drive(cell, index, j), cfg, op, opt,
+                             st_.perturb_model ? &start : nullptr)))
+        return;
   };
 
   TuneScore s;
