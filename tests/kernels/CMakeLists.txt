@@ -7,6 +7,7 @@ add_executable(kernels_test
   identity_test.cpp
   linear_test.cpp
   gain_design_test.cpp
+  control_design_test.cpp
   reduced_order_test.cpp
   mras_test.cpp
   generic_observer_test.cpp
