@@ -26,7 +26,9 @@
 #include "engine/lanes.h"
 #include "engine/map.h"
 #include "engine/study_schema.h"
+#include "kernels/control_design.h"
 #include "kernels/linear_names.h"
+#include "kernels/per_unit.h"
 
 namespace imr::engine {
 
@@ -386,7 +388,9 @@ std::vector<double> read_levels(Section& s, const std::vector<double>& def) {
   return v;
 }
 
-std::vector<double> read_axis(Section& s, const std::string& key, const std::vector<double>& def) {
+// In p.u.; the study gives them in `unit`, `per_pu` of it to 1 p.u.
+std::vector<double> read_axis(Section& s, const std::string& key, const std::vector<double>& def, double per_pu = 1,
+                              const std::string& unit = "p.u.") {
   const toml::node* n = s.node(key);
   std::vector<double> v = def;
   Context& cx = s.context();
@@ -430,12 +434,16 @@ std::vector<double> read_axis(Section& s, const std::string& key, const std::vec
   // in p.u. of the rated speed and torque.
   constexpr double kGridLimit = 10;
   for (double x : v)
-    if (!(std::fabs(x) <= kGridLimit)) {
-      cx.add(n, path, "value " + format_number(x) + " is beyond +-" + format_number(kGridLimit) +
-                          " p.u. (the grid is in p.u. of rated speed and torque)");
+    if (!(std::fabs(x) <= kGridLimit * per_pu)) {
+      std::string why = "value " + format_number(x) + " is beyond +-" + format_number(kGridLimit * per_pu);
+      why.append(" ").append(unit);
+      why.append(per_pu == 1 ? " (the grid is in p.u. of rated speed and torque)" : " (10 p.u. of the machine's base)");
+      cx.add(n, path, why);
       return def;
     }
   s.out()[key] = v;
+  if (per_pu != 1)
+    for (double& x : v) x /= per_pu;
   return v;
 }
 
@@ -1034,6 +1042,9 @@ struct StudyReader {
   double step_at_s = 0;          // uncertainty.step_at (s), converted once [run] has Ts
   std::vector<std::unique_ptr<toml::node>> made_{};  // nodes of values the reader made (a sweep's range)
   std::vector<ObserverChoice> unswept_{};           // the observers before [[sweep]] replaced them (if it did)
+  std::optional<Nameplate> plate_{};                // [machine.nameplate], when complete
+  int pole_pairs_ = 2;
+  double power_base_ = 0;                           // W; 0: unknown (a p.u. machine without a base)
 
   // [study]
   void read_study() {
@@ -1057,6 +1068,38 @@ struct StudyReader {
     s.finish();
   }
 
+  // [machine.nameplate]: true, with plate_ set, when it is complete and
+  // consistent (its pole pairs from machine.pole_pairs or its speed).
+  bool read_nameplate(Section& s, const schema::SectionSchema<Study>& K) {
+    Section plate = s.sub("nameplate");
+    Nameplate n;
+    bool complete = true;
+    const auto need = [&](const char* key) {
+      if (!plate.has(key)) {
+        plate.issue(key, "a nameplate needs its rated voltage, current, frequency, power and speed");
+        complete = false;
+      }
+      return plate.number(key, 0, K.key(std::string("nameplate.") + key).range);
+    };
+    n.voltage = need("voltage");
+    n.current = need("current");
+    n.frequency = need("frequency");
+    n.power = need("power");
+    n.speed = need("speed");
+    plate.finish();
+    if (!complete || !(n.voltage > 0 && n.current > 0 && n.frequency > 0 && n.power > 0 && n.speed > 0)) return false;
+    const int implied = pole_pairs_of(n.frequency, n.speed);
+    n.pole_pairs = s.has("pole_pairs") ? int(read_key(s, K.key("pole_pairs")).get<long long>()) : implied;
+    if (n.pole_pairs < 1 || n.speed >= 60 * n.frequency / n.pole_pairs) {
+      plate.issue("speed", "rated speed " + format_number(n.speed) + " rpm is not below the synchronous speed " +
+                               (n.pole_pairs >= 1 ? format_number(60 * n.frequency / n.pole_pairs) + " rpm (60 f/p)"
+                                                  : format_number(60 * n.frequency) + " rpm of one pole pair"));
+      return false;
+    }
+    plate_ = n;
+    return true;
+  }
+
   // [machine]
   void read_machine() {
     Section s = top.sub("machine");
@@ -1066,12 +1109,26 @@ struct StudyReader {
     Section base = s.sub("base");
     // Bounded so omega_b, and every time converted with it, stays finite.
     const schema::Key<Study>& frequency = K.key("base.frequency");
-    const double f_base = base.number("frequency", frequency.value.get<double>(), frequency.range);
-    double z_base = 1, p_base = 0;
+    double f_base = frequency.value.get<double>(), z_base = 1, p_base = 0;
     const auto base_number = [&](const char* key, double def) {
       return base.number(key, def, K.key(std::string("base.") + key).range);
     };
-    if (units == "si") {
+    int pole_pairs_default = 2;
+    if (s.has("nameplate")) {
+      for (const char* k : {"frequency", "voltage", "current", "impedance", "power"})
+        if (base.has(k)) {
+          base.issue(k, "the nameplate sets the base: give [machine.base] or [machine.nameplate], not both");
+          base.node(k);  // reported once, not again as unknown
+        }
+      if (read_nameplate(s, K)) {
+        const PerUnitBase b = per_unit_base(*plate_);
+        f_base = plate_->frequency;
+        z_base = b.impedance;
+        p_base = b.power;
+        pole_pairs_default = plate_->pole_pairs;
+      }
+    } else if (units == "si") {
+      f_base = base.number("frequency", f_base, frequency.range);
       const bool has_z = base.has("impedance");
       const double u_b = base_number("voltage", 0);
       const double i_b = base_number("current", 0);
@@ -1083,7 +1140,11 @@ struct StudyReader {
       p_base = base_number("power", u_b * i_b);
       if (base.has("power") || p_base > 0) base.out()["power"] = p_base;
     } else {
-      for (const char* k : {"voltage", "current", "impedance", "power"}) base.node(k);
+      f_base = base.number("frequency", f_base, frequency.range);
+      // A p.u. machine's base power only converts torques in N m ([grid]).
+      const double u_b = base_number("voltage", 0), i_b = base_number("current", 0);
+      p_base = base_number("power", u_b * i_b);
+      base.node("impedance");
     }
     base.finish();
     const double omega_b = 2 * 3.14159265358979323846 * f_base;
@@ -1116,7 +1177,9 @@ struct StudyReader {
     st.machine.Ls = param("Ls", pu.Ls, l_scale);
     st.machine.Lr = param("Lr", pu.Lr, l_scale);
     // The pole pairs only convert an SI inertia: 1430 rpm at 50 Hz makes Table I's machine 4-pole.
-    const double pole_pairs = double(read_key(s, K.key("pole_pairs")).get<long long>());
+    const double pole_pairs = double(read_key(s, K.key("pole_pairs"), json(pole_pairs_default)).get<long long>());
+    pole_pairs_ = int(pole_pairs);
+    power_base_ = p_base;
     if (units == "si" && !s.has("J")) {
       st.machine.J = pu.J;  // recorded under per_unit only: a p.u. number under units = "si" would read as kg m^2
     } else if (units == "si") {
@@ -1125,14 +1188,26 @@ struct StudyReader {
       const double j_si = s.number("J", 0, K.key("J").range);
       if (!(p_base > 0))
         s.issue("J", "an SI inertia (kg m^2) needs the base power: machine.base.power, or base.voltage and base.current");
-      const double omega_mb = omega_b / pole_pairs;
-      st.machine.J = p_base > 0 ? omega_b * j_si * omega_mb * omega_mb / p_base : pu.J;
+      st.machine.J = p_base > 0 ? inertia_pu(j_si, {.power = p_base, .omega = omega_b}, int(pole_pairs)) : pu.J;
       if (!(st.machine.J > 0) || !std::isfinite(st.machine.J)) {
         s.issue("J", "is " + format_number(st.machine.J) + " in p.u. with this base: give a base that keeps it finite and > 0");
         st.machine.J = pu.J;
       }
     } else {
       st.machine.J = s.number("J", pu.J, K.key("J").range);  // p.u.: J = omega_b * T_M
+    }
+    if (plate_) {
+      const PerUnitBase b = per_unit_base(*plate_);
+      const RatedPoint r = rated_point(*plate_, b);
+      s.out()["derived"] = {{"base",
+                             {{"voltage", b.voltage},
+                              {"current", b.current},
+                              {"impedance", b.impedance},
+                              {"power", b.power},
+                              {"frequency", plate_->frequency},
+                              {"torque", b.torque},
+                              {"speed_rpm", b.speed_rpm}}},
+                            {"rated", {{"speed", r.speed}, {"torque", r.torque}}}};
     }
     s.out()["per_unit"] = {{"Rs", st.machine.Rs}, {"Rr", st.machine.Rr}, {"Lm", st.machine.Lm},
                            {"Ls", st.machine.Ls}, {"Lr", st.machine.Lr}, {"J", st.machine.J}};
@@ -1149,17 +1224,57 @@ struct StudyReader {
   void read_control() {
     Section s = top.sub("control");
     const schema::SectionSchema<Study>& K = schema::study_section("control");
-    // The paper's control (its speed limit from this machine's inductances) is every gain's default.
+    // Without a nameplate, the paper's torque limit and flux; with one, 1.2x
+    // its rated torque (the paper's 0.9 at its nominal 0.74) and the flux
+    // that needs the rated voltage at the rated point (kernels/control_design.h).
+    double torque_limit = kPaperTorqueLimit, flux_ref = 1.0;
+    if (plate_) {
+      const RatedPoint rated = rated_point(*plate_, per_unit_base(*plate_));
+      torque_limit = 1.2 * rated.torque;
+      if (!s.has("flux_ref")) {
+        flux_ref = rated_flux_sq(st.machine, rated.speed, rated.torque);
+        if (!(flux_ref > 0)) {
+          s.issue("flux_ref", "no flux up to 4 p.u. reaches the rated point (" + format_number(rated.speed) + ", " +
+                                  format_number(rated.torque) + ") at 1 p.u. of voltage: give control.flux_ref");
+          flux_ref = 1.0;
+        }
+      }
+    }
+    // Table II's gains (or the designed ones) are every gain's default, the
+    // speed PI's limit from the torque limit in this machine's inductances.
     st.control = paper_control(st.machine);
+    st.control.x21_ref = flux_ref;
+    st.control.speed.limit = x12_limit_of_torque(torque_limit, st.machine);
     read_keys(s, K, st, [&](const std::string& key) {
-      if (key == "torque_limit") {
+      if (key == "gains") {
+        if (read_key(s, K.key(key), json(plate_ ? "designed" : "table2")) == 1) design_control(s, torque_limit, flux_ref);
+      } else if (key == "torque_limit") {
         // The torque limit enters the speed PI as a limit on x12* in the model's inductances.
-        st.control.speed.limit = x12_limit_of_torque(read_key(s, K.key(key)).get<double>(), st.machine);
+        st.control.speed.limit = x12_limit_of_torque(read_key(s, K.key(key), json(torque_limit)).get<double>(), st.machine);
       } else if (key == "current_feedback") {
         st.base_config.controller_uses_estimated_current = read_key(s, K.key(key)) == 1;
       }
     });
     s.finish();
+  }
+
+  // control.gains = "designed": the rule for this machine and run.Ts (read
+  // properly by read_run; a bad one is reported there, the default used here).
+  void design_control(Section& s, double torque_limit, double flux_ref) {
+    double ts = st.Ts_s;
+    if (const toml::table* run = root["run"].as_table())
+      if (const toml::node* t = run->get("Ts"); t && t->is_number()) {
+        const double given = t->value<double>().value_or(NAN);
+        if (schema::study_section("run").key("Ts").range.contains(given)) ts = given;
+      }
+    st.control = designed_control(st.machine, ts * st.omega_base, torque_limit, flux_ref);
+    for (const PiGains<double>* g : {&st.control.x12, &st.control.flux})
+      if (!(g->kp > 0)) {
+        s.issue("gains", "the rule's bandwidth (0.1/Ts = " + format_number(0.1 / (ts * st.omega_base)) +
+                             " p.u.) is below this machine's own " + (g == &st.control.x12 ? "current" : "flux") +
+                             " loop: give the PI gains");
+        return;
+      }
   }
 
   // [observer] and [[observers]], then [[sweep]]
@@ -1511,8 +1626,32 @@ struct StudyReader {
     Section s = top.sub("grid");
     const schema::SectionSchema<Study>& K = schema::study_section("grid");
     read_keys(s, K, st);
-    st.grid_speed = read_axis(s, "speed", K.key("speed").value.get<std::vector<double>>());
-    st.grid_torque = read_axis(s, "torque", K.key("torque").value.get<std::vector<double>>());
+    // Engineering units: 1 p.u. rotor (or stator) speed is 60 f_b/p rpm and
+    // f_b Hz (electrical); 1 p.u. torque is P_b p/omega_b N m.
+    const int speed_unit = read_key(s, K.key("speed_unit")).get<int>();
+    const int torque_unit = read_key(s, K.key("torque_unit")).get<int>();
+    const double f_base = st.omega_base / (2 * std::numbers::pi);
+    const double speed_per_pu = speed_unit == 1 ? 60 * f_base / pole_pairs_ : speed_unit == 2 ? f_base : 1;
+    double torque_per_pu = 1;
+    if (torque_unit == 1) {
+      if (power_base_ > 0)
+        torque_per_pu = power_base_ * pole_pairs_ / st.omega_base;
+      else
+        s.issue("torque_unit", "a torque in N m needs the base power: [machine.nameplate], or machine.base.power "
+                               "(or base.voltage and base.current)");
+    }
+    const auto in_unit = [](const char* key, const schema::SectionSchema<Study>& K, double per_pu) {
+      std::vector<double> v = K.key(key).value.get<std::vector<double>>();  // the default grid, in p.u.
+      for (double& x : v) x *= per_pu;
+      return v;
+    };
+    const char* speed_units[] = {"p.u.", "rpm", "Hz"};
+    st.grid_speed = read_axis(s, "speed", in_unit("speed", K, speed_per_pu), speed_per_pu, speed_units[speed_unit]);
+    st.grid_torque = read_axis(s, "torque", in_unit("torque", K, torque_per_pu), torque_per_pu,
+                               torque_unit == 1 ? "N m" : "p.u.");
+    // For the figures' axes (engine/figures/drive_lines.h): the unit's value of 1 p.u.
+    if (speed_unit != 0) s.out()["per_pu"]["speed"] = speed_per_pu;
+    if (torque_unit != 0) s.out()["per_pu"]["torque"] = torque_per_pu;
     s.finish();
   }
 

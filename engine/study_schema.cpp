@@ -124,9 +124,25 @@ void add_machine_section(std::vector<SectionSchema<S>>& all) {
   j.get = [](const S& s) { return json(s.machine.J); };
   j.range = positive();
   m.keys.push_back(j);
-  m.keys.push_back(listed<S>("pole_pairs", Type::integer, 2, "",
-                             "Table I: 1430 rpm at 50 Hz; used only to convert an SI inertia"));
+  m.keys.push_back(with_default(listed<S>("pole_pairs", Type::integer, 2, "",
+                                          "Table I: 1430 rpm at 50 Hz; converts an SI inertia, and speeds in rpm"),
+                                "2; with a nameplate, the largest `p` with `60 f/p` above its speed"));
   m.keys.back().lo = 1, m.keys.back().hi = 64;
+  // The nameplate: the base in Table I's convention (kernels/per_unit.h).
+  const auto plate = [&](const char* name, const char* unit, Range range, std::string doc) {
+    m.keys.push_back(with_default(listed<S>(std::string("nameplate.") + name, Type::number, nullptr, unit,
+                                            std::move(doc)),
+                                  "—"));
+    m.keys.back().range = range;
+  };
+  plate("voltage", "V", {1, 1e6, false, false},
+        "rated voltage, line to line, rms: the base voltage `U_b`");
+  plate("current", "A", {1e-3, 1e6, false, false},
+        "rated current, rms: the base current is `I_b = sqrt(3) I_n` (`|i| = 1` p.u. at it)");
+  plate("frequency", "Hz", {1e-3, 1e6, false, false}, "rated frequency: the base frequency");
+  plate("power", "W", {1e-3, 1e9, false, false},
+        "rated shaft power: with the speed, the rated torque (the base power is `U_b I_b`)");
+  plate("speed", "rpm", {1e-3, 1e7, false, false}, "rated rotor speed, below `60 f / p`");
   m.keys.push_back(listed<S>("base.frequency", Type::number, 50.0, "Hz",
                              "`omega_b`, for SI inductances and the p.u. time"));
   m.keys.back().range = {0, 1e6, true, false};
@@ -135,11 +151,15 @@ void add_machine_section(std::vector<SectionSchema<S>>& all) {
                                 "`voltage/current`"));
   m.keys.back().range = nonnegative();
   m.keys.push_back(with_default(listed<S>("base.voltage", Type::number, nullptr, "V",
-                                          "SI only, for `base.impedance` and `base.power` when they are absent"),
+                                          "the base voltage `U_b`, for `base.impedance` and `base.power` when they "
+                                          "are absent; in Table I's convention the rated line-to-line rms voltage "
+                                          "(400 V), `|u| = 1` p.u. at it"),
                                 "—"));
   m.keys.back().range = nonnegative();
   m.keys.push_back(with_default(listed<S>("base.current", Type::number, nullptr, "A",
-                                          "SI only, as `base.voltage`"),
+                                          "the base current `I_b`, as `base.voltage`; in Table I's convention "
+                                          "`sqrt(3)` times the rated rms current (19 A for 11 A): the SI values are "
+                                          "per phase of the equivalent star and divide by `Z_b = U_b/I_b`"),
                                 "—"));
   m.keys.back().range = nonnegative();
   m.keys.push_back(with_default(listed<S>("base.power", Type::number, nullptr, "W",
@@ -157,12 +177,19 @@ void add_control_section(std::vector<SectionSchema<S>>& all) {
       [](S& s, int i) { s.mode = i ? ControlMode::speed : ControlMode::dynamometer; },
       "`\"dynamometer\"`: speed imposed by a load machine, sensorless torque control (map coordinates are "
       "exact); `\"speed\"`: speed control, the profile's load torque acts"));
+  c.keys.push_back(with_default(
+      listed<S>("gains", Type::choice, "table2", "",
+                "`\"table2\"`: Table II's PI gains and limits; `\"designed\"`: kernels/control_design.h's rule "
+                "for this machine and `run.Ts` (studies/README.md, \"Your own machine\"); each key below overrides"),
+      "`\"designed\"` with a nameplate, else `\"table2\"`"));
+  c.keys.back().choices = {"table2", "designed"};
   c.keys.push_back(number<S, &S::control, &ControllerParams<double>::speed, &PiGains<double>::kp>(
       "speed_kp", nonnegative(), "", "speed PI's proportional gain (Table II)"));
   c.keys.push_back(number<S, &S::control, &ControllerParams<double>::speed, &PiGains<double>::ki>(
       "speed_ki", nonnegative(), "per sample", "speed PI's integral gain (Table II)"));
-  c.keys.push_back(listed<S>("torque_limit", Type::number, kPaperTorqueLimit, "p.u.",
-                             "torque limit, the speed PI's limit on the x12 reference"));
+  c.keys.push_back(with_default(listed<S>("torque_limit", Type::number, kPaperTorqueLimit, "p.u.",
+                                          "torque limit, the speed PI's limit on the x12 reference"),
+                                "0.9; with a nameplate 1.2 x its rated torque (the paper's 0.9 at about 0.74)"));
   c.keys.back().range = positive();
   using C = ControllerParams<double>;
   using P = PiGains<double>;
@@ -175,8 +202,9 @@ void add_control_section(std::vector<SectionSchema<S>>& all) {
   c.keys.push_back(number<S, &S::control, &C::x22, &P::kp>("x22_kp", nonnegative(), "", "x22 PI"));
   c.keys.push_back(number<S, &S::control, &C::x22, &P::ki>("x22_ki", nonnegative(), "per sample", "x22 PI"));
   c.keys.push_back(number<S, &S::control, &C::x22, &P::limit>("x22_limit", positive(), "p.u.", "x22 PI"));
-  c.keys.push_back(number<S, &S::control, &C::x21_ref>("flux_ref", Range{0, 4, true, false}, "p.u.",
-                                                       "x21* = psi_r^2 reference"));
+  c.keys.push_back(with_default(number<S, &S::control, &C::x21_ref>("flux_ref", Range{0, 4, true, false}, "p.u.",
+                                                                    "x21* = psi_r^2 reference"),
+                                "1; with a nameplate the flux at which its rated point needs 1 p.u. of voltage"));
   c.keys.push_back(number<S, &S::control, &C::u_max>("u_max", positive(), "p.u.", "stator voltage circle"));
   c.keys.push_back(integer<S, &S::control, &C::delay>(
       "delay", 0, 1, "samples", "0: u[k] applied in period k; 1: one period of computation delay"));
@@ -279,6 +307,15 @@ void add_grid_section(std::vector<SectionSchema<S>>& all) {
       "speed_axis", {"rotor", "stator_frequency"},
       "`\"rotor\"`: the speed values are rotor speed; `\"stator_frequency\"`: they are omega_s and each cell runs "
       "at `omega = omega_s - Rr*T/flux_ref`"));
+  g.keys.push_back(listed<S>("speed_unit", Type::choice, "pu", "",
+                             "the unit of the speed values and the maps' speed axis: `\"pu\"`, `\"rpm\"` (`60 f_b/p` "
+                             "per p.u.) or `\"Hz\"` (electrical, `f_b` per p.u.; with `speed_axis = "
+                             "\"stator_frequency\"` the stator frequency in Hz); the CSVs stay in p.u."));
+  g.keys.back().choices = {"pu", "rpm", "Hz"};
+  g.keys.push_back(listed<S>("torque_unit", Type::choice, "pu", "",
+                             "`\"pu\"` or `\"Nm\"` (`P_b p/omega_b` per p.u.: needs the base power, from "
+                             "`[machine.nameplate]` or `[machine.base]`)"));
+  g.keys.back().choices = {"pu", "Nm"};
   all.push_back(std::move(g));
 }
 

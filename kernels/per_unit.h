@@ -21,10 +21,10 @@ struct Nameplate {
 };
 
 struct PerUnitBase {
-  double voltage, current, impedance, power;  // V, A, ohm, W
-  double omega;                               // rad/s (electrical): the p.u. time is omega * t
-  double torque;                              // N m: P_b / (omega_b / p)
-  double speed_rpm;                           // rpm of 1 p.u. rotor speed: 60 f_b / p
+  double voltage = 0, current = 0, impedance = 0, power = 0;  // V, A, ohm, W
+  double omega = 0;                                           // rad/s (electrical): the p.u. time is omega * t
+  double torque = 0;                                          // N m: P_b / (omega_b / p)
+  double speed_rpm = 0;                                       // rpm of 1 p.u. rotor speed: 60 f_b / p
 };
 
 inline PerUnitBase per_unit_base(const Nameplate& n) {

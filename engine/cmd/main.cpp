@@ -80,8 +80,8 @@ int imrobust_main(int argc, char** argv, int rank, [[maybe_unused]] int size) {
   int sample = -1;
   CLI::App* sim_cmd = app.add_subcommand("simulate", "one cell with time traces (trace.csv)");
   sim_cmd->add_option("study", sim.study, "study file (TOML)")->required();
-  sim_cmd->add_option("--speed", sim.speed, "rotor speed of the cell (p.u.)")->required();
-  sim_cmd->add_option("--torque", sim.torque, "torque of the cell (p.u.)")->required();
+  sim_cmd->add_option("--speed", sim.speed, "rotor speed of the cell (in grid.speed_unit: p.u. unless the study says)")->required();
+  sim_cmd->add_option("--torque", sim.torque, "torque of the cell (in grid.torque_unit)")->required();
   sim_cmd->add_option("--sample", sample, "only this sample (default: all)")->check(CLI::NonNegativeNumber);
   sim_cmd->add_option("--out", sim.out, "output directory (default out/<study name>/simulate)");
   sim_cmd->add_flag("--force", sim.force, "replace another command's results in the output directory");

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <tuple>
 
 #include "engine/cmd/commands.h"
 #include "engine/cmd/images.h"
@@ -103,12 +104,21 @@ std::string outcome_table_md(const Study& st, const Cell& cell, const CellTraces
 }
 
 int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
-  // The cell comes from the command line: say so, not as an internal --set.
-  for (const auto& [flag, v] : {std::pair{"--speed", a.speed}, std::pair{"--torque", a.torque}})
-    if (!(std::fabs(v) <= 10)) {
-      std::cerr << "imrobust: " << flag << " " << v << ": must be a finite number within +-10 p.u.\n";
+  // The cell comes from the command line, in the study's grid units: say
+  // so, not as an internal --set.
+  const std::optional<Study> as_given = load_or_report(a.study, a.sets);
+  if (!as_given) return kExitBadInput;
+  const nlohmann::json& grid = as_given->resolved["grid"];
+  for (const auto& [flag, v, axis] :
+       {std::tuple{"--speed", a.speed, "speed"}, std::tuple{"--torque", a.torque, "torque"}}) {
+    const double per_pu = grid.contains("per_pu") ? grid["per_pu"].value(axis, 1.0) : 1.0;
+    if (!(std::fabs(v) <= 10 * per_pu)) {
+      const std::string unit = per_pu == 1 ? "p.u." : grid.value(std::string(axis) + "_unit", "") + " (10 p.u.)";
+      std::cerr << "imrobust: " << flag << " " << v << ": must be a finite number within +-" << 10 * per_pu << " "
+                << unit << "\n";
       return kExitBadInput;
     }
+  }
   std::vector<std::string> sets = a.sets;
   // The cell is given on the command line: a one-cell grid, validated like any override.
   sets.push_back("grid.speed=[" + number_text(a.speed) + "]");

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "kernels/controller.h"
@@ -19,14 +21,47 @@ namespace imr::engine {
 struct DriveLines {
   double Rr = table1_pu().Rr, flux_ref = 1.0, torque_limit = kPaperTorqueLimit;
   bool stator_frequency_axis = false;
+  // The grid's units (grid.speed_unit, grid.torque_unit) and their value of 1 p.u.
+  std::string speed_unit = "pu", torque_unit = "pu";
+  double speed_per_pu = 1, torque_per_pu = 1;
 };
 
 // The axes of every speed-torque map, Monte Carlo and linearized alike: the
 // grid's torque is the load's (in dynamometer mode the drive's torque, which
 // the load holds in steady state).
-inline constexpr const char* kTorqueAxisLabel = "torque T_L (p.u.)";
-inline const char* speed_axis_label(const DriveLines& o) {
-  return o.stator_frequency_axis ? "stator frequency \\omega_s (p.u.)" : "rotor speed \\omega_r (p.u.)";
+inline std::string torque_axis_label(const DriveLines& o) {
+  return o.torque_unit == "Nm" ? "torque T_L (N m)" : "torque T_L (p.u.)";
+}
+inline std::string speed_axis_label(const DriveLines& o) {
+  if (o.stator_frequency_axis)
+    return o.speed_unit == "rpm"  ? "synchronous speed n_s (rpm)"
+           : o.speed_unit == "Hz" ? "stator frequency f_s (Hz)"
+                                  : "stator frequency \\omega_s (p.u.)";
+  return o.speed_unit == "rpm"  ? "rotor speed n (rpm)"
+         : o.speed_unit == "Hz" ? "rotor speed f_r (Hz, electrical)"
+                                : "rotor speed \\omega_r (p.u.)";
+}
+
+// A speed-torque figure built in p.u. (the CSVs' unit), shown in the grid's
+// units: every panel's cells and lines scaled, the axes labelled.
+inline void show_in_grid_units(imr::plots::MapFigure& f, const DriveLines& o) {
+  f.x_axis.label = speed_axis_label(o);
+  f.y_axis.label = torque_axis_label(o);
+  const auto scale = [](std::vector<double>& v, double k) {
+    for (double& x : v) x *= k;
+  };
+  for (imr::plots::MapPanel& p : f.panels) {
+    scale(p.field.x, o.speed_per_pu);
+    scale(p.field.y, o.torque_per_pu);
+    for (imr::plots::PolylineOverlay& l : p.lines) {
+      scale(l.x, o.speed_per_pu);
+      scale(l.y, o.torque_per_pu);
+    }
+  }
+  for (auto [axis, k] : {std::pair{&f.x_axis, o.speed_per_pu}, {&f.y_axis, o.torque_per_pu}}) {
+    axis->min *= k;  // NaN (from the data) stays NaN
+    axis->max *= k;
+  }
 }
 
 inline void add_drive_lines(imr::plots::MapPanel& panel, const DriveLines& o, const std::vector<double>& xs,

@@ -173,8 +173,6 @@ std::vector<LinearFigure> linear_map_figures(const fs::path& dir) {
         plots::MapFigure f;
         f.title = title;
         f.subtitle = escaped_markup(facts.study) + " · " + analysis + " · marginal: |max Re(s)| within the tolerance";
-        f.x_axis.label = speed_axis_label(facts.lines);
-        f.y_axis.label = kTorqueAxisLabel;
         f.color_scale = {plots::ColormapKind::categorical, "class", kNaN, kNaN, class_categories()};
         for (const std::string& lab : labs) {
           plots::MapPanel p;
@@ -191,8 +189,6 @@ std::vector<LinearFigure> linear_map_figures(const fs::path& dir) {
         f.title = title;
         f.subtitle = escaped_markup(facts.study) + " · " + analysis + " · " +
                      (facts.error_set.empty() ? std::string("sampled model errors") : without_horizon(facts.error_set));
-        f.x_axis.label = speed_axis_label(facts.lines);
-        f.y_axis.label = kTorqueAxisLabel;
         f.color_scale = {plots::ColormapKind::viridis, "fraction of samples not stable", 0.0, 1.0, {}};
         for (const std::string& lab : labs) {
           plots::MapPanel p;
@@ -208,6 +204,7 @@ std::vector<LinearFigure> linear_map_figures(const fs::path& dir) {
       const auto add = [&](plots::MapFigure f, const std::string& file) {
         const plots::ImageOptions size =
             f.panels.size() > 1 ? wrap_panels(f) : plots::ImageOptions{.width = 900, .height = 640, .scale = 1};
+        show_in_grid_units(f, facts.lines);
         figures.push_back({file, std::move(f), size});
       };
       add(class_figure("Linearized stability: class of each cell", labels), "linear_class.png");
@@ -217,8 +214,6 @@ std::vector<LinearFigure> linear_map_figures(const fs::path& dir) {
         f.title = title;
         f.subtitle = escaped_markup(facts.study) + " · " + analysis + " · colour clipped at ±" + number_text_short(L) +
                      " (1/p.u. time); grey: no equilibrium, discontinuity or beyond the limits";
-        f.x_axis.label = speed_axis_label(facts.lines);
-        f.y_axis.label = kTorqueAxisLabel;
         f.color_scale = {plots::ColormapKind::diverging, "max Re(s) (1/p.u. time)", -L, L, {}};
         return f;
       };
@@ -355,8 +350,6 @@ std::vector<LinearFigure> tolerance_maps(const fs::path& dir, const ToleranceSou
                                     : "Monte Carlo, p_{unstable} at most " + cell_text(*rs.front(), clev);
     f.subtitle = escaped_markup(facts.study) + " · " + how + " · the top of the scale: to the end searched (" +
                  number_text_short(top) + ")";
-    f.x_axis.label = speed_axis_label(facts.lines);
-    f.y_axis.label = kTorqueAxisLabel;
     const std::string what = box ? "tolerable scale of the box"
                              : unit == "relative" ? "tolerable relative error"
                                                   : "tolerable error" + (unit.empty() ? "" : " (" + unit + ")");
@@ -376,6 +369,7 @@ std::vector<LinearFigure> tolerance_maps(const fs::path& dir, const ToleranceSou
         f.panels.push_back(std::move(p));
       }
     f.columns = int(labels.size());
+    show_in_grid_units(f, facts.lines);
     figures.push_back({error_image(src.image_prefix, error), std::move(f), panels_image(int(labels.size()), two_sides ? 2 : 1)});
   }
   return figures;
@@ -439,8 +433,6 @@ std::vector<LinearFigure> dominant_error_figures(const fs::path& dir) {
     f.subtitle = escaped_markup(facts.study) + " \u00b7 " +
                  (failure ? "failure indicator (p_{unstable})" : "closed-loop max Re(s)") + " \u00b7 N = " + samples +
                  " \u00b7 blank: no significant index (its interval above 0)";
-    f.x_axis.label = speed_axis_label(facts.lines);
-    f.y_axis.label = kTorqueAxisLabel;
     std::vector<plots::Category> cats;
     for (const std::string& e : errors) cats.push_back({escaped_markup(e), std::nullopt, false});
     f.color_scale = {plots::ColormapKind::categorical, "dominant error", kNaN, kNaN, cats,
@@ -460,6 +452,7 @@ std::vector<LinearFigure> dominant_error_figures(const fs::path& dir) {
       f.panels.push_back(std::move(p));
     }
     f.columns = int(labels.size());
+    show_in_grid_units(f, facts.lines);
     figures.push_back({std::string("dominant_error_") + output + ".png", std::move(f), panels_image(int(labels.size()), 1)});
   }
   return figures;
@@ -573,10 +566,9 @@ std::vector<LinearFigure> compare_figures(const fs::path& dir) {
   plots::MapFigure f;
   f.title = "paired difference of p_{unstable}: " + observer_title(a) + " minus " + observer_title(b);
   f.subtitle = escaped_markup(facts.study) + " \u00b7 the same machines in every cell \u00b7 exact McNemar test per cell";
-  f.x_axis.label = speed_axis_label(facts.lines);
-  f.y_axis.label = kTorqueAxisLabel;
   f.color_scale = {plots::ColormapKind::diverging, "p_{unstable} difference", -1.0, 1.0, {}, "not feasible in both"};
   f.panels.push_back(std::move(p));
+  show_in_grid_units(f, facts.lines);
   figures.push_back({"compare.png", std::move(f), panels_image(1, 1)});
   return figures;
 }

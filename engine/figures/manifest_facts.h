@@ -258,6 +258,15 @@ inline ManifestFacts manifest_facts(const std::string& text) {
     f.lines.flux_ref = s.at("control").at("flux_ref").get<double>();
     f.lines.torque_limit = s.at("control").at("torque_limit").get<double>();
     f.lines.stator_frequency_axis = s.at("grid").at("speed_axis") == "stator_frequency";
+    const nlohmann::json& grid = s.at("grid");
+    f.lines.speed_unit = grid.value("speed_unit", f.lines.speed_unit);
+    f.lines.torque_unit = grid.value("torque_unit", f.lines.torque_unit);
+    if (grid.contains("per_pu")) {
+      f.lines.speed_per_pu = grid["per_pu"].value("speed", 1.0);
+      f.lines.torque_per_pu = grid["per_pu"].value("torque", 1.0);
+      for (double* k : {&f.lines.speed_per_pu, &f.lines.torque_per_pu})
+        if (!(*k > 0 && *k < 1e12)) *k = 1;  // a damaged manifest draws in p.u.
+    }
     if (s.contains("observers"))
       for (const nlohmann::json& ob : s.at("observers"))
       {
@@ -278,8 +287,13 @@ inline ManifestFacts manifest_facts(const std::string& text) {
     f.drive_errors = manifest_detail::drive_errors_text(s);
     if (j.contains("simulate")) {
       std::ostringstream t;
-      t << "\\omega = " << j["simulate"].value("speed", 0.0) << ", T_L = " << j["simulate"].value("torque", 0.0)
-        << " p.u.";
+      // In the grid's units, as given on the command line.
+      const bool pu = f.lines.speed_unit == "pu" && f.lines.torque_unit == "pu";
+      const auto unit = [&](const std::string& u) {
+        return pu ? std::string() : u == "pu" ? std::string(" p.u.") : u == "Nm" ? std::string(" N m") : " " + u;
+      };
+      t << "\\omega = " << j["simulate"].value("speed", 0.0) << unit(f.lines.speed_unit) << ", T_L = "
+        << j["simulate"].value("torque", 0.0) << unit(f.lines.torque_unit) << (pu ? " p.u." : "");
       f.operating_point = t.str();
     }
   } catch (const std::exception&) {

@@ -214,13 +214,10 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
     }
     // One cell is not a map (a single colour): `run` writes its traces and table.md instead.
     if (!maps.empty() && (xs.size() > 1 || ys.size() > 1)) {
-      const std::string x_label = speed_axis_label(ov.lines), y_label = kTorqueAxisLabel;
       // The main image: every observer side by side on one colour scale.
       plots::MapFigure panels;
       panels.title = "Probability of instability";
       panels.subtitle = run_map_subtitle(ov, maps.size()) + nafo_bias_lines(t, maps, ov);
-      panels.x_axis.label = x_label;
-      panels.y_axis.label = y_label;
       panels.color_scale = {plots::ColormapKind::viridis, "p_{unstable}", 0, 1, {}};
       for (const ObserverMap& m : maps) {
         plots::MapPanel p;
@@ -229,6 +226,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"), field_of(t, m, xs, ys, "computed"));
         panels.panels.push_back(std::move(p));
       }
+      show_in_grid_units(panels, ov.lines);
       const plots::ImageOptions size = wrap_panels(panels);
       save(renderer.render(panels, size), "map.png");
 
@@ -238,8 +236,6 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         plots::MapFigure kinds;
         kinds.title = "Lost and oscillating";
         kinds.subtitle = panels.subtitle;
-        kinds.x_axis.label = x_label;
-        kinds.y_axis.label = y_label;
         kinds.color_scale = {plots::ColormapKind::viridis, "probability", 0, 1, {}};
         for (const char* column : {"p_lost", "p_oscillating"})
           for (const ObserverMap& m : maps) {
@@ -252,6 +248,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
         const int cols = int(std::min<std::size_t>(maps.size(), 6));
         const int rows = (int(kinds.panels.size()) + cols - 1) / cols;
         kinds.columns = cols;
+        show_in_grid_units(kinds, ov.lines);
         save(renderer.render(kinds, panels_image(cols, rows)), "outcomes.png");
       }
 
@@ -275,8 +272,6 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
           plots::MapFigure f;
           f.title = run_panel_title(ov, m.label) + ": " + q.title;
           f.subtitle = run_observer_subtitle(ov);
-          f.x_axis.label = x_label;
-          f.y_axis.label = y_label;
           f.color_scale = {q.kind, q.bar, q.lo, q.hi, {}};
           plots::MapPanel p;
           p.field = field_of(t, m, xs, ys, q.column);
@@ -285,6 +280,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
           if (!any) continue;
           add_overlays(p, ov, xs, ys, field_of(t, m, xs, ys, "feasible"), field_of(t, m, xs, ys, "computed"));
           f.panels.push_back(std::move(p));
+          show_in_grid_units(f, ov.lines);
           save(renderer.render(f, {.width = 900, .height = 650, .scale = 1}),
                "map_" + m.label + "_" + q.column + ".png");
         }

@@ -26,7 +26,8 @@ target_compile_definitions(engine_test PRIVATE
   IMROBUST_STUDIES="${PROJECT_SOURCE_DIR}/studies")
 add_dependencies(engine_test imrobust)
 if(TARGET imrobust_plots)
-  target_sources(engine_test PRIVATE titles_test.cpp linear_figures_test.cpp image_write_test.cpp refined_image_test.cpp)
+  target_sources(engine_test PRIVATE titles_test.cpp linear_figures_test.cpp image_write_test.cpp refined_image_test.cpp
+                                     nameplate_test.cpp)
   target_link_libraries(engine_test PRIVATE imrobust_plots)
 endif()
 gtest_discover_tests(engine_test TEST_PREFIX "engine." DISCOVERY_TIMEOUT 60)
@@ -79,3 +80,10 @@ set_tests_properties(engine.Install.RunsOutsideTheSourceTree PROPERTIES TIMEOUT 
 add_test(NAME engine.SobolOpenTurns.AgreesWithinTheIntervals
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sobol_openturns.py $<TARGET_FILE:imrobust>)
 set_tests_properties(engine.SobolOpenTurns.AgreesWithinTheIntervals PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS cli)
+
+# studies/my_motor.toml against the equivalent circuit in numpy: its
+# nameplate, imrobust's per-unit values, flux reference and designed gains
+# (tests/engine/my_motor_check.py).
+add_test(NAME engine.MyMotor.AgreesWithItsEquivalentCircuit
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/my_motor_check.py $<TARGET_FILE:imrobust> ${PROJECT_SOURCE_DIR}/studies)
+set_tests_properties(engine.MyMotor.AgreesWithItsEquivalentCircuit PROPERTIES TIMEOUT 120 LABELS cli)

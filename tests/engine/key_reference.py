@@ -38,8 +38,9 @@ END = "<!-- end of keys -->"
 REGENERATE = "cmake --build BUILD --target update_key_reference  (or: {script} --write {imrobust} {readme})"
 
 # Recorded by the loader, not keys of a study file (the p.u. values of an SI
-# machine), or set by this script to keep the run short.
-NOT_KEYS = re.compile(r"^machine\.per_unit\.")
+# machine, a nameplate's base and rated point, the grid's units per p.u.), or
+# set by this script to keep the run short.
+NOT_KEYS = re.compile(r"^(machine\.(per_unit|derived)|grid\.per_pu)\.")
 SET_HERE = {"run.duration", "grid.speed", "grid.torque", "mc.samples", "study.name"}
 
 
