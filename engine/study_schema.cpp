@@ -672,7 +672,8 @@ std::vector<SectionSchema<S>> make_study_sections() {
       boolean<S, &S::write_instances>("instances", "write `instances.csv` (one row per instance)"),
       boolean<S, &S::render>("render", "draw the PNGs after `run` (also `--no-render`)"),
       integer<S, &S::trace_every>("trace_every", 1, 1000000, "",
-                                  "`simulate` and one-cell `run`s: keep every N-th sample in `trace.csv`"),
+                                  "`simulate` and one-cell `run`s: keep every N-th sample in `trace.csv`, with the extremes of the N "
+                                  "(which the figures draw)"),
   }});
   add_linear_section(all);
   add_linear_headline_section(all);

@@ -1,5 +1,6 @@
 // `imrobust simulate`: one cell, its samples (or one), every observer, with
 // the time series of the paper's figures written to trace.csv.
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,19 +25,47 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Collects every `every`-th sample of one scalar lane as CSV rows.
+// Collects every `every`-th sample of one scalar lane as CSV rows, each
+// with the extremes of the drawn series over its `every` samples (the
+// figures draw that envelope: a ripple faster than the decimation then
+// shows as the band it is, not as an alias). `finish()` writes the last row.
 struct TraceRows {
   static constexpr bool enabled = true;
+  static constexpr int kEnvelope = 8;  // omega .. psi_hat_sq, as the header's *_min, *_max
   std::string prefix;  // "observer,sample,"
   double time_scale = 1;
   int every = 1;
   std::string* out = nullptr;
+  std::string row{};  // the current window's row, its extremes still open
+  std::array<double, kEnvelope> lo{}, hi{};
   void operator()(long step, const Signals<double>& s) {
-    if (step % every != 0) return;
-    const auto n = number_text;
-    *out += prefix + n(s.t * time_scale) + "," + n(s.omega) + "," + n(s.omega_hat) + "," + n(s.omega_ref) + "," +
+    const std::array<double, kEnvelope> v{s.omega, s.omega_hat, s.te, s.te_hat, s.s_omega, s.s_filt, s.psi_sq,
+                                          s.psi_hat_sq};
+    if (step % every == 0) {
+      finish();
+      const auto n = number_text;
+      row = prefix + n(s.t * time_scale) + "," + n(s.omega) + "," + n(s.omega_hat) + "," + n(s.omega_ref) + "," +
             n(s.te) + "," + n(s.te_hat) + "," + n(s.s_omega) + "," + n(s.s_filt) + "," + n(s.psi_sq) + "," +
-            n(s.psi_hat_sq) + "," + n(s.i_err.a) + "," + n(s.i_err.b) + "," + n(s.u.a) + "," + n(s.u.b) + "\n";
+            n(s.psi_hat_sq) + "," + n(s.i_err.a) + "," + n(s.i_err.b) + "," + n(s.u.a) + "," + n(s.u.b);
+      lo = hi = v;
+      return;
+    }
+    if (row.empty()) return;
+    for (std::size_t c = 0; c < v.size(); ++c) {
+      // NaN wins: a lane that went NaN shows where it did.
+      if (std::isnan(v[c]) || std::isnan(lo[c])) {
+        lo[c] = hi[c] = NAN;
+        continue;
+      }
+      lo[c] = std::min(lo[c], v[c]);
+      hi[c] = std::max(hi[c], v[c]);
+    }
+  }
+  void finish() {
+    if (row.empty()) return;
+    for (std::size_t c = 0; c < lo.size(); ++c) row.append(",").append(number_text(lo[c])).append(",").append(number_text(hi[c]));
+    out->append(row).append("\n");
+    row.clear();
   }
 };
 
@@ -49,7 +78,8 @@ CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<Sampl
   out.sensorless.resize(st.observers.size() * n_samples);
   out.trace =
       "observer,sample,t,omega,omega_hat,omega_ref,te,te_hat,s_omega,s_filt,psi_sq,psi_hat_sq,i_err_a,i_err_b,u_a,"
-      "u_b\n";
+      "u_b,omega_min,omega_max,omega_hat_min,omega_hat_max,te_min,te_max,te_hat_min,te_hat_max,s_omega_min,"
+      "s_omega_max,s_filt_min,s_filt_max,psi_sq_min,psi_sq_max,psi_hat_sq_min,psi_hat_sq_max\n";
   auto simulate_one = [&](const DriveConfig& cfg, const InstanceSpec& spec, const std::string& label,
                           const std::string& sample, InstanceResult& r) {
     with_observer(spec.observer, [&]<class O>() {
@@ -63,6 +93,7 @@ CellTraces trace_cell(const Study& st, const Cell& cell, const std::vector<Sampl
         out.stopped = true;
         return;
       }
+      sink.finish();
       out.steps_executed += end;
       r.m = lane_metrics(blk, 0, cfg, st.steps, st.thresholds);
       r.done = true;

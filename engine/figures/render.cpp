@@ -130,6 +130,18 @@ plots::TraceFigure trace_figure(const ManifestFacts& ov, const std::string& labe
   f.title = trace_title(ov, label, sample);
   f.subtitle = trace_subtitle(ov);
   f.time = series("t");
+  // Each row's extremes over its window, where trace.csv has them: the
+  // curve runs min, max, max, min ... at each row's time, so a ripple
+  // faster than the decimation is drawn as its band, not as an alias.
+  const auto envelope = [&](plots::TraceCurve& c, const std::vector<double>& lo, const std::vector<double>& hi) {
+    if (lo.size() != f.time.size() || hi.size() != f.time.size() || c.values.size() != f.time.size()) return;
+    c.values.clear();
+    for (std::size_t k = 0; k < f.time.size(); ++k) {
+      const bool up = k % 2 == 0;
+      c.time.insert(c.time.end(), {f.time[k], f.time[k]});
+      c.values.insert(c.values.end(), {up ? lo[k] : hi[k], up ? hi[k] : lo[k]});
+    }
+  };
   // Member by member: brace-initialized panels and curves make GCC 12
   // warn (-Wmissing-field-initializers, -Wmaybe-uninitialized).
   using Curves = std::initializer_list<std::pair<const char*, const char*>>;  // label, column
@@ -140,6 +152,8 @@ plots::TraceFigure trace_figure(const ManifestFacts& ov, const std::string& labe
       plots::TraceCurve c;
       c.label = name;
       c.values = series(col);
+      if (c.values.empty()) continue;
+      envelope(c, series((std::string(col) + "_min").c_str()), series((std::string(col) + "_max").c_str()));
       p.curves.push_back(std::move(c));
     }
     return p;
@@ -317,6 +331,7 @@ std::vector<std::string> render_directory(const fs::path& dir, bool quiet) {
       auto series = [&](const char* col) {
         std::vector<double> v;
         const int c = t.column(col);
+        if (c < 0) return v;  // an older trace.csv, or one without the column: not drawn
         for (const auto* r : rows) v.push_back(to_number((*r)[std::size_t(c)]));
         return v;
       };

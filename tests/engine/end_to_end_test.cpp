@@ -179,6 +179,48 @@ TEST(Simulate, WritesATrace) {
   EXPECT_TRUE(fs::exists(dir / "sim" / "manifest.json"));
 }
 
+// Each decimated row carries the extremes of its window (what the trace
+// figures draw): against the same run recorded at every sample, row k's
+// *_min and *_max are the extremes of samples 10k .. 10k+9, and its value the
+// first of them.
+TEST(Simulate, DecimatedRowsCarryTheirWindowsExtremes) {
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "study.toml", kStudy);
+  for (const char* every : {"1", "10"}) {
+    const auto r = run_imrobust({"simulate", (dir / "study.toml").string(), "--speed", "0.05", "--torque", "-0.75",
+                                 "--sample", "0", "--out", (dir / every).string(), "--set", "run.duration=0.3",
+                                 "--set", std::string("output.trace_every=") + every, "--quiet", "--no-render"});
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  const auto all = read_csv(dir / "1" / "trace.csv"), decimated = read_csv(dir / "10" / "trace.csv");
+  std::size_t checked = 0, widened = 0;
+  for (const char* observer : {"afo", "sensored"}) {
+    std::vector<const imr::test::CsvRow*> a, d;
+    for (const auto& row : all)
+      if (row.at("observer") == observer) a.push_back(&row);
+    for (const auto& row : decimated)
+      if (row.at("observer") == observer) d.push_back(&row);
+    ASSERT_EQ(d.size(), (a.size() + 9) / 10) << observer;
+    for (std::size_t k = 0; k < d.size(); ++k)
+      for (const char* col : {"omega_hat", "te", "s_omega", "psi_sq"}) {
+        double lo = INFINITY, hi = -INFINITY;
+        for (std::size_t j = 10 * k; j < std::min(a.size(), 10 * k + 10); ++j) {
+          const double v = std::stod(a[j]->at(col));
+          lo = std::min(lo, v), hi = std::max(hi, v);
+          // At every sample each row's extremes are its value.
+          EXPECT_EQ(a[j]->at(std::string(col) + "_min"), a[j]->at(col));
+        }
+        EXPECT_EQ(d[k]->at(col), a[10 * k]->at(col));
+        EXPECT_EQ(std::stod(d[k]->at(std::string(col) + "_min")), lo) << observer << " " << col << " row " << k;
+        EXPECT_EQ(std::stod(d[k]->at(std::string(col) + "_max")), hi) << observer << " " << col << " row " << k;
+        widened += hi > lo;
+        ++checked;
+      }
+  }
+  EXPECT_GT(checked, 100u);
+  EXPECT_GT(widened, checked / 2);  // the windows are not flat: the check can fail
+}
+
 // studies/deadtime_offset.toml's finding: 0.2 % current-sensor noise alone
 // makes the unfiltered k_c s_omega term of the robust AFO and the NAFO jitter
 // the speed estimate beyond the oscillation band (peak-to-peak 0.05) at a

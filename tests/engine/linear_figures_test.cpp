@@ -379,5 +379,36 @@ TEST(TraceFigure, SensoredRunsDrawNoEstimatesAndOnlyFiltersDrawTheFilteredSOmega
   EXPECT_EQ(trace_figure(facts, "plain", "0", series).subtitle.find("frozen"), std::string::npos);
 }
 
+// A ripple faster than the decimation: trace.csv's rows keep one sample per
+// window (here all 0: the alias of a ripple sampled at its own period) and
+// each window's extremes; the figure draws the band, min and max at each
+// row's time, alternating so the line stays connected.
+TEST(TraceFigure, DrawsEachWindowsExtremesWhereTheTraceHasThem) {
+  const ManifestFacts facts = manifest_facts(R"({"study": {"machine": {"per_unit": {"Rr": 0.032}},
+      "control": {"flux_ref": 1.0, "torque_limit": 0.9}, "grid": {"speed_axis": "rotor"}}})");
+  const auto with_envelope = [](const char* col) {
+    const std::string c = col;
+    if (c == "t") return std::vector<double>{0, 1, 2};
+    if (c.ends_with("_min")) return std::vector<double>{-1, -1, -2};
+    if (c.ends_with("_max")) return std::vector<double>{1, 1, 2};
+    return std::vector<double>{0, 0, 0};
+  };
+  const plots::TraceFigure f = trace_figure(facts, "afo", "0", with_envelope);
+  const plots::TraceCurve& omega = f.panels.at(0).curves.at(0);
+  EXPECT_EQ(omega.time, (std::vector<double>{0, 0, 1, 1, 2, 2}));
+  EXPECT_EQ(omega.values, (std::vector<double>{-1, 1, 1, -1, -2, 2}));
+  // Without the columns (an older trace.csv): the samples as they are, and
+  // a series the file lacks is left out, not read past its row.
+  const auto plain = [](const char* col) {
+    const std::string c = col;
+    if (c.ends_with("_min") || c.ends_with("_max") || c == "te_hat") return std::vector<double>{};
+    return c == "t" ? std::vector<double>{0, 1, 2} : std::vector<double>{0, 0.5, 0};
+  };
+  const plots::TraceFigure g = trace_figure(facts, "afo", "0", plain);
+  EXPECT_TRUE(g.panels.at(0).curves.at(0).time.empty());
+  EXPECT_EQ(g.panels.at(0).curves.at(0).values, (std::vector<double>{0, 0.5, 0}));
+  EXPECT_EQ(g.panels.at(1).curves.size(), 1u);  // T_e without its estimate
+}
+
 }  // namespace
 }  // namespace imr::engine
