@@ -58,7 +58,8 @@ struct LineStyle {
 
 // values[iy * x.size() + ix] belongs to the cell centred at (x[ix], y[iy]).
 // Centres may be spaced unevenly; each cell reaches halfway to its
-// neighbours (and as far again beyond the outermost centres). NaN is missing.
+// neighbours, and the outermost ones end at their centres (nothing is
+// painted beyond the grid; axes.h's cell_edges). NaN is missing.
 struct GridField {
   std::vector<double> x;
   std::vector<double> y;

@@ -1,0 +1,405 @@
+// `import imrobust`: the engine's commands in-process (engine/python/README.md).
+// Each command is the CLI's own (engine/cmd/commands.h): it writes the same
+// directory and its CSVs come back as columns, numeric ones as float64
+// arrays (an empty field is NaN), the others as lists of str; the manifest
+// as a dict. The GIL is released while the engine runs; Ctrl-C stops it as
+// SIGINT stops the CLI, and raises KeyboardInterrupt.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <atomic>
+#include <charconv>
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <toml++/toml.h>
+
+#include "engine/cmd/commands.h"
+#include "engine/csv_table.h"
+#include "engine/map.h"
+#include "engine/output.h"
+#include "engine/study.h"
+
+namespace py = pybind11;
+namespace fs = std::filesystem;
+using namespace imr::engine;
+
+namespace {
+
+// A study as the commands take it: a file, and the overrides on top.
+struct StudyRef {
+  std::string path;  // a file; a dict's study is written to one (kept beside its results)
+  std::optional<std::string> text;  // a dict's TOML, until it has its file
+  std::vector<std::string> overrides;
+  nlohmann::json resolved;
+  std::string name;
+};
+
+// ---- Python values -> TOML -------------------------------------------------
+
+toml::table table_of(const py::handle& dict, const std::string& where);
+
+// A numpy scalar as the Python value it holds.
+py::object plain(const py::handle& v) {
+  const bool builtin = py::isinstance<py::bool_>(v) || py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v) ||
+                       py::isinstance<py::str>(v) || py::isinstance<py::dict>(v) || py::isinstance<py::list>(v) ||
+                       py::isinstance<py::tuple>(v);
+  if (!builtin && py::hasattr(v, "item")) return v.attr("item")();
+  return py::reinterpret_borrow<py::object>(v);
+}
+
+[[noreturn]] void not_toml(const std::string& where, const py::handle& v) {
+  throw py::type_error("study key '" + where + "': " + py::str(py::type::of(v)).cast<std::string>() +
+                       " is not a TOML value (bool, int, float, str, list or dict)");
+}
+
+toml::array array_of(const py::handle& seq, const std::string& where) {
+  toml::array a;
+  for (const py::handle& item : seq) {
+    const py::object e = plain(item);
+    if (py::isinstance<py::bool_>(e))
+      a.push_back(e.cast<bool>());
+    else if (py::isinstance<py::int_>(e))
+      a.push_back(e.cast<long long>());
+    else if (py::isinstance<py::float_>(e))
+      a.push_back(e.cast<double>());
+    else if (py::isinstance<py::str>(e))
+      a.push_back(e.cast<std::string>());
+    else if (py::isinstance<py::dict>(e))
+      a.push_back(table_of(e, where));
+    else if (py::isinstance<py::list>(e) || py::isinstance<py::tuple>(e))
+      a.push_back(array_of(e, where));
+    else
+      not_toml(where, e);
+  }
+  return a;
+}
+
+// Key `key` of `t`; `where` names it in messages (the dotted path).
+void insert_value(toml::table& t, const std::string& key, const py::handle& value, const std::string& where) {
+  const py::object v = plain(value);
+  if (py::isinstance<py::bool_>(v))
+    t.insert_or_assign(key, v.cast<bool>());
+  else if (py::isinstance<py::int_>(v))
+    t.insert_or_assign(key, v.cast<long long>());
+  else if (py::isinstance<py::float_>(v))
+    t.insert_or_assign(key, v.cast<double>());
+  else if (py::isinstance<py::str>(v))
+    t.insert_or_assign(key, v.cast<std::string>());
+  else if (py::isinstance<py::dict>(v))
+    t.insert_or_assign(key, table_of(v, where));
+  else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v))
+    t.insert_or_assign(key, array_of(v, where));  // a list of dicts is an array of tables ([[observers]])
+  else
+    not_toml(where, v);
+}
+
+toml::table table_of(const py::handle& dict, const std::string& where) {
+  toml::table t;
+  for (const auto& [k, x] : dict.cast<py::dict>()) {
+    const std::string key = py::str(k).cast<std::string>();
+    insert_value(t, key, x, where.empty() ? key : where + "." + key);
+  }
+  return t;
+}
+
+std::string toml_text(const py::dict& d) {
+  const toml::table t = table_of(d, "");
+  std::ostringstream s;
+  s << t << "\n";
+  return s.str();
+}
+
+// ---- JSON -> Python ----------------------------------------------------------
+
+py::object to_python(const nlohmann::json& j) {
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
+// ---- errors --------------------------------------------------------------------
+
+PyObject* study_error_type = nullptr;
+
+[[noreturn]] void raise_study_error(const StudyError& e) {
+  py::list issues;
+  std::string text;
+  for (const StudyIssue& i : e.issues) {
+    py::dict d;
+    d["source"] = i.source;
+    d["line"] = i.line;
+    d["column"] = i.column;
+    d["key"] = i.key;
+    d["reason"] = i.reason;
+    d["text"] = i.text();
+    issues.append(d);
+    text += (text.empty() ? "" : "\n") + i.text();
+  }
+  py::object err = py::reinterpret_borrow<py::object>(study_error_type)(text);
+  err.attr("issues") = issues;
+  PyErr_SetObject(study_error_type, err.ptr());
+  throw py::error_already_set();
+}
+
+// ---- the study argument ---------------------------------------------------------
+
+StudyRef study_ref(const py::object& study, const std::vector<std::string>& overrides) {
+  StudyRef r;
+  r.overrides = overrides;
+  if (py::isinstance<StudyRef>(study)) {
+    r = study.cast<StudyRef>();
+    r.overrides.insert(r.overrides.end(), overrides.begin(), overrides.end());
+  } else if (py::isinstance<py::dict>(study)) {
+    r.path = "<dict>";
+    r.text = toml_text(study.cast<py::dict>());
+  } else if (study.is_none()) {
+    r.path = "";
+  } else {
+    r.path = py::str(py::module_::import("os").attr("fspath")(study)).cast<std::string>();
+  }
+  try {
+    const Study st = r.text ? load_study(r.path, r.overrides, *r.text)
+                            : r.path.empty() ? load_study("default.toml", r.overrides, default_study_text())
+                                             : load_study(r.path, r.overrides);
+    r.resolved = st.resolved;
+    r.name = st.name;
+  } catch (const StudyError& e) {
+    raise_study_error(e);
+  } catch (const std::exception& e) {
+    throw py::value_error(e.what());
+  }
+  return r;
+}
+
+// The directory a command writes (the CLI's default, or `out`), and a dict's
+// study written into it as <name>.toml so that the run can be resumed.
+fs::path out_dir(const StudyRef& r, const py::object& out, const char* sub) {
+  if (!out.is_none()) return fs::path(py::str(py::module_::import("os").attr("fspath")(out)).cast<std::string>());
+  return *sub ? fs::path("out") / r.name / sub : fs::path("out") / r.name;
+}
+
+std::string study_file(StudyRef& r, const fs::path& dir) {
+  if (!r.text) return r.path;
+  fs::create_directories(dir.parent_path().empty() ? fs::path(".") : dir.parent_path());
+  const fs::path file = fs::path(dir.string() + ".study.toml");  // beside the directory, not in it
+  std::ofstream(file) << *r.text;
+  return file.string();
+}
+
+// ---- running a command -----------------------------------------------------------
+
+// Runs `command(stop)` on a worker thread with the GIL released; every 50 ms
+// the caller's thread takes the GIL to let Python see a pending signal: a
+// KeyboardInterrupt sets `stop`, the command winds down as under SIGINT,
+// and the exception propagates once it has.
+int run_releasing_gil(const std::function<int(const std::atomic<bool>*)>& command) {
+  std::atomic<bool> stop{false};
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  int status = kExitFailure;
+  std::exception_ptr failure;
+  bool interrupted = false;
+  {
+    py::gil_scoped_release release;
+    std::thread worker([&] {
+      try {
+        status = command(&stop);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      std::lock_guard<std::mutex> lock(m);
+      done = true;
+      cv.notify_one();
+    });
+    for (;;) {
+      std::unique_lock<std::mutex> lock(m);
+      if (cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) break;
+      lock.unlock();
+      if (!interrupted) {
+        py::gil_scoped_acquire acquire;
+        if (PyErr_CheckSignals() != 0) {
+          interrupted = true;
+          stop = true;
+          PyErr_Clear();  // raised again below, once the engine has stopped
+        }
+      }
+    }
+    worker.join();
+  }
+  if (failure) std::rethrow_exception(failure);
+  if (interrupted) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+  return status;
+}
+
+// A CSV of the engine as columns: a column whose every non-empty field is a
+// number becomes a float64 array (empty: NaN), any other a list of str.
+py::dict columns_of(const fs::path& file) {
+  const CsvTable t = read_csv_table(file);
+  py::dict out;
+  for (std::size_t c = 0; c < t.columns.size(); ++c) {
+    bool numeric = true;
+    for (const auto& row : t.rows) {
+      const std::string& f = row[c];
+      if (f.empty() || f == "nan" || f == "inf" || f == "-inf") continue;
+      double x = 0;
+      const auto r = std::from_chars(f.data(), f.data() + f.size(), x);
+      if (r.ec != std::errc() || r.ptr != f.data() + f.size()) {
+        numeric = false;
+        break;
+      }
+    }
+    if (numeric) {
+      py::array_t<double> a(py::ssize_t(t.rows.size()));
+      auto v = a.mutable_unchecked<1>();
+      for (std::size_t k = 0; k < t.rows.size(); ++k) v(py::ssize_t(k)) = to_number(t.rows[k][c]);
+      out[py::str(t.columns[c])] = a;
+    } else {
+      py::list l;
+      for (const auto& row : t.rows) l.append(row[c]);
+      out[py::str(t.columns[c])] = l;
+    }
+  }
+  return out;
+}
+
+// The command's results: every CSV of its directory by stem, the manifest, the directory.
+py::dict results_of(const fs::path& dir) {
+  py::dict r;
+  std::vector<fs::path> csvs;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".csv") csvs.push_back(e.path());
+  std::sort(csvs.begin(), csvs.end());
+  for (const fs::path& f : csvs) r[py::str(f.stem().string())] = columns_of(f);
+  if (fs::exists(dir / "manifest.json")) {
+    std::ifstream in(dir / "manifest.json");
+    std::stringstream s;
+    s << in.rdbuf();
+    r["manifest"] = py::module_::import("json").attr("loads")(s.str());
+  }
+  r["dir"] = dir.string();
+  return r;
+}
+
+void check_status(int status, const char* command) {
+  if (status == kExitOk) return;
+  throw std::runtime_error(std::string("imrobust ") + command + " failed (exit status " + std::to_string(status) +
+                           "; its messages are on stderr)");
+}
+
+}  // namespace
+
+PYBIND11_MODULE(imrobust, m) {
+  m.doc() = "imrobust: Monte Carlo and linearized robustness maps of sensorless induction-machine drives";
+  static py::exception<StudyError> study_error(m, "StudyError", PyExc_ValueError);
+  study_error_type = study_error.ptr();
+  m.attr("__version__") = IMROBUST_VERSION;
+
+  py::class_<StudyRef>(m, "Study", "A loaded study: its file (or dict), its overrides and every key resolved")
+      .def_readonly("name", &StudyRef::name)
+      .def_readonly("overrides", &StudyRef::overrides)
+      .def_property_readonly("path", [](const StudyRef& r) { return r.path; })
+      .def_property_readonly("resolved", [](const StudyRef& r) { return to_python(r.resolved); })
+      .def("__repr__", [](const StudyRef& r) { return "<imrobust.Study '" + r.name + "' from " + r.path + ">"; });
+
+  m.def(
+      "load", [](const py::object& study, const std::vector<std::string>& overrides) { return study_ref(study, overrides); },
+      py::arg("study") = py::none(), py::arg("overrides") = std::vector<std::string>{},
+      "Load and check a study: a TOML file's path, a dict of its tables, or None for the built-in default; "
+      "`overrides` are --set's KEY=VALUE. Raises imrobust.StudyError (a ValueError) with every problem, "
+      "each FILE:LINE:COL: key: reason, in `.issues`.");
+
+  m.def(
+      "run",
+      [](const py::object& study, const std::vector<std::string>& overrides, const py::object& out, int threads,
+         bool render, bool resume, bool force, bool quiet) {
+        StudyRef r = study_ref(study, overrides);
+        const fs::path dir = out_dir(r, out, "");
+        RunArgs a;
+        a.study = study_file(r, dir);
+        a.out = dir.string();
+        a.threads = threads;
+        a.sets = r.overrides;
+        a.quiet = quiet;
+        a.render = render;
+        a.resume = resume;
+        a.force = force;
+        a.argv = {"python", "imrobust.run"};
+        check_status(run_releasing_gil([&](const std::atomic<bool>* stop) { return run_command(a, stop); }), "run");
+        return results_of(dir);
+      },
+      py::arg("study") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::arg("out") = py::none(),
+      py::arg("threads") = 0, py::arg("render") = false, py::arg("resume") = false, py::arg("force") = false,
+      py::arg("quiet") = true,
+      "imrobust run in-process: the map of every observer over the grid. Writes the CLI's directory (default "
+      "out/<name>) and returns its CSVs as dicts of columns (map, observers, samples, instances), 'manifest' "
+      "and 'dir'.");
+
+  m.def(
+      "simulate",
+      [](const py::object& study, double speed, double torque, std::optional<int> sample,
+         const std::vector<std::string>& overrides, const py::object& out, bool render, bool force, bool quiet) {
+        StudyRef r = study_ref(study, overrides);
+        const fs::path dir = out_dir(r, out, "simulate");
+        SimulateArgs a;
+        a.study = study_file(r, dir);
+        a.speed = speed;
+        a.torque = torque;
+        a.sample = sample;
+        a.out = dir.string();
+        a.sets = r.overrides;
+        a.quiet = quiet;
+        a.render = render;
+        a.force = force;
+        check_status(run_releasing_gil([&](const std::atomic<bool>* stop) { return simulate_command(a, stop); }),
+                     "simulate");
+        return results_of(dir);
+      },
+      py::arg("study"), py::arg("speed"), py::arg("torque"), py::arg("sample") = py::none(),
+      py::arg("overrides") = std::vector<std::string>{}, py::arg("out") = py::none(), py::arg("render") = false,
+      py::arg("force") = false, py::arg("quiet") = true,
+      "imrobust simulate in-process: one cell's time series (trace, instances), in the grid's units.");
+
+  const auto linear = [](bool tolerance) {
+    return [tolerance](const py::object& study, const std::vector<std::string>& overrides, const py::object& out,
+                       int threads, bool render, bool force, bool quiet) {
+      StudyRef r = study_ref(study, overrides);
+      const fs::path dir = out_dir(r, out, tolerance ? "tolerance" : "linear");
+      LinearizeArgs a;
+      a.study = study_file(r, dir);
+      a.out = dir.string();
+      a.threads = threads;
+      a.sets = r.overrides;
+      a.quiet = quiet;
+      a.render = render;
+      a.force = force;
+      a.tolerance = tolerance;
+      a.argv = {"python", tolerance ? "imrobust.tolerance" : "imrobust.linearize"};
+      check_status(run_releasing_gil([&](const std::atomic<bool>* stop) { return linearize_command(a, stop); }),
+                   tolerance ? "tolerance" : "linearize");
+      return results_of(dir);
+    };
+  };
+  m.def("linearize", linear(false), py::arg("study") = py::none(), py::arg("overrides") = std::vector<std::string>{},
+        py::arg("out") = py::none(), py::arg("threads") = 0, py::arg("render") = false, py::arg("force") = false,
+        py::arg("quiet") = true,
+        "imrobust linearize in-process: the closed-loop linearization over the grid (linear_map, spectra, ...).");
+  m.def("tolerance", linear(true), py::arg("study") = py::none(), py::arg("overrides") = std::vector<std::string>{},
+        py::arg("out") = py::none(), py::arg("threads") = 0, py::arg("render") = false, py::arg("force") = false,
+        py::arg("quiet") = true,
+        "imrobust tolerance in-process: how far each error may go per cell (tolerance, tolerance_mc, sensitivity).");
+
+  m.def("format_number", &number_text, py::arg("x"),
+        "A number as the engine writes it in its CSVs (shortest round trip; 0 never '-0').");
+}
