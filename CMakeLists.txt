@@ -15,6 +15,7 @@ option(IMROBUST_MPI "Build the MPI scale-out (Open MPI)" OFF)
 option(IMROBUST_TESTS "Build the GoogleTest suites" ON)
 option(IMROBUST_BENCH "Build the Google Benchmark suites" ON)
 option(IMROBUST_PLOTS "Build the off-screen renderer (OSMesa/EGL)" ON)
+option(IMROBUST_PYTHON "Build the Python module where pybind11 and Python's headers are found" ON)
 
 # Bit-identity across lane widths needs: no implicit contraction, no fast-math.
 set(IMROBUST_FLAGS -march=${IMROBUST_MARCH} -ffp-contract=off -fno-fast-math)
@@ -27,6 +28,23 @@ find_package(TBB REQUIRED)
 # imrobust tune's optimizer (engine/tune.cpp); linked by every engine library (the toy observer's too).
 find_package(NLopt REQUIRED)
 find_package(PkgConfig REQUIRED)
+# The Python module (engine/python) for Debian's interpreter, whose numpy and
+# OpenTURNS are Debian's; the engine's libraries go into it, so they are
+# compiled position-independent when it is built. Not in a sanitized build:
+# Python without the sanitizer's runtime cannot load it.
+if(IMROBUST_PYTHON AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python3_Development.Module_FOUND AND pybind11_FOUND)
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+    set(IMROBUST_PYTHON_MODULE ON)
+  else()
+    message(STATUS "imrobust: no Python module (needs pybind11-dev and python3-dev: ./setup.sh --all)")
+  endif()
+endif()
 
 include(GNUInstallDirs)
 # `cmake --install build`: the imrobust executable (engine/) and the shipped

@@ -5,7 +5,8 @@
 #   ./setup.sh --all  also the tests, benchmarks and CI: GoogleTest, Google
 #                     Benchmark, Open MPI, numpy (the peers), OpenTURNS (the
 #                     Sobol indices' cross-check), LLVM (llvm-mca), clang and
-#                     libFuzzer (tests/fuzz)
+#                     libFuzzer (tests/fuzz), pybind11 and Python's headers
+#                     (the Python module, engine/python) and pandas (its example)
 # Idempotent; needs root (or sudo) only when something is missing.
 set -euo pipefail
 
@@ -21,7 +22,7 @@ case "${1:-}" in
     packages+=(
       libgtest-dev libgmock-dev libbenchmark-dev
       libopenmpi-dev openmpi-bin
-      python3 python3-numpy python3-openturns
+      python3 python3-dev python3-numpy python3-pandas python3-openturns pybind11-dev
       llvm
       clang-14 libclang-rt-14-dev
     )

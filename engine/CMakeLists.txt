@@ -86,3 +86,7 @@ if(IMROBUST_MPI)
   target_link_libraries(imrobust PRIVATE MPI::MPI_CXX)
   target_compile_definitions(imrobust PRIVATE IMROBUST_MPI=1)
 endif()
+
+if(IMROBUST_PYTHON_MODULE)
+  add_subdirectory(python)
+endif()

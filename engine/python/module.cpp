@@ -8,12 +8,14 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <chrono>
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -167,7 +169,7 @@ StudyRef study_ref(const py::object& study, const std::vector<std::string>& over
   }
   try {
     const Study st = r.text ? load_study(r.path, r.overrides, *r.text)
-                            : r.path.empty() ? load_study("default.toml", r.overrides, default_study_text())
+                            : r.path.empty() ? load_study("<built-in default.toml>", r.overrides, default_study_text())
                                              : load_study(r.path, r.overrides);
     r.resolved = st.resolved;
     r.name = st.name;
@@ -179,18 +181,29 @@ StudyRef study_ref(const py::object& study, const std::vector<std::string>& over
   return r;
 }
 
-// The directory a command writes (the CLI's default, or `out`), and a dict's
-// study written into it as <name>.toml so that the run can be resumed.
+// The directory a command writes: `out`, or the CLI's default.
 fs::path out_dir(const StudyRef& r, const py::object& out, const char* sub) {
-  if (!out.is_none()) return fs::path(py::str(py::module_::import("os").attr("fspath")(out)).cast<std::string>());
+  if (!out.is_none()) {
+    fs::path dir = py::str(py::module_::import("os").attr("fspath")(out)).cast<std::string>();
+    return dir.has_filename() ? dir : dir.parent_path();  // "out/x/" is out/x
+  }
   return *sub ? fs::path("out") / r.name / sub : fs::path("out") / r.name;
 }
 
+// The study's file for the command: a dict's TOML written beside the
+// directory as DIR.study.toml (the directory itself is the command's), so
+// that the run can be resumed and its manifest names a file.
 std::string study_file(StudyRef& r, const fs::path& dir) {
   if (!r.text) return r.path;
-  fs::create_directories(dir.parent_path().empty() ? fs::path(".") : dir.parent_path());
-  const fs::path file = fs::path(dir.string() + ".study.toml");  // beside the directory, not in it
-  std::ofstream(file) << *r.text;
+  if (dir.has_parent_path()) fs::create_directories(dir.parent_path());
+  const fs::path file = fs::path(dir.string() + ".study.toml");
+  std::ofstream f(file);
+  f << *r.text;
+  f.close();
+  if (!f) {
+    PyErr_SetFromErrnoWithFilename(PyExc_OSError, file.string().c_str());
+    throw py::error_already_set();
+  }
   return file.string();
 }
 
@@ -292,10 +305,28 @@ py::dict results_of(const fs::path& dir) {
   return r;
 }
 
-void check_status(int status, const char* command) {
-  if (status == kExitOk) return;
-  throw std::runtime_error(std::string("imrobust ") + command + " failed (exit status " + std::to_string(status) +
-                           "; its messages are on stderr)");
+// The arguments every command shares, from the study and the call.
+template <class Args>
+Args args_for(StudyRef& r, const fs::path& dir, bool render, bool force, bool quiet) {
+  Args a;
+  a.study = study_file(r, dir);
+  a.out = dir.string();
+  a.sets = r.overrides;
+  a.render = render;
+  a.force = force;
+  a.quiet = quiet;
+  return a;
+}
+
+// A command run as the CLI runs it (engine/cmd/commands.h: its exit status),
+// then its directory's results.
+py::dict results_of_command(const char* name, const fs::path& dir,
+                            const std::function<int(const std::atomic<bool>*)>& command) {
+  const int status = run_releasing_gil(command);
+  if (status != kExitOk)
+    throw std::runtime_error(std::string("imrobust ") + name + " failed (exit status " + std::to_string(status) +
+                             "; its messages are on stderr)");
+  return results_of(dir);
 }
 
 }  // namespace
@@ -326,18 +357,11 @@ PYBIND11_MODULE(imrobust, m) {
          bool render, bool resume, bool force, bool quiet) {
         StudyRef r = study_ref(study, overrides);
         const fs::path dir = out_dir(r, out, "");
-        RunArgs a;
-        a.study = study_file(r, dir);
-        a.out = dir.string();
+        RunArgs a = args_for<RunArgs>(r, dir, render, force, quiet);
         a.threads = threads;
-        a.sets = r.overrides;
-        a.quiet = quiet;
-        a.render = render;
         a.resume = resume;
-        a.force = force;
         a.argv = {"python", "imrobust.run"};
-        check_status(run_releasing_gil([&](const std::atomic<bool>* stop) { return run_command(a, stop); }), "run");
-        return results_of(dir);
+        return results_of_command("run", dir, [&](const std::atomic<bool>* stop) { return run_command(a, stop); });
       },
       py::arg("study") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::arg("out") = py::none(),
       py::arg("threads") = 0, py::arg("render") = false, py::arg("resume") = false, py::arg("force") = false,
@@ -352,19 +376,12 @@ PYBIND11_MODULE(imrobust, m) {
          const std::vector<std::string>& overrides, const py::object& out, bool render, bool force, bool quiet) {
         StudyRef r = study_ref(study, overrides);
         const fs::path dir = out_dir(r, out, "simulate");
-        SimulateArgs a;
-        a.study = study_file(r, dir);
+        SimulateArgs a = args_for<SimulateArgs>(r, dir, render, force, quiet);
         a.speed = speed;
         a.torque = torque;
         a.sample = sample;
-        a.out = dir.string();
-        a.sets = r.overrides;
-        a.quiet = quiet;
-        a.render = render;
-        a.force = force;
-        check_status(run_releasing_gil([&](const std::atomic<bool>* stop) { return simulate_command(a, stop); }),
-                     "simulate");
-        return results_of(dir);
+        return results_of_command("simulate", dir,
+                                  [&](const std::atomic<bool>* stop) { return simulate_command(a, stop); });
       },
       py::arg("study"), py::arg("speed"), py::arg("torque"), py::arg("sample") = py::none(),
       py::arg("overrides") = std::vector<std::string>{}, py::arg("out") = py::none(), py::arg("render") = false,
@@ -376,19 +393,12 @@ PYBIND11_MODULE(imrobust, m) {
                        int threads, bool render, bool force, bool quiet) {
       StudyRef r = study_ref(study, overrides);
       const fs::path dir = out_dir(r, out, tolerance ? "tolerance" : "linear");
-      LinearizeArgs a;
-      a.study = study_file(r, dir);
-      a.out = dir.string();
+      LinearizeArgs a = args_for<LinearizeArgs>(r, dir, render, force, quiet);
       a.threads = threads;
-      a.sets = r.overrides;
-      a.quiet = quiet;
-      a.render = render;
-      a.force = force;
       a.tolerance = tolerance;
       a.argv = {"python", tolerance ? "imrobust.tolerance" : "imrobust.linearize"};
-      check_status(run_releasing_gil([&](const std::atomic<bool>* stop) { return linearize_command(a, stop); }),
-                   tolerance ? "tolerance" : "linearize");
-      return results_of(dir);
+      return results_of_command(tolerance ? "tolerance" : "linearize", dir,
+                                [&](const std::atomic<bool>* stop) { return linearize_command(a, stop); });
     };
   };
   m.def("linearize", linear(false), py::arg("study") = py::none(), py::arg("overrides") = std::vector<std::string>{},

@@ -66,11 +66,17 @@ set_tests_properties(engine.SameOutputs.DetectsAChangedNumber PROPERTIES TIMEOUT
 
 # `cmake --install` into a temporary prefix, and the installed imrobust run
 # outside the source tree (tests/engine/install_check.sh).
+set(IMROBUST_INSTALL_IMAGES none)
 if(TARGET imrobust_plots)
   set(IMROBUST_INSTALL_IMAGES images)
 endif()
+set(IMROBUST_INSTALL_PYTHON)
+if(TARGET imrobust_python)
+  set(IMROBUST_INSTALL_PYTHON python)
+endif()
 add_test(NAME engine.Install.RunsOutsideTheSourceTree
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_BINARY_DIR} ${IMROBUST_INSTALL_IMAGES})
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_BINARY_DIR} ${IMROBUST_INSTALL_IMAGES}
+          ${IMROBUST_INSTALL_PYTHON})
 set_tests_properties(engine.Install.RunsOutsideTheSourceTree PROPERTIES TIMEOUT 120 LABELS cli)
 
 # The Sobol indices of imrobust tolerance against OpenTURNS, from run's own
@@ -87,3 +93,19 @@ set_tests_properties(engine.SobolOpenTurns.AgreesWithinTheIntervals PROPERTIES S
 add_test(NAME engine.MyMotor.AgreesWithItsEquivalentCircuit
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/my_motor_check.py $<TARGET_FILE:imrobust> ${PROJECT_SOURCE_DIR}/studies)
 set_tests_properties(engine.MyMotor.AgreesWithItsEquivalentCircuit PROPERTIES TIMEOUT 120 LABELS cli)
+
+# `import imrobust` against the CLI (tests/engine/python_module.py), where the
+# module is built.
+if(TARGET imrobust_python)
+  add_test(NAME engine.Python.ModuleMatchesTheCommandLine
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_module.py $<TARGET_FILE:imrobust>)
+  set_tests_properties(engine.Python.ModuleMatchesTheCommandLine PROPERTIES
+    ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:imrobust_python>" TIMEOUT 300 LABELS cli)
+endif()
+# studies/python_example.py runs as its docstring says (pandas: ./setup.sh --all).
+if(TARGET imrobust_python)
+  add_test(NAME engine.Python.ExampleRuns
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/studies/python_example.py ${CMAKE_CURRENT_BINARY_DIR}/python_example)
+  set_tests_properties(engine.Python.ExampleRuns PROPERTIES
+    ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:imrobust_python>" TIMEOUT 300 LABELS cli)
+endif()
