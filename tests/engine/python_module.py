@@ -162,14 +162,26 @@ def main(exe):
     t.join()
     check("another Python thread runs while the engine does", counted[0] > 50, str(counted[0]))
 
-    # Ctrl-C: a child process interrupts its own long run; it raises
-    # KeyboardInterrupt soon, keeps the finished cells, writes no map.
+    # Ctrl-C: a child process interrupts its own run once its first cell is
+    # recorded (whatever the machine's speed); it raises KeyboardInterrupt soon.
+    long = ["run.duration=10", "mc.samples=64", "grid.speed=[-0.3,-0.2,-0.1,-0.05,-0.02,0,0.02,0.05,0.1,0.2,0.3,0.4]"]
+    records = tmp / "py_int" / "cells.jsonl"
     child = f"""
-import os, signal, sys, threading, time, imrobust
-threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
-t0 = time.time()
+import os, signal, threading, time, imrobust
+def interrupt():
+    while True:
+        try:
+            if sum(1 for _ in open({str(records)!r})) > 1:
+                break
+        except OSError:
+            pass
+        time.sleep(0.005)
+    global t0
+    t0 = time.time()
+    os.kill(os.getpid(), signal.SIGINT)
+threading.Thread(target=interrupt, daemon=True).start()
 try:
-    imrobust.run({STUDY!r}, ["run.duration=30", "mc.samples=64", "grid.speed=[-0.1,-0.05,0,0.05,0.1,0.2]"], out={str(tmp / "py_int")!r})
+    imrobust.run({STUDY!r}, {long!r}, out={str(tmp / "py_int")!r})
     print("finished")
 except KeyboardInterrupt:
     print("interrupted", round(time.time() - t0, 1))
@@ -177,17 +189,16 @@ except KeyboardInterrupt:
     r = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=120)
     words = r.stdout.split()
     check("Ctrl-C raises KeyboardInterrupt", words[:1] == ["interrupted"], r.stdout + r.stderr)
-    check("and stops within 20 s", len(words) == 2 and float(words[1]) < 20, r.stdout)
+    check("within 10 s of the signal", len(words) == 2 and float(words[1]) < 10, r.stdout)
     # As the CLI's SIGINT: the finished cells recorded and in map.csv, the
     # manifest saying the run is not complete (resume=True continues it).
     manifest = tmp / "py_int" / "manifest.json"
     done = json.loads(manifest.read_text()) if manifest.exists() else {}
     cells = sum(1 for _ in open(tmp / "py_int" / "cells.jsonl")) - 1 if (tmp / "py_int" / "cells.jsonl").exists() else 0
     check("the interrupted run keeps its finished cells, marked incomplete",
-          done.get("complete") is False and 0 < cells < 12, f"complete={done.get('complete')}, {cells} cells")
-    resumed = imrobust.run(STUDY, ["run.duration=30", "mc.samples=64", "grid.speed=[-0.1,-0.05,0,0.05,0.1,0.2]"],
-                           out=tmp / "py_int", resume=True)
-    check("resume=True completes it", resumed["manifest"]["complete"] is True and len(resumed["map"]["speed"]) == 24)
+          done.get("complete") is False and 0 < cells < 24, f"complete={done.get('complete')}, {cells} cells")
+    resumed = imrobust.run(STUDY, long, out=tmp / "py_int", resume=True)
+    check("resume=True completes it", resumed["manifest"]["complete"] is True and len(resumed["map"]["speed"]) == 48)
     return 1 if failures else 0
 
 
