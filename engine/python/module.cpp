@@ -11,11 +11,13 @@
 #include <algorithm>
 #include <atomic>
 #include <charconv>
+#include <cmath>
 #include <chrono>
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -256,27 +258,34 @@ int run_releasing_gil(const std::function<int(const std::atomic<bool>*)>& comman
   return status;
 }
 
-// A CSV of the engine as columns: a column whose every non-empty field is a
-// number becomes a float64 array (empty: NaN), any other a list of str.
+// A field as the number the engine wrote (std::to_chars), read back with
+// std::from_chars: exact, and deaf to the C locale a Python program may have
+// set (strtod is not). Empty and "nan" are NaN; nullopt: not a number.
+std::optional<double> field_number(const std::string& f) {
+  if (f.empty() || f == "nan") return std::numeric_limits<double>::quiet_NaN();
+  if (f == "inf" || f == "-inf") return f[0] == '-' ? -HUGE_VAL : HUGE_VAL;
+  double x = 0;
+  const auto r = std::from_chars(f.data(), f.data() + f.size(), x);
+  if (r.ec != std::errc() || r.ptr != f.data() + f.size()) return std::nullopt;
+  return x;
+}
+
+// A CSV of the engine as columns: a column whose every field is a number
+// becomes a float64 array (empty: NaN), any other a list of str.
 py::dict columns_of(const fs::path& file) {
   const CsvTable t = read_csv_table(file);
   py::dict out;
   for (std::size_t c = 0; c < t.columns.size(); ++c) {
-    bool numeric = true;
+    std::vector<double> numbers;
+    numbers.reserve(t.rows.size());
     for (const auto& row : t.rows) {
-      const std::string& f = row[c];
-      if (f.empty() || f == "nan" || f == "inf" || f == "-inf") continue;
-      double x = 0;
-      const auto r = std::from_chars(f.data(), f.data() + f.size(), x);
-      if (r.ec != std::errc() || r.ptr != f.data() + f.size()) {
-        numeric = false;
-        break;
-      }
+      const std::optional<double> x = field_number(row[c]);
+      if (!x) break;
+      numbers.push_back(*x);
     }
-    if (numeric) {
-      py::array_t<double> a(py::ssize_t(t.rows.size()));
-      auto v = a.mutable_unchecked<1>();
-      for (std::size_t k = 0; k < t.rows.size(); ++k) v(py::ssize_t(k)) = to_number(t.rows[k][c]);
+    if (numbers.size() == t.rows.size()) {
+      py::array_t<double> a(py::ssize_t(numbers.size()));
+      std::copy(numbers.begin(), numbers.end(), a.mutable_data());
       out[py::str(t.columns[c])] = a;
     } else {
       py::list l;
