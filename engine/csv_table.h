@@ -4,6 +4,7 @@
 #pragma once
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -65,14 +66,15 @@ inline CsvTable read_csv_table(const std::filesystem::path& p) {
   return parse_csv_table(in, p.string());
 }
 
-// A field as a number; empty, "nan" or unparsable fields are NaN.
+// A field as a number; empty, "nan" or unparsable fields (a partial number
+// too) are NaN. std::from_chars reads back exactly what the engine's
+// std::to_chars wrote, whatever the C locale (strtod follows it, and a
+// program embedding the engine, Python's, may set a decimal comma).
 inline double to_number(const std::string& s) {
-  if (s.empty() || s == "nan") return std::numeric_limits<double>::quiet_NaN();
-  try {
-    return std::stod(s);
-  } catch (...) {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
+  double x = std::numeric_limits<double>::quiet_NaN();
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), x);
+  if (r.ec != std::errc() || r.ptr != s.data() + s.size()) return std::numeric_limits<double>::quiet_NaN();
+  return x;
 }
 inline double cell_number(const std::vector<std::string>& row, int c) {
   return c < 0 || std::size_t(c) >= row.size() ? std::numeric_limits<double>::quiet_NaN() : to_number(row[std::size_t(c)]);

@@ -190,7 +190,7 @@ CellVerdict cell_verdict(const std::vector<std::string>& map_rows, const std::ve
   CellVerdict v;
   for (const std::string& row : map_rows) {
     const std::vector<std::string> f = map_row_fields(row);
-    const double p = std::stod(f.at(c_p)), lo = std::stod(f.at(c_lo)), hi = std::stod(f.at(c_hi));
+    const double p = to_number(f.at(c_p)), lo = to_number(f.at(c_lo)), hi = to_number(f.at(c_hi));
     v.cls += f.at(c_feasible);
     for (double level : levels) {
       v.cls += p > level ? 'u' : 's';

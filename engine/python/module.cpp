@@ -258,15 +258,11 @@ int run_releasing_gil(const std::function<int(const std::atomic<bool>*)>& comman
   return status;
 }
 
-// A field as the number the engine wrote (std::to_chars), read back with
-// std::from_chars: exact, and deaf to the C locale a Python program may have
-// set (strtod is not). Empty and "nan" are NaN; nullopt: not a number.
+// A field as a number (csv_table.h's to_number, locale-free), nullopt
+// where it is none: empty and "nan" are NaN.
 std::optional<double> field_number(const std::string& f) {
-  if (f.empty() || f == "nan") return std::numeric_limits<double>::quiet_NaN();
-  if (f == "inf" || f == "-inf") return f[0] == '-' ? -HUGE_VAL : HUGE_VAL;
-  double x = 0;
-  const auto r = std::from_chars(f.data(), f.data() + f.size(), x);
-  if (r.ec != std::errc() || r.ptr != f.data() + f.size()) return std::nullopt;
+  const double x = to_number(f);
+  if (std::isnan(x) && !f.empty() && f != "nan") return std::nullopt;
   return x;
 }
 
