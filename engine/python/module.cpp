@@ -155,6 +155,11 @@ PyObject* study_error_type = nullptr;
 
 // ---- the study argument ---------------------------------------------------------
 
+// A str or os.PathLike as a path.
+std::string path_of(const py::object& p) {
+  return py::str(py::module_::import("os").attr("fspath")(p)).cast<std::string>();
+}
+
 StudyRef study_ref(const py::object& study, const std::vector<std::string>& overrides) {
   StudyRef r;
   r.overrides = overrides;
@@ -167,7 +172,7 @@ StudyRef study_ref(const py::object& study, const std::vector<std::string>& over
   } else if (study.is_none()) {
     r.path = "";
   } else {
-    r.path = py::str(py::module_::import("os").attr("fspath")(study)).cast<std::string>();
+    r.path = path_of(study);
   }
   try {
     const Study st = r.text ? load_study(r.path, r.overrides, *r.text)
@@ -186,7 +191,7 @@ StudyRef study_ref(const py::object& study, const std::vector<std::string>& over
 // The directory a command writes: `out`, or the CLI's default.
 fs::path out_dir(const StudyRef& r, const py::object& out, const char* sub) {
   if (!out.is_none()) {
-    fs::path dir = py::str(py::module_::import("os").attr("fspath")(out)).cast<std::string>();
+    const fs::path dir = path_of(out);
     return dir.has_filename() ? dir : dir.parent_path();  // "out/x/" is out/x
   }
   return *sub ? fs::path("out") / r.name / sub : fs::path("out") / r.name;
