@@ -4,8 +4,11 @@
 Runs each study twice with the same imrobust, dense (as the study has it)
 and with `adaptive.sequential = true` (plus any --set given), and reports:
 
-- instance-steps of each run (manifest counts.instance_steps) and their
-  ratio, and the wall time of each;
+- instance-steps of each run and their ratio: planned (manifest
+  counts.instance_steps: every instance over the whole horizon), executed
+  (run.instance_steps_executed: an instance stops when it diverges) and the
+  kernel's lane-steps (run.lane_steps: what the cores ran, padding and
+  frozen lanes included), and the wall time of each;
 - per decision level L (adaptive.levels, default [0.5]): the fraction of
   (cell, observer) rows whose verdict `p_unstable > L` differs from the
   dense run's, among the rows where the dense run's own exact interval does
@@ -51,8 +54,16 @@ def main():
         wd, wa = md["run"]["wall_time_s"], ma["run"]["wall_time_s"]
         print(f"{name}: {md['counts']['cells']} cells x {md['counts']['observers']} observers x "
               f"{md['counts']['samples']} samples")
-        print(f"  instance-steps: dense {sd:.4g}, adaptive {sa:.4g}: {sd / sa:.2f}x fewer; "
-              f"wall {wd:.2f} s -> {wa:.2f} s ({wd / wa:.2f}x)")
+        ed, ea = md["run"]["instance_steps_executed"], ma["run"]["instance_steps_executed"]
+        ld, la = md["run"]["lane_steps"], ma["run"]["lane_steps"]
+        print(f"  instance-steps planned (every instance to the horizon): dense {sd:.4g}, adaptive {sa:.4g}: "
+              f"{sd / sa:.2f}x fewer")
+        print(f"  instance-steps executed (to the horizon or divergence): dense {ed:.4g}, adaptive {ea:.4g}: "
+              f"{ed / ea:.2f}x fewer")
+        print(f"  kernel lane-steps (what the cores ran, padding and frozen lanes included): dense {ld:.4g}, "
+              f"adaptive {la:.4g}: {ld / la:.2f}x fewer; live-lane fraction {md['run']['live_lane_fraction']:.3f} "
+              f"and {ma['run']['live_lane_fraction']:.3f}")
+        print(f"  wall {wd:.2f} s -> {wa:.2f} s ({wd / wa:.2f}x)")
         computed = [r for r in adap.values() if r.get("computed", "1") == "1"]
         used = [int(r["samples"]) for r in computed]
         first = ma.get("adaptive", {}).get("round", 0)

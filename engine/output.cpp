@@ -133,10 +133,11 @@ nlohmann::json run_section(const Study& st, const InstanceCounts& instances, con
            stats.lane_steps_run > 0 ? double(stats.lane_steps_live) / double(stats.lane_steps_run) : 0.0},
           {"note", "instance_steps counts every instance of the study over the whole horizon (one control period "
                    "with its plant sub-steps), instance_steps_computed those of the cells this run computed (a "
-                   "resume computes only the missing ones; the rate is of those); blocks whose lanes all diverged "
-                   "stop early, see instance_steps_executed; lane_steps are the kernel's lanes over the samples "
-                   "their blocks ran (diverged lanes, frozen, and the lanes padding a group's last block "
-                   "included), live_lane_fraction the part of them an instance was live in"}};
+                   "resume computes only the missing ones; the rate is of those); an instance that diverges is "
+                   "released within 256 samples and its block's live lanes packed with others (lane compaction), "
+                   "see instance_steps_executed; lane_steps are the kernel's lanes over the samples their blocks "
+                   "ran (lanes frozen until their release and the lanes padding a job's last block included), "
+                   "live_lane_fraction the part of them an instance was live in"}};
 }
 
 InstanceCounts dense_instances(const Study& st, std::size_t n_cells) {

@@ -69,12 +69,12 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
   // looked at again; a dense study takes them all in one round.
   const std::size_t round = sequential ? std::size_t(st.adaptive.round) : n_samples;
   const int threads = opt.threads > 0 ? opt.threads : tbb::info::default_concurrency();
-  // A batch holds enough blocks to keep every thread busy (the last blocks of
-  // a batch leave threads idle for about one block), and no more: its size
-  // fixes the memory of a run, whatever the number of cells. Sequential
-  // batches are sized by their first round, their results by at most 16
-  // dense batches.
-  const std::size_t batch_instances = std::size_t(threads) * std::size_t(st.lanes) * 64;
+  // A batch holds enough jobs to keep every thread busy (the last jobs of a
+  // batch leave threads idle for about one job: 64 per thread keep that to a
+  // percent or two), and no more: its size fixes the memory of a run, whatever
+  // the number of cells. Sequential batches are sized by their first round,
+  // their results by at most 16 dense batches.
+  const std::size_t batch_instances = std::size_t(threads) * std::size_t(st.lanes) * kGangBlocks * 64;
   const std::size_t cells_per_batch = std::max<std::size_t>(
       1, std::min(batch_instances / (n_obs * round + 1), sequential ? 16 * batch_instances / per_cell : ~std::size_t(0)));
 
@@ -122,8 +122,11 @@ RunStats run_cells(const Study& st, const std::vector<Cell>& cells, const std::v
       }
       // Then cell-major, so cells finish (and become durable) one after the
       // other rather than all at the end of the batch: a group per observer and
-      // run of `chunk` cells, chunk * samples a whole number of blocks.
-      const std::size_t chunk = std::min(nb, std::size_t(st.lanes) / std::gcd(std::size_t(st.lanes), r1 - r0));
+      // run of `chunk` cells, chunk * samples a whole number of blocks and
+      // about a job's worth of them (the lanes a job compacts, run_blocks.h).
+      const std::size_t whole = std::size_t(st.lanes) / std::gcd(std::size_t(st.lanes), r1 - r0);
+      const std::size_t chunk =
+          std::min(nb, whole * std::max<std::size_t>(1, kGangBlocks * std::size_t(st.lanes) / (whole * (r1 - r0))));
       for (std::size_t b0 = 0; b0 < nb; b0 += chunk) {
         const std::size_t b1 = std::min(nb, b0 + chunk);
         for (std::size_t o = 0; o < n_obs; ++o) {

@@ -38,6 +38,11 @@ struct WorkGroup {
   std::vector<std::size_t> slots;  // result slots, in order
 };
 
+// The most blocks a job steps together (engine/run_blocks.h): the more, the
+// fewer lanes compaction leaves partly empty, but a job is also the unit the
+// threads share.
+inline constexpr std::size_t kGangBlocks = 8;
+
 struct WorkPlan {
   std::vector<WorkGroup> groups;
   std::function<InstanceSpec(std::size_t slot)> spec_of;

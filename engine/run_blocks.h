@@ -2,16 +2,19 @@
 // translation units (run_f64.cpp, run_f32.cpp) that instantiate it.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "engine/run.h"
-#include "engine/slices.h"
 #include "kernels/folded.h"
+#include "kernels/lane_transfer.h"
 #include "kernels/observers.h"
 
 namespace imr::engine {
@@ -33,61 +36,139 @@ struct WindowMeans {
   }
 };
 
-// One job (up to W instances of one group) on observer O; false if a stop
-// request dropped it.
+// The lanes of one block whose instances are its job's instances j (or
+// kVacant: a padding lane, or an instance already finished), and the window
+// means of each lane.
+template <class L, class O>
+struct GangBlock {
+  static constexpr long kVacant = -1;
+  std::unique_ptr<BlockFor<L, O>> block = std::make_unique<BlockFor<L, O>>();
+  WindowMeans<L> means;
+  std::array<long, std::size_t(width_v<L>)> instance{};
+  long held() const { return long(std::count_if(instance.begin(), instance.end(), [](long j) { return j != kVacant; })); }
+};
+
+// One job: up to kGangBlocks blocks of one group's instances, stepped in
+// lockstep slices of kCompactEvery samples. Between slices the instances
+// that diverged are finished (a frozen lane's metrics are final from the
+// sample it froze at) and the live ones are packed into the fewest blocks
+// (lane compaction), so a dead lane stops costing a lane at the next slice.
+// A freed lane is not refilled with a fresh instance: that would need a
+// clock per lane in the step (its profiles, noise counters and metrics
+// window all read the block's sample index). Every operation of the step
+// is lane-wise, so each instance's result is the one it would have had in
+// its first lane. False if a stop request dropped the job (the instances
+// it had finished are kept).
 template <class L, class O>
 bool run_job(const WorkPlan& plan, const WorkGroup& grp, std::size_t first_slot, std::size_t count) {
-  constexpr std::size_t W = std::size_t(width_v<L>);
-  auto block = std::make_unique<BlockFor<L, O>>();
-  // The lanes' specs are kept for a plant step (made once: spec_of draws).
+  constexpr int W = width_v<L>;
+  constexpr long kVacant = GangBlock<L, O>::kVacant;
+  constexpr long kCompactEvery = 256;  // a multiple of the kernel's 32-sample check for a dead block
+  // The instances' specs are kept for a plant step (made once: spec_of draws).
   std::vector<InstanceSpec> specs;
-  specs.reserve(W);
-  for (std::size_t lane = 0; lane < W; ++lane) {
-    // Missing lanes repeat the last instance; their results are dropped.
-    specs.push_back(plan.spec_of(grp.slots[first_slot + std::min(lane, count - 1)]));
-    load_lane<O>(*block, int(lane), specs.back());
-  }
-  WindowMeans<L> means;
-  means.window_start = grp.config.window_start;
-  // The horizon in slices (engine/slices.h) so a stop request is seen
-  // within milliseconds even for long horizons; a stopped block is dropped
-  // whole.
-  // The default drive and observers run folded (kernels/folded.h).
-  long end = 0;
-  with_folded<O>(grp.config, block->opt, [&](const auto& cfg, const auto& opt) {
-    end = run_in_slices<O>(
-        *block, cfg, opt, plan.steps, specs.front().plant_step_at, means,
-        [&] {
-          for (std::size_t lane = 0; lane < W; ++lane) step_plant_lane(*block, int(lane), specs[lane]);
-        },
-        [&](long first) { return first == 0 || !plan.stop || !plan.stop->load(std::memory_order_relaxed); });
-  });
-  if (end < 0) return false;
-  if (plan.steps_executed) *plan.steps_executed += (long long)(end) * (long long)(count);
-  if (plan.lane_use) {
-    long long live = 0;
-    for (std::size_t lane = 0; lane < count; ++lane) {
-      // A lane frozen at sample k ran samples 0..k (k found it diverged).
-      const double at = double(lane_get(block->m.diverged_at, int(lane)));
-      live += std::isfinite(at) ? std::min<long long>(end, std::llround(at / grp.config.Ts) + 1) : end;
+  specs.reserve(count);
+  for (std::size_t j = 0; j < count; ++j) specs.push_back(plan.spec_of(grp.slots[first_slot + j]));
+  std::vector<GangBlock<L, O>> gang((count + W - 1) / W);
+  for (std::size_t b = 0; b < gang.size(); ++b) {
+    gang[b].means.window_start = grp.config.window_start;
+    for (int lane = 0; lane < W; ++lane) {
+      // Padding lanes repeat the last instance and are never read.
+      const std::size_t j = b * W + std::size_t(lane);
+      gang[b].instance[std::size_t(lane)] = j < count ? long(j) : kVacant;
+      load_lane<O>(*gang[b].block, lane, specs[std::min(j, count - 1)]);
     }
-    plan.lane_use->run += (long long)(end) * (long long)(W);
-    plan.lane_use->live += live;
   }
-  for (std::size_t lane = 0; lane < count; ++lane) {
-    const std::size_t slot = grp.slots[first_slot + lane];
+
+  long long live = 0;  // lane-steps of instances before they froze
+  const auto finish = [&](GangBlock<L, O>& g, int lane) {
+    long& j = g.instance[std::size_t(lane)];
+    const std::size_t slot = grp.slots[first_slot + std::size_t(j)];
+    j = kVacant;
     InstanceResult& res = (*plan.results)[slot];
-    res.m = lane_metrics(*block, int(lane), grp.config, plan.steps, plan.thresholds);
-    const double n = double(lane_get(means.n, int(lane)));
+    res.m = lane_metrics(*g.block, lane, grp.config, plan.steps, plan.thresholds);
+    // A lane frozen at sample k ran samples 0..k (k found it diverged).
+    const double at = double(lane_get(g.block->m.diverged_at, lane));
+    live += std::isfinite(at) ? std::min<long long>(plan.steps, std::llround(at / grp.config.Ts) + 1) : plan.steps;
+    const double n = double(lane_get(g.means.n, lane));
     if (n > 0) {
-      res.speed_true = double(lane_get(means.omega, int(lane))) / n;
-      res.psi_sq = double(lane_get(means.psi_sq, int(lane))) / n;
-      res.te = double(lane_get(means.te, int(lane))) / n;
+      res.speed_true = double(lane_get(g.means.omega, lane)) / n;
+      res.psi_sq = double(lane_get(g.means.psi_sq, lane)) / n;
+      res.te = double(lane_get(g.means.te, lane)) / n;
     }
     res.done = true;
     if (plan.on_done) plan.on_done(slot);
-  }
-  return true;
+  };
+  const auto lane_active = [](const BlockFor<L, O>& b, int lane) {
+    if constexpr (W == 1)
+      return bool(b.active);
+    else
+      return bool(b.active[lane]);
+  };
+  // Finishes the frozen instances and moves live ones from the last blocks
+  // into the vacant lanes of the first, dropping the blocks left empty.
+  const auto compact = [&] {
+    std::size_t held = 0;
+    for (auto& g : gang)
+      for (int lane = 0; lane < W; ++lane)
+        if (g.instance[std::size_t(lane)] != kVacant) {
+          if (lane_active(*g.block, lane))
+            ++held;
+          else
+            finish(g, lane);
+        }
+    const std::size_t keep = (held + W - 1) / W;
+    std::vector<std::pair<std::size_t, int>> into, out;  // (block, lane)
+    for (std::size_t b = 0; b < gang.size(); ++b)
+      for (int lane = 0; lane < W; ++lane) {
+        const bool vacant = gang[b].instance[std::size_t(lane)] == kVacant;
+        if (b < keep && vacant) into.push_back({b, lane});
+        if (b >= keep && !vacant) out.push_back({b, lane});
+      }
+    for (std::size_t k = 0; k < out.size(); ++k) {
+      GangBlock<L, O>& dst = gang[into[k].first];
+      const GangBlock<L, O>& src = gang[out[k].first];
+      const int to = into[k].second, from = out[k].second;
+      move_lane(*dst.block, to, *src.block, from);
+      lane_set(dst.means.n, to, lane_get(src.means.n, from));
+      lane_set(dst.means.omega, to, lane_get(src.means.omega, from));
+      lane_set(dst.means.psi_sq, to, lane_get(src.means.psi_sq, from));
+      lane_set(dst.means.te, to, lane_get(src.means.te, from));
+      dst.instance[std::size_t(to)] = src.instance[std::size_t(from)];
+    }
+    gang.resize(keep);
+  };
+
+  const long step_at = specs.front().plant_step_at;
+  bool stopped = false;
+  // The default drive and observers run folded (kernels/folded.h).
+  with_folded<O>(grp.config, gang.front().block->opt, [&](const auto& cfg, const auto& opt) {
+    for (long first = 0; first < plan.steps && !gang.empty();) {
+      if (first > 0 && plan.stop && plan.stop->load(std::memory_order_relaxed)) {
+        stopped = true;
+        return;
+      }
+      if (first == step_at)
+        for (auto& g : gang)
+          for (int lane = 0; lane < W; ++lane)
+            if (g.instance[std::size_t(lane)] != kVacant)
+              step_plant_lane(*g.block, lane, specs[std::size_t(g.instance[std::size_t(lane)])]);
+      long n = std::min(kCompactEvery - first % kCompactEvery, plan.steps - first);
+      if (first < step_at && step_at < first + n) n = step_at - first;
+      for (auto& g : gang) {
+        const long end = run_block_t<L, O, WindowMeans<L>>(*g.block, cfg, opt, first, n, g.means);
+        if (plan.steps_executed) *plan.steps_executed += (long long)(end - first) * g.held();
+        if (plan.lane_use) plan.lane_use->run += (long long)(end - first) * W;
+      }
+      first += n;
+      compact();
+    }
+  });
+  if (!stopped)
+    for (auto& g : gang)
+      for (int lane = 0; lane < W; ++lane)
+        if (g.instance[std::size_t(lane)] != kVacant) finish(g, lane);
+  if (plan.lane_use) plan.lane_use->live += live;
+  return !stopped;
 }
 
 template <class L>
@@ -98,8 +179,8 @@ void execute_plan(const WorkPlan& plan) {
   };
   std::vector<Job> jobs;
   for (std::size_t g = 0; g < plan.groups.size(); ++g)
-    for (std::size_t k = 0; k < plan.groups[g].slots.size(); k += W)
-      jobs.push_back({g, k, std::min(W, plan.groups[g].slots.size() - k)});
+    for (std::size_t k = 0; k < plan.groups[g].slots.size(); k += kGangBlocks * W)
+      jobs.push_back({g, k, std::min(kGangBlocks * W, plan.groups[g].slots.size() - k)});
 
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, jobs.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t j = r.begin(); j != r.end(); ++j) {

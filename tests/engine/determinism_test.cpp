@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -98,3 +99,76 @@ TEST(Determinism, LiveLaneStepsAreTheInstancesBeforeTheyDiverged) {
 }
 
 }  // namespace
+
+// Lane compaction (engine/run_blocks.h): at a cell where most machines
+// diverge early, the frozen lanes are released and the live instances
+// packed into fewer blocks, so the lanes run are far fewer than if every
+// block of 8 ran to its last live lane, yet every file is that of one lane
+// per block. Bounds from instances.csv's divergence times alone: every 256
+// samples the job holds its unfinished instances in ceil(held / 8) blocks.
+TEST(Determinism, FrozenLanesAreReleasedAndLiveOnesPacked) {
+  const fs::path dir = imr::test::scratch_dir();
+  imr::test::write_file(dir / "study.toml", R"(
+[study]
+name = "compaction"
+[grid]
+speed = [0.14]
+torque = [-0.85]
+[mc]
+samples = 64
+seed = 1
+[uncertainty]
+Rs = { uniform = 0.1 }
+Rr = { uniform = 0.1 }
+Lm = { uniform = 0.03 }
+[run]
+duration = 1.0
+[[observers]]
+label = "afo_classical"
+kind = "afo"
+k_c = 0.0
+[output]
+instances = true
+)");
+  const fs::path w8 = run_into(dir, "w8", {"--set", "run.lanes=8"});
+  expect_same_files(w8, run_into(dir, "w1", {"--set", "run.lanes=1"}));
+  const nlohmann::json m = nlohmann::json::parse(read_file(w8 / "manifest.json"));
+  const long long steps = m["horizon"]["steps"].get<long long>();
+  const double samples_per_s = m["horizon"]["steps"].get<double>() / m["horizon"]["duration_s"].get<double>();
+  // Each instance's last sample + 1 (the horizon if it never froze), in sample order.
+  std::vector<long long> end;
+  long long sensored_end = steps;
+  for (const auto& r : read_csv(w8 / "instances.csv")) {
+    long long e = steps;
+    if (r.at("outcome") == "diverged" && r.at("decided_at") != "")
+      e = std::min(steps, std::llround(std::stod(r.at("decided_at")) * samples_per_s) + 1);
+    if (r.at("observer") == "sensored")
+      sensored_end = e;
+    else
+      end.push_back(e);
+  }
+  ASSERT_EQ(end.size(), 64u);
+  long long live = 0, per_slot = 0, packed_bound = 0, frozen_early = 0;
+  for (std::size_t b = 0; b < 64; b += 8) {
+    long long last = 0;
+    for (std::size_t l = b; l < b + 8; ++l) last = std::max(last, end[l]);
+    per_slot += 8 * std::min(steps, (last + 31) / 32 * 32);  // a block stops 32-aligned once all froze
+  }
+  for (long long e : end) {
+    live += e;
+    frozen_early += e < steps / 2;
+  }
+  for (long long first = 0; first < steps; first += 256) {
+    long long held = 0;
+    for (long long e : end) held += e > first;
+    packed_bound += 8 * ((held + 7) / 8) * std::min<long long>(256, steps - first);
+  }
+  ASSERT_GE(frozen_early, 16) << "the cell must lose many machines early";
+  ASSERT_LT(packed_bound, per_slot * 9 / 10) << "the bound must be able to tell packing from none";
+  // The sensored run is a block of its own.
+  const long long sensored = 8 * std::min(steps, (sensored_end + 31) / 32 * 32);
+  const long long lanes_run = m["run"]["lane_steps"].get<long long>();
+  EXPECT_LE(lanes_run, packed_bound + sensored);
+  EXPECT_GE(lanes_run, live + sensored_end);
+  EXPECT_NEAR(m["run"]["live_lane_fraction"].get<double>(), double(live + sensored_end) / double(lanes_run), 1e-12);
+}

@@ -14,6 +14,7 @@ add_executable(kernels_test
   observer_step_test.cpp
   plant_step_test.cpp
   folded_test.cpp
+  lane_transfer_test.cpp
   nafo_test.cpp
   outcome_test.cpp
 )
