@@ -1,5 +1,6 @@
-// One instance block over the horizon in slices, for the block runner
-// (run_blocks.h) and the traces (simulate.cpp): a stop request is seen
+// One instance block over the horizon in slices, for the traces
+// (simulate.cpp; the block runner, run_blocks.h, slices a job's blocks
+// together, to compact their lanes between slices): a stop request is seen
 // between slices, and a plant step (InstanceSpec::plant_step_at, the same
 // sample for every lane of a study) ends a slice so the plant's
 // coefficients change between two calls of the step.
