@@ -121,6 +121,18 @@ TEST(Titles, IdealDriveSubtitlesAreUnchanged) {
             "offset b \u03c3 0.3 %");
 }
 
+// Sequential sampling: the samples are a bound, and the levels say when a
+// cell stopped short of it.
+TEST(Titles, SequentialSamplingSaysUpToAndItsLevels) {
+  EXPECT_NE(map_subtitle(kStudies + "/full_plane.toml").find("up to 8 samples (sequential at p = 0.5) \u00b7 2 s"),
+            std::string::npos)
+      << map_subtitle(kStudies + "/full_plane.toml");
+  EXPECT_NE(map_subtitle("two.toml", "[study]\nname = \"two\"\n[mc]\nsamples = 100\n[adaptive]\nsequential = true\n"
+                                     "levels = [0.05, 0.5]\n")
+                .find("up to 100 samples (sequential at p = 0.05, 0.5)"),
+            std::string::npos);
+}
+
 // A study's per-observer images (map_<label>_<quantity>.png) carry the same
 // facts as its map.png: the sampled errors, the inverter and the sensors.
 TEST(Titles, ObserverImageSubtitleHasTheMapFacts) {
