@@ -10,6 +10,7 @@
 #include "engine/cmd/commands.h"
 #include "engine/cmd/images.h"
 #include "engine/durable.h"
+#include "engine/figures/drive_lines.h"
 #include "engine/map.h"
 #include "engine/out_dir.h"
 #include "engine/output.h"
@@ -144,7 +145,7 @@ int simulate_command(const SimulateArgs& a, const std::atomic<bool>* stop) {
        {std::tuple{"--speed", a.speed, "speed"}, std::tuple{"--torque", a.torque, "torque"}}) {
     const double per_pu = grid.contains("per_pu") ? grid["per_pu"].value(axis, 1.0) : 1.0;
     if (!(std::fabs(v) <= 10 * per_pu)) {
-      const std::string unit = per_pu == 1 ? "p.u." : grid.value(std::string(axis) + "_unit", "") + " (10 p.u.)";
+      const std::string unit = per_pu == 1 ? "p.u." : unit_text(grid.value(std::string(axis) + "_unit", "")) + " (10 p.u.)";
       std::cerr << "imrobust: " << flag << " " << v << ": must be a finite number within +-" << 10 * per_pu << " "
                 << unit << "\n";
       return kExitBadInput;

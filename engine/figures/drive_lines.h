@@ -26,6 +26,12 @@ struct DriveLines {
   double speed_per_pu = 1, torque_per_pu = 1;
 };
 
+// How a grid unit (grid.speed_unit, grid.torque_unit: "pu", "rpm", "Hz",
+// "Nm") is written beside a number.
+inline std::string unit_text(const std::string& u) {
+  return u == "pu" ? "p.u." : u == "Nm" ? "N m" : u;
+}
+
 // The axes of every speed-torque map, Monte Carlo and linearized alike: the
 // grid's torque is the load's (in dynamometer mode the drive's torque, which
 // the load holds in steady state).

@@ -301,7 +301,7 @@ inline ManifestFacts manifest_facts(const std::string& text) {
       // In the grid's units, as given on the command line.
       const bool pu = f.lines.speed_unit == "pu" && f.lines.torque_unit == "pu";
       const auto unit = [&](const std::string& u) {
-        return pu ? std::string() : u == "pu" ? std::string(" p.u.") : u == "Nm" ? std::string(" N m") : " " + u;
+        return pu ? std::string() : std::string(" ").append(unit_text(u));
       };
       t << "\\omega = " << j["simulate"].value("speed", 0.0) << unit(f.lines.speed_unit) << ", T_L = "
         << j["simulate"].value("torque", 0.0) << unit(f.lines.torque_unit) << (pu ? " p.u." : "");

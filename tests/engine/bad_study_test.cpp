@@ -295,4 +295,12 @@ TEST(BadStudyFile, SimulateCellFlagsAreChecked) {
     EXPECT_EQ(r.err.find("--set["), std::string::npos) << v << ": " << r.err;
   }
   EXPECT_FALSE(fs::exists(dir / "o"));
+  // A grid in rpm and N m: the range in those units, spelled as the study's
+  // messages and figures spell them.
+  const auto r = run_imrobust({"simulate", std::string(IMROBUST_STUDIES) + "/my_motor.toml", "--speed", "10",
+                               "--torque", "1000", "--out", (dir / "o").string(), "--quiet"});
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("--torque 1000: must be a finite number within +-194.068 N m (10 p.u.)"), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir / "o"));
 }
