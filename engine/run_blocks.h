@@ -98,12 +98,6 @@ bool run_job(const WorkPlan& plan, const WorkGroup& grp, std::size_t first_slot,
     res.done = true;
     if (plan.on_done) plan.on_done(slot);
   };
-  const auto lane_active = [](const BlockFor<L, O>& b, int lane) {
-    if constexpr (W == 1)
-      return bool(b.active);
-    else
-      return bool(b.active[lane]);
-  };
   // Finishes the frozen instances and moves live ones from the last blocks
   // into the vacant lanes of the first, dropping the blocks left empty.
   const auto compact = [&] {
@@ -111,12 +105,13 @@ bool run_job(const WorkPlan& plan, const WorkGroup& grp, std::size_t first_slot,
     for (auto& g : gang)
       for (int lane = 0; lane < W; ++lane)
         if (g.instance[std::size_t(lane)] != kVacant) {
-          if (lane_active(*g.block, lane))
+          if (lane_get(g.block->active, lane))
             ++held;
           else
             finish(g, lane);
         }
     const std::size_t keep = (held + W - 1) / W;
+    if (keep == gang.size()) return;  // nothing to pack
     std::vector<std::pair<std::size_t, int>> into, out;  // (block, lane)
     for (std::size_t b = 0; b < gang.size(); ++b)
       for (int lane = 0; lane < W; ++lane) {
