@@ -36,7 +36,7 @@ inline std::string unit_text(const std::string& u) {
 // grid's torque is the load's (in dynamometer mode the drive's torque, which
 // the load holds in steady state).
 inline std::string torque_axis_label(const DriveLines& o) {
-  return o.torque_unit == "Nm" ? "torque T_L (N m)" : "torque T_L (p.u.)";
+  return std::string("torque T_L (").append(unit_text(o.torque_unit)).append(")");
 }
 inline std::string speed_axis_label(const DriveLines& o) {
   if (o.stator_frequency_axis)

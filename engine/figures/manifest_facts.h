@@ -198,16 +198,15 @@ inline std::string error_set_text(const nlohmann::json& s) {
   t << (!parts.empty() ? (plant ? "plant errors: " : "model errors: ")
         : drive_errors_text(s).empty() ? "exact model" : "exact machine parameters");
   for (std::size_t k = 0; k < parts.size(); ++k) t << (k ? ", " : "") << parts[k];
-  t << " \u00b7 ";
   // Sequential sampling: a cell stops at fewer samples once decided.
   const nlohmann::json adaptive = s.value("adaptive", nlohmann::json::object());
-  if (adaptive.value("sequential", false)) {
-    t << "up to " << s.at("mc").value("samples", 0) << " samples (sequential at p = ";
+  const bool sequential = adaptive.value("sequential", false);
+  t << " \u00b7 " << (sequential ? "up to " : "") << s.at("mc").value("samples", 0) << " samples";
+  if (sequential) {
     const nlohmann::json levels = adaptive.value("levels", nlohmann::json::array({0.5}));
+    t << " (sequential at p = ";
     for (std::size_t k = 0; k < levels.size(); ++k) t << (k ? ", " : "") << levels.at(k).get<double>();
     t << ")";
-  } else {
-    t << s.at("mc").value("samples", 0) << " samples";
   }
   t << " \u00b7 " << s.at("run").value("duration", 0.0) << " s";
   return t.str();
